@@ -1,0 +1,1 @@
+//! Position loop and attitude controllers (fallback PD, LMPC, FBL+LMPC, NMPC) as step functions

@@ -1,0 +1,1 @@
+//! Kalman filter from noisy sensor readings to the state estimate

@@ -1,0 +1,1 @@
+//! Tracking, transient, effort and timing metrics

@@ -1,0 +1,1 @@
+//! Vehicle dynamics: the thesis plant, the full plant, the mixer and RK4

@@ -1,0 +1,1 @@
+//! In-process closed loop wiring the same step functions the services use

@@ -1,0 +1,1 @@
+//! Reference trajectories: thesis paths, waypoints, attitude test signals

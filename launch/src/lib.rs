@@ -1,0 +1,5 @@
+//! The quadmpc launcher library: everything behind the `quadmpc` command.
+
+pub mod run;
+pub mod scenario_file;
+pub mod sim;

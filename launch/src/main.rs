@@ -1,0 +1,52 @@
+//! `quadmpc`: fly MPC attitude-control studies through a process graph and report them.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "quadmpc", version, about = "Model predictive attitude control of a quadcopter, as a process graph")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Fly a scenario through the process graph and write the run directory
+    /// (no file: the embedded thesis experiment matrix).
+    Run {
+        scenario: Option<PathBuf>,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Fly a scenario in one process (same step functions, no IPC): fast checks and sweeps.
+    Sim {
+        scenario: Option<PathBuf>,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Fly only flights whose name contains this text.
+        #[arg(long)]
+        only: Option<String>,
+    },
+    /// Validate a scenario without flying it.
+    Check { scenario: PathBuf },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { scenario, out } => quadmpc::run::main(scenario.as_deref(), out.as_deref()),
+        Command::Sim { scenario, out, only } => {
+            quadmpc::sim::main(scenario.as_deref(), out.as_deref(), only.as_deref())
+        }
+        Command::Check { scenario } => quadmpc::scenario_file::check(&scenario),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

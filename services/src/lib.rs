@@ -1,0 +1,1 @@
+//! The five services of the loop, each a thin iceoryx2 shell over one step

@@ -1,0 +1,74 @@
+//! Everything two parts of quadmpc must agree on, defined once: the fixed-layout
+//! messages of the control loop, the iceoryx2 service settings, the vehicle
+//! parameter set, the scenario schema, and the schemas of the run directory.
+//!
+//! Conventions (see `docs/conventions.md`): world frame z up, body frame x
+//! forward / y left / z up, ZYX Euler angles (roll φ about x, pitch θ about y,
+//! yaw ψ about z), SI units throughout.
+
+pub mod messages;
+pub mod outputs;
+pub mod scenario;
+pub mod services;
+pub mod vehicle;
+
+pub use messages::*;
+pub use vehicle::VehicleParams;
+
+/// The attitude controllers a scenario can name, with the stable numeric id the
+/// messages carry. Id 0 is the permanent fallback controller inside the plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+pub enum ControllerKind {
+    #[serde(rename = "fallback-pd")]
+    FallbackPd,
+    #[serde(rename = "lmpc")]
+    Lmpc,
+    #[serde(rename = "fbl-lmpc")]
+    FblLmpc,
+    #[serde(rename = "nmpc")]
+    Nmpc,
+}
+
+impl ControllerKind {
+    pub const MPC: [ControllerKind; 3] = [Self::Lmpc, Self::FblLmpc, Self::Nmpc];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::FallbackPd => "fallback-pd",
+            Self::Lmpc => "lmpc",
+            Self::FblLmpc => "fbl-lmpc",
+            Self::Nmpc => "nmpc",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Self::FallbackPd, Self::Lmpc, Self::FblLmpc, Self::Nmpc]
+            .into_iter()
+            .find(|k| k.name() == name)
+    }
+
+    /// Human-readable name as the thesis writes it, for tables.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::FallbackPd => "fallback PD",
+            Self::Lmpc => "LMPC",
+            Self::FblLmpc => "FBL+LMPC",
+            Self::Nmpc => "NMPC",
+        }
+    }
+}
+
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for ControllerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::from_name(s).ok_or_else(|| {
+            format!("unknown controller '{s}' (expected one of: lmpc, fbl-lmpc, nmpc, fallback-pd)")
+        })
+    }
+}

@@ -1,0 +1,235 @@
+//! Schemas of the run directory (SPEC §7): one telemetry row per control tick
+//! (`telemetry/*.csv`) and `metrics.json`. Writers and readers (launcher,
+//! report, dashboard, server) all use these types.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+pub const METRICS_SCHEMA: &str = "quadmpc.metrics/1";
+pub const BENCH_SCHEMA: &str = "quadmpc.bench/1";
+
+/// One control tick of a flight. Column names carry their units.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TelemetryRow {
+    pub tick: u64,
+    pub t_s: f64,
+    // Reference from the trajectory generator.
+    pub ref_x_m: f64,
+    pub ref_y_m: f64,
+    pub ref_z_m: f64,
+    pub ref_yaw_rad: f64,
+    // Output of the position loop (attitude references and thrust).
+    pub cmd_thrust_n: f64,
+    pub cmd_roll_rad: f64,
+    pub cmd_pitch_rad: f64,
+    pub cmd_yaw_rad: f64,
+    // True state.
+    pub x_m: f64,
+    pub y_m: f64,
+    pub z_m: f64,
+    pub vx_m_s: f64,
+    pub vy_m_s: f64,
+    pub vz_m_s: f64,
+    pub roll_rad: f64,
+    pub pitch_rad: f64,
+    pub yaw_rad: f64,
+    pub roll_rate_rad_s: f64,
+    pub pitch_rate_rad_s: f64,
+    pub yaw_rate_rad_s: f64,
+    // State estimate the controllers used.
+    pub est_x_m: f64,
+    pub est_y_m: f64,
+    pub est_z_m: f64,
+    pub est_roll_rad: f64,
+    pub est_pitch_rad: f64,
+    pub est_yaw_rad: f64,
+    // Command applied by the plant over the interval after this tick.
+    pub u1_n: f64,
+    pub u2_nm: f64,
+    pub u3_nm: f64,
+    pub u4_nm: f64,
+    pub rotor1_rpm: f64,
+    pub rotor2_rpm: f64,
+    pub rotor3_rpm: f64,
+    pub rotor4_rpm: f64,
+    /// Controller that flew this interval ("lmpc", ..., "fallback-pd").
+    pub controller: String,
+    pub controller_id: u32,
+    pub missed_ticks: u64,
+    pub solver_iterations: u32,
+    pub solve_status: u32,
+    // Per-service compute time for this tick, µs.
+    pub trajectory_us: f64,
+    pub position_pid_us: f64,
+    pub attitude_mpc_us: f64,
+    pub plant_us: f64,
+    pub estimator_us: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Xyz {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Rpy<T> {
+    pub roll: T,
+    pub pitch: T,
+    pub yaw: T,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct U1234 {
+    pub u1: f64,
+    pub u2: f64,
+    pub u3: f64,
+    pub u4: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct U234 {
+    pub u2: f64,
+    pub u3: f64,
+    pub u4: f64,
+}
+
+/// Median, 99th percentile and maximum of a sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Percentiles {
+    pub median: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+/// Settings of the attitude controller a flight used.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct HorizonSettings {
+    pub ts_s: f64,
+    pub np: u32,
+    pub nc: u32,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrackingMetrics {
+    /// Flight name, `<experiment>/<trajectory>/<controller>[/...]`; the
+    /// telemetry file is `telemetry/<flight with '/' as '_'>.csv`.
+    pub flight: String,
+    pub trajectory: String,
+    pub controller: String,
+    pub disturbance_sigma_rad: f64,
+    pub position_feedforward: bool,
+    pub rmse_m: Xyz,
+    pub iae_m_s: Xyz,
+    pub max_err_m: Xyz,
+    pub effort_abs: U1234,
+    pub effort_sq: U1234,
+    /// The thesis's signed |∫U dt|, for comparison with its Tables 5.4–5.5.
+    pub effort_signed_abs: U1234,
+    pub ticks: u64,
+    pub missed_ticks: u64,
+    pub diverged: bool,
+    /// Why the flight diverged or ended early (which service, tick, quantity).
+    pub diagnosis: Option<String>,
+    /// Share of ticks at which each torque sat at its limit.
+    pub torque_sat_frac: U234,
+    pub ts_s: f64,
+    pub np: u32,
+    pub nc: u32,
+    /// Wall time of the flight, s.
+    pub wall_s: f64,
+    /// False when the run was interrupted before this flight finished.
+    pub complete: bool,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct AttitudeMetrics {
+    pub flight: String,
+    pub test: String,
+    pub controller: String,
+    pub overshoot_pct: Rpy<f64>,
+    pub settling_s: Rpy<Option<f64>>,
+    pub rise_s: Rpy<Option<f64>>,
+    pub rmse_rad: Rpy<f64>,
+    pub effort_abs: U234,
+    pub effort_sq: U234,
+    pub effort_signed_abs: U234,
+    pub solve_us: Percentiles,
+    pub ts_s: f64,
+    pub np: u32,
+    pub nc: u32,
+    pub diverged: bool,
+    pub diagnosis: Option<String>,
+    pub complete: bool,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ServiceMetrics {
+    pub pid: u32,
+    pub messages: u64,
+    pub compute_us: Percentiles,
+    /// Messages received and rejected (non-finite, out of order, wrong id).
+    #[serde(default)]
+    pub rejected: u64,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FlightServices {
+    pub flight: String,
+    /// Keyed by service name: trajectory, position-pid, attitude-mpc, plant, estimator.
+    pub services: BTreeMap<String, ServiceMetrics>,
+    /// Lock-step: ticks per wall second of the whole graph.
+    pub ticks_per_s: f64,
+    /// Share of a tick's wall time not spent computing in a service.
+    pub ipc_share: f64,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct EventRecord {
+    pub flight: String,
+    pub at_s: f64,
+    /// "swap" | "kill" | "crash" | "interrupt".
+    pub kind: String,
+    pub from: String,
+    pub to: String,
+    /// Missed ticks within ±0.5 s of the event.
+    pub missed_ticks: u64,
+    pub recovered: bool,
+    pub handover_ms: Option<f64>,
+    #[serde(default)]
+    pub detail: String,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunMetrics {
+    pub schema: String,
+    pub scenario: String,
+    /// RFC 3339 UTC time the run started.
+    pub started: String,
+    /// "lock-step" | "real-time" | "in-process".
+    pub mode: String,
+    pub tracking: Vec<TrackingMetrics>,
+    pub attitude: Vec<AttitudeMetrics>,
+    pub services: Vec<FlightServices>,
+    pub events: Vec<EventRecord>,
+    /// False when the run was interrupted or ended on an error.
+    pub complete: bool,
+    pub wall_s: f64,
+}
+
+impl RunMetrics {
+    pub fn new(scenario: &str, mode: &str) -> Self {
+        Self {
+            schema: METRICS_SCHEMA.to_string(),
+            scenario: scenario.to_string(),
+            mode: mode.to_string(),
+            ..Default::default()
+        }
+    }
+}
+
+/// File name of a flight's telemetry, relative to the run directory.
+pub fn telemetry_file(flight: &str) -> String {
+    format!("telemetry/{}.csv", flight.replace('/', "_"))
+}

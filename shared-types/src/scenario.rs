@@ -1,0 +1,1248 @@
+//! The scenario file (TOML): vehicle, plant, sensors, estimator, controllers,
+//! trajectories, experiments and timed events. Unknown keys are errors, and
+//! every error names the key and the line it is on.
+//!
+//! [`Scenario::parse`] reads and checks a file; [`Scenario::flights`] expands
+//! its experiments into the flights to fly, each with every setting resolved,
+//! so the launcher and every service agree on what flight N is.
+
+use crate::outputs::HorizonSettings;
+use crate::vehicle::VehicleParams;
+use crate::ControllerKind;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    #[serde(default)]
+    pub vehicle: VehicleParams,
+    #[serde(default)]
+    pub plant: PlantSettings,
+    #[serde(default)]
+    pub sensors: SensorSettings,
+    #[serde(default)]
+    pub estimator: EstimatorSettings,
+    #[serde(default)]
+    pub position: PositionSettings,
+    #[serde(default)]
+    pub controllers: ControllerSettings,
+    #[serde(default)]
+    pub graph: GraphSettings,
+    #[serde(default)]
+    pub reference: ReferenceTiming,
+    #[serde(default)]
+    pub attitude_tests: AttitudeTestSettings,
+    /// Named trajectories; the thesis paths `circle`, `helix` and
+    /// `figure-eight` exist without being declared.
+    #[serde(default)]
+    pub trajectories: BTreeMap<String, TrajectorySpec>,
+    pub experiments: Vec<Experiment>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantModel {
+    /// Thesis eq. 3.42: Euler-angle rates stand in for body rates.
+    #[default]
+    Thesis,
+    /// Rigid body with body rates, T matrix, gyroscopic term, drag and rotor lag.
+    Full,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantSettings {
+    pub model: PlantModel,
+    /// RK4 step, s. Every controller sample time must be a multiple of it.
+    pub step_s: f64,
+}
+
+impl Default for PlantSettings {
+    fn default() -> Self {
+        Self {
+            model: PlantModel::Thesis,
+            step_s: 0.001,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorSettings {
+    pub attitude_sigma_rad: f64,
+    pub body_rate_sigma_rad_s: f64,
+    pub position_sigma_m: f64,
+    /// Seed of the noise generators; the same seed gives the same flight.
+    pub seed: u64,
+}
+
+impl Default for SensorSettings {
+    fn default() -> Self {
+        Self {
+            attitude_sigma_rad: 0.0,
+            body_rate_sigma_rad_s: 0.0,
+            position_sigma_m: 0.0,
+            seed: 1,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum EstimatorMode {
+    #[default]
+    Kalman,
+    /// Pass the measurements through (reproduces the thesis's ideal states).
+    Truth,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorSettings {
+    pub mode: EstimatorMode,
+    /// Process noise on angular acceleration, rad/s².
+    pub angular_accel_sigma_rad_s2: f64,
+    /// Process noise on linear acceleration, m/s².
+    pub accel_sigma_m_s2: f64,
+    /// Estimate a constant output disturbance on the angles (offset-free tracking).
+    pub disturbance_state: bool,
+    /// Random-walk rate of the output disturbance, rad per √s.
+    pub disturbance_walk_sigma_rad: f64,
+}
+
+impl Default for EstimatorSettings {
+    fn default() -> Self {
+        Self {
+            mode: EstimatorMode::Kalman,
+            angular_accel_sigma_rad_s2: 5.0,
+            accel_sigma_m_s2: 2.0,
+            disturbance_state: true,
+            disturbance_walk_sigma_rad: 0.01,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Pid {
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+}
+
+/// Two PIDs in cascade: position error → speed reference → angle (x, y) or
+/// thrust (z). PID-1 of the thesis's tables is `outer`, PID-2 `inner`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct CascadeGains {
+    pub outer: Pid,
+    pub inner: Pid,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PositionGains {
+    pub x: CascadeGains,
+    pub y: CascadeGains,
+    pub z: CascadeGains,
+}
+
+impl Default for PositionGains {
+    fn default() -> Self {
+        let xy = CascadeGains {
+            outer: Pid { kp: 1.0, ki: 0.0, kd: 0.0 },
+            inner: Pid { kp: 0.3, ki: 0.05, kd: 0.0 },
+        };
+        Self {
+            x: xy,
+            y: xy,
+            z: CascadeGains {
+                outer: Pid { kp: 2.0, ki: 0.0, kd: 0.0 },
+                inner: Pid { kp: 4.0, ki: 0.5, kd: 0.0 },
+            },
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PositionSettings {
+    /// Largest roll/pitch reference the position loop may ask for, rad.
+    pub tilt_limit_rad: f64,
+    /// Divide the thrust by cos φ cos θ so tilting does not lose altitude.
+    pub tilt_compensation: bool,
+    /// Add the trajectory's velocity (speed loop) and acceleration (angle)
+    /// as feed-forward terms.
+    pub feedforward: bool,
+    /// Clamp of each integrator state (anti-windup), in its own units.
+    pub integral_limit: f64,
+    /// Largest speed reference of the outer loops, m/s.
+    pub speed_limit_m_s: f64,
+    /// Gains used when no entry for the attitude controller exists.
+    pub gains: PositionGains,
+    /// Gains per attitude controller (`lmpc`, `fbl-lmpc`, `nmpc`), as the
+    /// thesis tuned one set per controller (Tables 5.6, 5.9, 5.12).
+    pub per_controller: BTreeMap<String, PositionGains>,
+}
+
+impl Default for PositionSettings {
+    fn default() -> Self {
+        Self {
+            tilt_limit_rad: 0.5,
+            tilt_compensation: true,
+            feedforward: false,
+            integral_limit: 2.0,
+            speed_limit_m_s: 5.0,
+            gains: PositionGains::default(),
+            per_controller: BTreeMap::new(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum FblInputLimits {
+    /// The thesis: the QP ignores the torque limits; clip after mapping back.
+    #[default]
+    Clip,
+    /// Bounds on v computed from the current state, so the QP respects the
+    /// torque limits over the first move.
+    StateDependent,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum NmpcMode {
+    /// Real-time iteration: one SQP step per sample.
+    #[default]
+    Rti,
+    /// SQP until the step is below the tolerance or the iteration cap.
+    Converged,
+}
+
+/// Settings of one attitude MPC. Keys marked "fbl-lmpc only" or "nmpc only"
+/// are ignored by the other controllers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MpcSettings {
+    pub ts_s: f64,
+    pub np: u32,
+    pub nc: u32,
+    /// Weights on `[roll, pitch, yaw]` tracking error.
+    pub q: [f64; 3],
+    /// Weights on input moves `[ΔU2, ΔU3, ΔU4]` (or Δv for FBL).
+    pub r: [f64; 3],
+    /// Keep |φ|,|θ| < π/2 and |ψ| < π over the horizon (soft, with slack).
+    pub angle_limits: bool,
+    /// Weight of the angle-limit slack.
+    pub slack_weight: f64,
+    /// fbl-lmpc only.
+    pub input_limits: FblInputLimits,
+    /// nmpc only.
+    pub mode: NmpcMode,
+    /// nmpc only: SQP iteration cap in converged mode.
+    pub max_iterations: u32,
+    /// nmpc only: converged when the step's ∞-norm is below this.
+    pub tolerance: f64,
+}
+
+impl MpcSettings {
+    fn with(ts_s: f64, np: u32, nc: u32) -> Self {
+        Self {
+            ts_s,
+            np,
+            nc,
+            q: [1.0; 3],
+            r: [0.1; 3],
+            angle_limits: true,
+            slack_weight: 1.0e4,
+            input_limits: FblInputLimits::Clip,
+            mode: NmpcMode::Rti,
+            max_iterations: 10,
+            tolerance: 1.0e-6,
+        }
+    }
+
+    pub fn horizon(&self) -> HorizonSettings {
+        HorizonSettings {
+            ts_s: self.ts_s,
+            np: self.np,
+            nc: self.nc,
+        }
+    }
+}
+
+impl Default for MpcSettings {
+    fn default() -> Self {
+        Self::with(0.01, 30, 6)
+    }
+}
+
+/// The permanent fallback attitude controller: a PD on each axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FallbackSettings {
+    /// Natural frequency of each closed axis, rad/s.
+    pub bandwidth_rad_s: f64,
+    pub damping: f64,
+}
+
+impl Default for FallbackSettings {
+    fn default() -> Self {
+        Self {
+            bandwidth_rad_s: 12.0,
+            damping: 0.9,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerSettings {
+    pub lmpc: MpcSettings,
+    #[serde(rename = "fbl-lmpc")]
+    pub fbl_lmpc: MpcSettings,
+    pub nmpc: MpcSettings,
+    pub fallback: FallbackSettings,
+}
+
+impl Default for ControllerSettings {
+    fn default() -> Self {
+        Self {
+            lmpc: MpcSettings::with(0.01, 30, 6),
+            fbl_lmpc: MpcSettings::with(0.01, 30, 6),
+            nmpc: MpcSettings::with(0.01, 20, 6),
+            fallback: FallbackSettings::default(),
+        }
+    }
+}
+
+impl ControllerSettings {
+    pub fn get(&self, kind: ControllerKind) -> Option<&MpcSettings> {
+        match kind {
+            ControllerKind::Lmpc => Some(&self.lmpc),
+            ControllerKind::FblLmpc => Some(&self.fbl_lmpc),
+            ControllerKind::Nmpc => Some(&self.nmpc),
+            ControllerKind::FallbackPd => None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum LoopMode {
+    /// The plant is the clock and waits for every answer: deterministic.
+    #[default]
+    LockStep,
+    /// The plant paces ticks by the wall clock; late commands are missed ticks.
+    RealTime,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GraphSettings {
+    pub mode: LoopMode,
+    /// Lock-step: wall-clock wait for the active command before the plant
+    /// declares the tick missed and flies the fallback controller, ms.
+    pub tick_timeout_ms: f64,
+    /// Consecutive on-time answers a new MPC must give before it takes over.
+    pub handover_on_time_ticks: u32,
+    /// Run the loop services with SCHED_FIFO (needs privileges; optional).
+    pub realtime_priority: bool,
+    /// Grace period between SIGTERM and SIGKILL when stopping children, ms.
+    pub stop_grace_ms: u64,
+    /// Flights flown at the same time, each in its own namespace.
+    pub parallel_flights: u32,
+}
+
+impl Default for GraphSettings {
+    fn default() -> Self {
+        Self {
+            mode: LoopMode::LockStep,
+            tick_timeout_ms: 250.0,
+            handover_on_time_ticks: 20,
+            realtime_priority: false,
+            stop_grace_ms: 1000,
+            parallel_flights: 1,
+        }
+    }
+}
+
+/// Timing of the tracking references (the thesis's path script, SPEC §6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReferenceTiming {
+    pub duration_s: f64,
+    /// The altitude reference steps to the path's first height here.
+    pub takeoff_at_s: f64,
+    /// The x–y path starts here; path time is `t − path_start_s`.
+    pub path_start_s: f64,
+    /// References are sampled and held every `sample_s` (0 = continuous).
+    pub sample_s: f64,
+    /// Blend from the take-off point into the path instead of jumping.
+    pub smooth_entry: bool,
+    /// Duration of the smooth entry blend, s.
+    pub smooth_entry_s: f64,
+    pub yaw_rad: f64,
+}
+
+impl Default for ReferenceTiming {
+    fn default() -> Self {
+        Self {
+            duration_s: 43.0,
+            takeoff_at_s: 1.0,
+            path_start_s: 2.0,
+            sample_s: 0.1,
+            smooth_entry: false,
+            smooth_entry_s: 2.0,
+            yaw_rad: 0.0,
+        }
+    }
+}
+
+/// References of the attitude-only tests (SPEC §6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AttitudeTestSettings {
+    pub duration_s: f64,
+    /// Simultaneous step on roll, pitch and yaw, rad.
+    pub step_rad: f64,
+    pub step_at_s: f64,
+    pub sine_amplitude_rad: f64,
+    pub sine_rate_rad_s: f64,
+}
+
+impl Default for AttitudeTestSettings {
+    fn default() -> Self {
+        Self {
+            duration_s: 10.0,
+            step_rad: 1.0,
+            step_at_s: 0.0,
+            sine_amplitude_rad: 1.0,
+            sine_rate_rad_s: 1.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Waypoint {
+    pub t_s: f64,
+    pub position_m: [f64; 3],
+    #[serde(default)]
+    pub yaw_rad: f64,
+}
+
+/// A path in the world frame (z up). Path time τ starts at
+/// `reference.path_start_s`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum TrajectorySpec {
+    /// x = cx + r·sin ωτ, y = cy − r·cos ωτ, z = h (starts at (cx, cy − r)).
+    Circle {
+        radius_m: f64,
+        rate_rad_s: f64,
+        height_m: f64,
+        centre_m: [f64; 2],
+    },
+    /// x = cx + r·cos ωτ, y = cy + r·sin ωτ, z = z0 + climb·τ.
+    Helix {
+        radius_m: f64,
+        rate_rad_s: f64,
+        climb_m_s: f64,
+        start_height_m: f64,
+        centre_m: [f64; 2],
+    },
+    /// x = a·cos ωτ, y = a·sin 2ωτ / 2, z = h.
+    FigureEight {
+        amplitude_m: f64,
+        rate_rad_s: f64,
+        height_m: f64,
+    },
+    /// Positions at times, joined smoothly (zero speed at the ends).
+    Waypoints { points: Vec<Waypoint> },
+}
+
+impl TrajectorySpec {
+    /// The thesis's paths (SPEC §6), available under their names.
+    pub fn builtin(name: &str) -> Option<Self> {
+        match name {
+            "circle" => Some(Self::Circle {
+                radius_m: 2.0,
+                rate_rad_s: 0.3,
+                height_m: 3.0,
+                centre_m: [0.0, 2.0],
+            }),
+            "helix" => Some(Self::Helix {
+                radius_m: 2.0,
+                rate_rad_s: 1.0,
+                climb_m_s: 0.3,
+                start_height_m: 0.0,
+                centre_m: [0.0, 0.0],
+            }),
+            "figure-eight" => Some(Self::FigureEight {
+                amplitude_m: 1.0,
+                rate_rad_s: 1.0,
+                height_m: 1.0,
+            }),
+            _ => None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExperimentKind {
+    /// Fly trajectories through the position loop.
+    Tracking,
+    /// Attitude references only (step / sine), translation frozen.
+    Attitude,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AttitudeTest {
+    Step,
+    Sine,
+}
+
+impl AttitudeTest {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Step => "step",
+            Self::Sine => "sine",
+        }
+    }
+}
+
+/// Overrides of the controllers' sample time and horizons for an experiment.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct HorizonOverride {
+    pub ts_s: Option<f64>,
+    pub np: Option<u32>,
+    pub nc: Option<u32>,
+}
+
+/// A timed event: exactly one of `swap` or `kill`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Event {
+    /// Sim time, s.
+    pub at: f64,
+    /// Swap the attitude MPC to this controller.
+    #[serde(default)]
+    pub swap: Option<ControllerKind>,
+    /// SIGKILL this service (`trajectory`, `position-pid`, `attitude-mpc`,
+    /// `plant`, `estimator`).
+    #[serde(default)]
+    pub kill: Option<String>,
+}
+
+/// An experiment expands to the product of its lists.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Experiment {
+    pub name: String,
+    pub kind: ExperimentKind,
+    pub controllers: Vec<ControllerKind>,
+    /// Tracking: trajectory names (built-in or from `[trajectories]`).
+    #[serde(default)]
+    pub trajectories: Vec<String>,
+    /// Attitude: which tests.
+    #[serde(default)]
+    pub tests: Vec<AttitudeTest>,
+    /// σ of the Gaussian output disturbance on the measured angles, rad.
+    #[serde(default = "zero_list")]
+    pub disturbance_sigma_rad: Vec<f64>,
+    /// Fly with and/or without the position loop's feed-forward.
+    #[serde(default)]
+    pub position_feedforward: Vec<bool>,
+    #[serde(default)]
+    pub horizon: HorizonOverride,
+    /// Overrides the reference / attitude-test duration, s.
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    #[serde(default)]
+    pub events: Vec<Event>,
+}
+
+fn zero_list() -> Vec<f64> {
+    vec![0.0]
+}
+
+/// What a flight follows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum FlightReference {
+    Path { name: String, spec: TrajectorySpec },
+    Attitude(AttitudeTest),
+}
+
+/// One flight with every setting resolved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlightPlan {
+    /// Index in [`Scenario::flights`]; services are started with it.
+    pub index: usize,
+    /// `<experiment>/<trajectory or test>/<controller>[/sigma=..][/ff]`.
+    pub name: String,
+    pub experiment: String,
+    pub reference: FlightReference,
+    pub controller: ControllerKind,
+    pub mpc: MpcSettings,
+    pub position_gains: PositionGains,
+    pub position_feedforward: bool,
+    pub disturbance_sigma_rad: f64,
+    pub duration_s: f64,
+    pub events: Vec<Event>,
+}
+
+impl FlightPlan {
+    pub fn is_attitude_only(&self) -> bool {
+        matches!(self.reference, FlightReference::Attitude(_))
+    }
+
+    /// Number of control ticks of the flight.
+    pub fn ticks(&self) -> u64 {
+        (self.duration_s / self.mpc.ts_s).round() as u64
+    }
+
+    /// Plant steps per control tick.
+    pub fn substeps(&self, plant_step_s: f64) -> u32 {
+        (self.mpc.ts_s / plant_step_s).round() as u32
+    }
+
+    /// Settings of another controller for a swap within this flight,
+    /// with the experiment's horizon override applied.
+    pub fn settings_for(&self, scenario: &Scenario, kind: ControllerKind) -> Option<MpcSettings> {
+        let exp = scenario.experiments.iter().find(|e| e.name == self.experiment)?;
+        scenario.controllers.get(kind).map(|s| apply_override(s, &exp.horizon))
+    }
+}
+
+fn apply_override(base: &MpcSettings, o: &HorizonOverride) -> MpcSettings {
+    let mut s = base.clone();
+    if let Some(ts) = o.ts_s {
+        s.ts_s = ts;
+    }
+    if let Some(np) = o.np {
+        s.np = np;
+    }
+    if let Some(nc) = o.nc {
+        s.nc = nc;
+    }
+    s
+}
+
+/// A scenario error, with the key it is about and where it is in the file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}{key}: {message}", location(*.line, *.column))]
+pub struct ScenarioError {
+    /// Dotted path of the offending key, e.g. `vehicle.mass_kg`.
+    pub key: String,
+    pub line: Option<usize>,
+    pub column: Option<usize>,
+    pub message: String,
+}
+
+fn location(line: Option<usize>, column: Option<usize>) -> String {
+    match (line, column) {
+        (Some(l), Some(c)) => format!("line {l}, column {c}: "),
+        (Some(l), None) => format!("line {l}: "),
+        _ => String::new(),
+    }
+}
+
+impl Scenario {
+    /// Parses and validates a scenario.
+    pub fn parse(src: &str) -> Result<Self, ScenarioError> {
+        let scenario: Scenario = toml::from_str(src).map_err(|e| from_toml_error(src, &e))?;
+        if let Err((key, message)) = scenario.validate() {
+            let (line, column) = locate(src, &key);
+            return Err(ScenarioError {
+                key,
+                line,
+                column,
+                message,
+            });
+        }
+        Ok(scenario)
+    }
+
+    pub fn trajectory(&self, name: &str) -> Option<TrajectorySpec> {
+        self.trajectories
+            .get(name)
+            .cloned()
+            .or_else(|| TrajectorySpec::builtin(name))
+    }
+
+    pub fn position_gains(&self, kind: ControllerKind) -> PositionGains {
+        self.position
+            .per_controller
+            .get(kind.name())
+            .copied()
+            .unwrap_or(self.position.gains)
+    }
+
+    /// Every flight of the scenario, in the order they are flown.
+    pub fn flights(&self) -> Vec<FlightPlan> {
+        let mut out = Vec::new();
+        for exp in &self.experiments {
+            let refs: Vec<FlightReference> = match exp.kind {
+                ExperimentKind::Tracking => exp
+                    .trajectories
+                    .iter()
+                    .filter_map(|name| {
+                        self.trajectory(name).map(|spec| FlightReference::Path {
+                            name: name.clone(),
+                            spec,
+                        })
+                    })
+                    .collect(),
+                ExperimentKind::Attitude => {
+                    exp.tests.iter().map(|t| FlightReference::Attitude(*t)).collect()
+                }
+            };
+            let feedforward = if exp.position_feedforward.is_empty() {
+                vec![self.position.feedforward]
+            } else {
+                exp.position_feedforward.clone()
+            };
+            let duration = exp.duration_s.unwrap_or(match exp.kind {
+                ExperimentKind::Tracking => self.reference.duration_s,
+                ExperimentKind::Attitude => self.attitude_tests.duration_s,
+            });
+            for reference in &refs {
+                for &sigma in &exp.disturbance_sigma_rad {
+                    for &ff in &feedforward {
+                        for &controller in &exp.controllers {
+                            let Some(base) = self.controllers.get(controller) else {
+                                continue;
+                            };
+                            let what = match reference {
+                                FlightReference::Path { name, .. } => name.clone(),
+                                FlightReference::Attitude(t) => t.name().to_string(),
+                            };
+                            let mut name = format!("{}/{}/{}", exp.name, what, controller.name());
+                            if exp.disturbance_sigma_rad.len() > 1 || sigma != 0.0 {
+                                name.push_str(&format!("/sigma={sigma}"));
+                            }
+                            if ff {
+                                name.push_str("/ff");
+                            }
+                            out.push(FlightPlan {
+                                index: out.len(),
+                                name,
+                                experiment: exp.name.clone(),
+                                reference: reference.clone(),
+                                controller,
+                                mpc: apply_override(base, &exp.horizon),
+                                position_gains: self.position_gains(controller),
+                                position_feedforward: ff,
+                                disturbance_sigma_rad: sigma,
+                                duration_s: duration,
+                                events: exp.events.clone(),
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Physical and logical checks; `Err((dotted key, message))`.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let err = |k: &str, m: String| Err((k.to_string(), m));
+        if let Err((field, why)) = self.vehicle.validate() {
+            return err(&format!("vehicle.{field}"), why);
+        }
+        let step = self.plant.step_s;
+        if !(step.is_finite() && step > 0.0) {
+            return err("plant.step_s", format!("must be > 0, got {step}"));
+        }
+        for (name, v) in [
+            ("sensors.attitude_sigma_rad", self.sensors.attitude_sigma_rad),
+            ("sensors.body_rate_sigma_rad_s", self.sensors.body_rate_sigma_rad_s),
+            ("sensors.position_sigma_m", self.sensors.position_sigma_m),
+            ("estimator.angular_accel_sigma_rad_s2", self.estimator.angular_accel_sigma_rad_s2),
+            ("estimator.accel_sigma_m_s2", self.estimator.accel_sigma_m_s2),
+            ("estimator.disturbance_walk_sigma_rad", self.estimator.disturbance_walk_sigma_rad),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return err(name, format!("a standard deviation must be >= 0, got {v}"));
+            }
+        }
+        let p = &self.position;
+        if !(p.tilt_limit_rad.is_finite()
+            && p.tilt_limit_rad > 0.0
+            && p.tilt_limit_rad < std::f64::consts::FRAC_PI_2)
+        {
+            return err(
+                "position.tilt_limit_rad",
+                format!("must be in (0, π/2), got {}", p.tilt_limit_rad),
+            );
+        }
+        for (name, v) in [
+            ("position.integral_limit", p.integral_limit),
+            ("position.speed_limit_m_s", p.speed_limit_m_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return err(name, format!("must be > 0, got {v}"));
+            }
+        }
+        let mut gain_sets = vec![("position.gains".to_string(), p.gains)];
+        for (k, g) in &p.per_controller {
+            if ControllerKind::from_name(k).is_none() {
+                return err(
+                    &format!("position.per_controller.{k}"),
+                    "unknown controller (expected lmpc, fbl-lmpc or nmpc)".into(),
+                );
+            }
+            gain_sets.push((format!("position.per_controller.{k}"), *g));
+        }
+        for (prefix, g) in gain_sets {
+            for (axis, c) in [("x", g.x), ("y", g.y), ("z", g.z)] {
+                for (stage, pid) in [("outer", c.outer), ("inner", c.inner)] {
+                    for (term, v) in [("kp", pid.kp), ("ki", pid.ki), ("kd", pid.kd)] {
+                        if !(v.is_finite() && v >= 0.0) {
+                            return err(
+                                &format!("{prefix}.{axis}.{stage}.{term}"),
+                                format!("gains must be finite and >= 0, got {v}"),
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        for kind in ControllerKind::MPC {
+            let s = self.controllers.get(kind).expect("MPC settings");
+            check_mpc(&format!("controllers.{}", kind.name()), s, step)?;
+        }
+        let fb = &self.controllers.fallback;
+        if !(fb.bandwidth_rad_s.is_finite() && fb.bandwidth_rad_s > 0.0) {
+            return err("controllers.fallback.bandwidth_rad_s", "must be > 0".into());
+        }
+        if !(fb.damping.is_finite() && fb.damping > 0.0) {
+            return err("controllers.fallback.damping", "must be > 0".into());
+        }
+        let g = &self.graph;
+        if !(g.tick_timeout_ms.is_finite() && g.tick_timeout_ms > 0.0) {
+            return err("graph.tick_timeout_ms", format!("must be > 0, got {}", g.tick_timeout_ms));
+        }
+        if g.handover_on_time_ticks == 0 {
+            return err("graph.handover_on_time_ticks", "must be at least 1".into());
+        }
+        if g.parallel_flights == 0 {
+            return err("graph.parallel_flights", "must be at least 1".into());
+        }
+        let r = &self.reference;
+        for (name, v) in [
+            ("reference.duration_s", r.duration_s),
+            ("reference.takeoff_at_s", r.takeoff_at_s),
+            ("reference.path_start_s", r.path_start_s),
+            ("reference.sample_s", r.sample_s),
+            ("reference.smooth_entry_s", r.smooth_entry_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return err(name, format!("must be a finite time >= 0, got {v}"));
+            }
+        }
+        if r.duration_s <= 0.0 {
+            return err("reference.duration_s", "must be > 0".into());
+        }
+        if r.path_start_s < r.takeoff_at_s {
+            return err(
+                "reference.path_start_s",
+                format!("the path cannot start ({}) before take-off ({})", r.path_start_s, r.takeoff_at_s),
+            );
+        }
+        if !r.yaw_rad.is_finite() {
+            return err("reference.yaw_rad", "must be finite".into());
+        }
+        let a = &self.attitude_tests;
+        for (name, v) in [
+            ("attitude_tests.duration_s", a.duration_s),
+            ("attitude_tests.step_rad", a.step_rad),
+            ("attitude_tests.step_at_s", a.step_at_s),
+            ("attitude_tests.sine_amplitude_rad", a.sine_amplitude_rad),
+            ("attitude_tests.sine_rate_rad_s", a.sine_rate_rad_s),
+        ] {
+            if !v.is_finite() {
+                return err(name, format!("must be finite, got {v}"));
+            }
+        }
+        if a.duration_s <= 0.0 {
+            return err("attitude_tests.duration_s", "must be > 0".into());
+        }
+        for (name, spec) in &self.trajectories {
+            check_trajectory(&format!("trajectories.{name}"), spec)?;
+        }
+        if self.experiments.is_empty() {
+            return err("experiments", "the scenario flies nothing: add an [[experiments]] entry".into());
+        }
+        let mut names = std::collections::BTreeSet::new();
+        for (i, e) in self.experiments.iter().enumerate() {
+            let key = format!("experiments[{i}]");
+            if e.name.is_empty() || !names.insert(e.name.clone()) {
+                return err(&format!("{key}.name"), format!("experiment names must be unique and non-empty: '{}'", e.name));
+            }
+            if e.controllers.is_empty() {
+                return err(&format!("{key}.controllers"), "name at least one controller".into());
+            }
+            if e.controllers.contains(&ControllerKind::FallbackPd) {
+                return err(
+                    &format!("{key}.controllers"),
+                    "fallback-pd is the plant's safety controller, not an MPC to fly".into(),
+                );
+            }
+            match e.kind {
+                ExperimentKind::Tracking => {
+                    if e.trajectories.is_empty() {
+                        return err(&format!("{key}.trajectories"), "a tracking experiment needs trajectories".into());
+                    }
+                    for t in &e.trajectories {
+                        if self.trajectory(t).is_none() {
+                            return err(
+                                &format!("{key}.trajectories"),
+                                format!("unknown trajectory '{t}' (built-in: circle, helix, figure-eight; or declare [trajectories.{t}])"),
+                            );
+                        }
+                    }
+                }
+                ExperimentKind::Attitude => {
+                    if e.tests.is_empty() {
+                        return err(&format!("{key}.tests"), "an attitude experiment needs tests (step, sine)".into());
+                    }
+                }
+            }
+            if e.disturbance_sigma_rad.is_empty() {
+                return err(&format!("{key}.disturbance_sigma_rad"), "give at least one σ (0 for none)".into());
+            }
+            for s in &e.disturbance_sigma_rad {
+                if !(s.is_finite() && *s >= 0.0 && *s < 1.0) {
+                    return err(&format!("{key}.disturbance_sigma_rad"), format!("σ must be in [0, 1) rad, got {s}"));
+                }
+            }
+            if let Some(d) = e.duration_s {
+                if !(d.is_finite() && d > 0.0) {
+                    return err(&format!("{key}.duration_s"), format!("must be > 0, got {d}"));
+                }
+            }
+            for kind in &e.controllers {
+                let s = apply_override(self.controllers.get(*kind).expect("MPC"), &e.horizon);
+                check_mpc(&format!("{key}.horizon"), &s, step)?;
+            }
+            let duration = e.duration_s.unwrap_or(match e.kind {
+                ExperimentKind::Tracking => r.duration_s,
+                ExperimentKind::Attitude => a.duration_s,
+            });
+            for (j, ev) in e.events.iter().enumerate() {
+                let ek = format!("{key}.events[{j}]");
+                if !(ev.at.is_finite() && ev.at >= 0.0 && ev.at < duration) {
+                    return err(&format!("{ek}.at"), format!("must be within the flight [0, {duration}) s, got {}", ev.at));
+                }
+                match (&ev.swap, &ev.kill) {
+                    (Some(_), None) => {}
+                    (None, Some(service)) => {
+                        if crate::ServiceKind::from_name(service).is_none() {
+                            return err(
+                                &format!("{ek}.kill"),
+                                format!("unknown service '{service}' (trajectory, position-pid, attitude-mpc, plant, estimator)"),
+                            );
+                        }
+                    }
+                    _ => return err(&ek, "an event needs exactly one of `swap` or `kill`".into()),
+                }
+                if let Some(to) = ev.swap {
+                    if to == ControllerKind::FallbackPd {
+                        return err(&format!("{ek}.swap"), "swap to an MPC: lmpc, fbl-lmpc or nmpc".into());
+                    }
+                    let s = apply_override(self.controllers.get(to).expect("MPC"), &e.horizon);
+                    for c in &e.controllers {
+                        let own = apply_override(self.controllers.get(*c).expect("MPC"), &e.horizon);
+                        if (own.ts_s - s.ts_s).abs() > 1e-12 {
+                            return err(
+                                &format!("{ek}.swap"),
+                                format!("{} runs at ts_s = {} but {} at {}: a swap needs one sample time", c.name(), own.ts_s, to.name(), s.ts_s),
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn check_mpc(key: &str, s: &MpcSettings, plant_step: f64) -> Result<(), (String, String)> {
+    let err = |k: &str, m: String| Err((format!("{key}.{k}"), m));
+    if !(s.ts_s.is_finite() && s.ts_s > 0.0) {
+        return err("ts_s", format!("the sample time must be > 0, got {}", s.ts_s));
+    }
+    let ratio = s.ts_s / plant_step;
+    if (ratio - ratio.round()).abs() > 1e-6 || ratio.round() < 1.0 {
+        return err(
+            "ts_s",
+            format!("the sample time {} s must be a whole multiple of the plant step {} s", s.ts_s, plant_step),
+        );
+    }
+    if s.np == 0 {
+        return err("np", "the prediction horizon must be at least 1".into());
+    }
+    if s.nc == 0 {
+        return err("nc", "the control horizon must be at least 1".into());
+    }
+    if s.nc > s.np {
+        return err("nc", format!("the control horizon ({}) cannot exceed the prediction horizon ({})", s.nc, s.np));
+    }
+    if s.np > 200 {
+        return err("np", format!("a horizon of {} steps is beyond what this tool solves in time (max 200)", s.np));
+    }
+    if s.q.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+        return err("q", format!("weights must be >= 0, got {:?}", s.q));
+    }
+    if s.r.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+        return err("r", format!("move weights must be > 0 (the QP needs them), got {:?}", s.r));
+    }
+    if !(s.slack_weight.is_finite() && s.slack_weight > 0.0) {
+        return err("slack_weight", format!("must be > 0, got {}", s.slack_weight));
+    }
+    if s.max_iterations == 0 {
+        return err("max_iterations", "must be at least 1".into());
+    }
+    if !(s.tolerance.is_finite() && s.tolerance > 0.0) {
+        return err("tolerance", format!("must be > 0, got {}", s.tolerance));
+    }
+    Ok(())
+}
+
+fn check_trajectory(key: &str, spec: &TrajectorySpec) -> Result<(), (String, String)> {
+    let err = |k: &str, m: String| Err((format!("{key}.{k}"), m));
+    let finite = |vals: &[(&str, f64)]| -> Result<(), (String, String)> {
+        for (k, v) in vals {
+            if !v.is_finite() {
+                return err(k, format!("must be finite, got {v}"));
+            }
+        }
+        Ok(())
+    };
+    match spec {
+        TrajectorySpec::Circle { radius_m, rate_rad_s, height_m, centre_m } => {
+            finite(&[("radius_m", *radius_m), ("rate_rad_s", *rate_rad_s), ("height_m", *height_m), ("centre_m", centre_m[0] + centre_m[1])])?;
+            if *radius_m <= 0.0 {
+                return err("radius_m", "must be > 0".into());
+            }
+            if *height_m < 0.0 {
+                return err("height_m", "must be >= 0 (z is up)".into());
+            }
+        }
+        TrajectorySpec::Helix { radius_m, rate_rad_s, climb_m_s, start_height_m, centre_m } => {
+            finite(&[("radius_m", *radius_m), ("rate_rad_s", *rate_rad_s), ("climb_m_s", *climb_m_s), ("start_height_m", *start_height_m), ("centre_m", centre_m[0] + centre_m[1])])?;
+            if *radius_m <= 0.0 {
+                return err("radius_m", "must be > 0".into());
+            }
+            if *start_height_m < 0.0 {
+                return err("start_height_m", "must be >= 0 (z is up)".into());
+            }
+        }
+        TrajectorySpec::FigureEight { amplitude_m, rate_rad_s, height_m } => {
+            finite(&[("amplitude_m", *amplitude_m), ("rate_rad_s", *rate_rad_s), ("height_m", *height_m)])?;
+            if *amplitude_m <= 0.0 {
+                return err("amplitude_m", "must be > 0".into());
+            }
+            if *height_m < 0.0 {
+                return err("height_m", "must be >= 0 (z is up)".into());
+            }
+        }
+        TrajectorySpec::Waypoints { points } => {
+            if points.is_empty() {
+                return err("points", "give at least one waypoint".into());
+            }
+            let mut last = f64::NEG_INFINITY;
+            for (i, p) in points.iter().enumerate() {
+                if !(p.t_s.is_finite() && p.position_m.iter().all(|v| v.is_finite()) && p.yaw_rad.is_finite()) {
+                    return err(&format!("points[{i}]"), "must be finite".into());
+                }
+                if p.t_s <= last {
+                    return err(&format!("points[{i}].t_s"), format!("times must increase, got {} after {last}", p.t_s));
+                }
+                if p.position_m[2] < 0.0 {
+                    return err(&format!("points[{i}].position_m"), "z must be >= 0 (z is up)".into());
+                }
+                last = p.t_s;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn from_toml_error(src: &str, e: &toml::de::Error) -> ScenarioError {
+    let (line, column) = match e.span() {
+        Some(span) => {
+            let (l, c) = line_col(src, span.start);
+            (Some(l), Some(c))
+        }
+        None => (None, None),
+    };
+    // toml's message repeats the source excerpt; keep its first line.
+    let message = e.message().lines().next().unwrap_or("invalid TOML").to_string();
+    let key = key_at(src, e.span().map(|s| s.start));
+    ScenarioError {
+        key,
+        line,
+        column,
+        message,
+    }
+}
+
+fn line_col(src: &str, offset: usize) -> (usize, usize) {
+    let before = &src[..offset.min(src.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rfind('\n').map_or(before.len(), |nl| before.len() - nl - 1) + 1;
+    (line, column)
+}
+
+/// Best-effort dotted key at a byte offset: the enclosing table header plus the
+/// key on that line.
+fn key_at(src: &str, offset: Option<usize>) -> String {
+    let Some(offset) = offset else {
+        return String::from("(file)");
+    };
+    let before = &src[..offset.min(src.len())];
+    let mut table = String::new();
+    for line in before.lines() {
+        let t = line.trim();
+        if t.starts_with('[') {
+            table = t.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+        }
+    }
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line_end = src[line_start..].find('\n').map_or(src.len(), |i| line_start + i);
+    let this_line = src[line_start..line_end].trim();
+    let key = if this_line.starts_with('[') {
+        String::new()
+    } else {
+        this_line.split('=').next().unwrap_or("").trim().to_string()
+    };
+    match (table.is_empty(), key.is_empty()) {
+        (true, true) => "(file)".into(),
+        (true, false) => key,
+        (false, true) => table,
+        (false, false) => format!("{table}.{key}"),
+    }
+}
+
+/// Line and column of a dotted key (`a.b[2].c`) in the source, for errors
+/// found after parsing. Falls back to the nearest existing parent.
+pub fn locate(src: &str, key: &str) -> (Option<usize>, Option<usize>) {
+    let Ok(doc) = src.parse::<toml_edit::Document<String>>() else {
+        return (None, None);
+    };
+    let mut item: &toml_edit::Item = doc.as_item();
+    let mut best = None;
+    for part in key.split('.') {
+        let (name, index) = match part.find('[') {
+            Some(b) => (&part[..b], part[b + 1..part.len() - 1].parse::<usize>().ok()),
+            None => (part, None),
+        };
+        let Some(next) = item.get(name) else { break };
+        item = next;
+        if let Some(i) = index {
+            let Some(next) = item.get(i) else { break };
+            item = next;
+        }
+        if let Some(span) = item_span(item) {
+            best = Some(span);
+        }
+    }
+    match best {
+        Some(offset) => {
+            let (l, c) = line_col(src, offset);
+            (Some(l), Some(c))
+        }
+        None => (None, None),
+    }
+}
+
+fn item_span(item: &toml_edit::Item) -> Option<usize> {
+    match item {
+        toml_edit::Item::Value(v) => v.span().map(|s| s.start),
+        toml_edit::Item::Table(t) => t.span().map(|s| s.start),
+        toml_edit::Item::ArrayOfTables(a) => a.span().map(|s| s.start),
+        toml_edit::Item::None => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+name = "minimal"
+
+[[experiments]]
+name = "track"
+kind = "tracking"
+trajectories = ["circle"]
+controllers = ["lmpc", "nmpc"]
+"#;
+
+    #[test]
+    fn minimal_scenario_expands_to_flights() {
+        let s = Scenario::parse(MINIMAL).unwrap();
+        let flights = s.flights();
+        assert_eq!(flights.len(), 2);
+        assert_eq!(flights[0].name, "track/circle/lmpc");
+        assert_eq!(flights[1].mpc.np, 20);
+        assert_eq!(flights[0].ticks(), 4300);
+        assert_eq!(flights[0].substeps(0.001), 10);
+    }
+
+    #[test]
+    fn unknown_key_names_key_and_line() {
+        let src = MINIMAL.replace("kind = \"tracking\"", "kind = \"tracking\"\ncolour = \"red\"");
+        let e = Scenario::parse(&src).unwrap_err();
+        assert_eq!(e.line, Some(7), "{e}");
+        assert!(e.message.contains("colour"), "{e}");
+    }
+
+    #[test]
+    fn impossible_values_name_key_and_line() {
+        let src = format!("{MINIMAL}\n[vehicle]\nmass_kg = -1.0\n");
+        let e = Scenario::parse(&src).unwrap_err();
+        assert_eq!(e.key, "vehicle.mass_kg");
+        assert_eq!(e.line, Some(11), "{e}");
+
+        let src = format!("{MINIMAL}\n[controllers.lmpc]\nnp = 3\nnc = 5\n");
+        let e = Scenario::parse(&src).unwrap_err();
+        assert_eq!(e.key, "controllers.lmpc.nc");
+        assert_eq!(e.line, Some(12), "{e}");
+
+        let src = format!("{MINIMAL}\n[controllers.nmpc]\nts_s = 0.0125\n");
+        let e = Scenario::parse(&src).unwrap_err();
+        assert_eq!(e.key, "controllers.nmpc.ts_s");
+        assert!(e.message.contains("multiple"), "{e}");
+    }
+
+    #[test]
+    fn wrong_type_is_reported_with_line() {
+        let src = format!("{MINIMAL}\n[plant]\nstep_s = \"fast\"\n");
+        let e = Scenario::parse(&src).unwrap_err();
+        assert_eq!(e.line, Some(11), "{e}");
+        assert!(e.key.contains("step_s"), "{e}");
+    }
+
+    #[test]
+    fn events_need_exactly_one_action() {
+        let src = MINIMAL.replace(
+            "controllers = [\"lmpc\", \"nmpc\"]",
+            "controllers = [\"lmpc\"]\nevents = [{ at = 5.0 }]",
+        );
+        let e = Scenario::parse(&src).unwrap_err();
+        assert_eq!(e.key, "experiments[0].events[0]", "{e}");
+    }
+}

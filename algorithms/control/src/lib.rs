@@ -1,1 +1,47 @@
-//! Position loop and attitude controllers (fallback PD, LMPC, FBL+LMPC, NMPC) as step functions
+//! Controllers as plain step functions: the position loop (outer) and the
+//! attitude controllers (inner) behind one trait, so the `attitude-mpc`
+//! service and the in-process runner can run any of them by name.
+
+use shared_types::scenario::{FallbackSettings, MpcSettings};
+use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
+
+/// What an attitude controller answers for one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlOutput {
+    /// `[U1 thrust N, U2, U3, U4 torques N·m]`, within the vehicle's limits.
+    pub u: [f64; 4],
+    pub status: SolveStatus,
+    /// Solver iterations used (0 for controllers without a solver).
+    pub iterations: u32,
+}
+
+/// An attitude controller: thrust + attitude references and the state
+/// estimate in, U1..U4 out.
+///
+/// `est.applied` is the command the plant really applied over the last
+/// interval; controllers that keep a previous input (Δu formulations) must
+/// take it from there, so they start bumpless after a swap and do not wind
+/// up when the plant saturates.
+pub trait AttitudeController: Send {
+    fn kind(&self) -> ControllerKind;
+    fn step(&mut self, cmd: &AttitudeCommand, est: &StateEstimate) -> ControlOutput;
+}
+
+/// Builds the controller a scenario names.
+pub fn build(
+    kind: ControllerKind,
+    settings: &MpcSettings,
+    fallback: &FallbackSettings,
+    vehicle: &VehicleParams,
+) -> Result<Box<dyn AttitudeController>, ControlError> {
+    let _ = (settings, fallback, vehicle);
+    Err(ControlError::NotAvailable(kind))
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ControlError {
+    #[error("controller {0} is not available in this build")]
+    NotAvailable(ControllerKind),
+    #[error("invalid controller settings: {0}")]
+    Settings(String),
+}

@@ -17,7 +17,9 @@ pub use vehicle::VehicleParams;
 
 /// The attitude controllers a scenario can name, with the stable numeric id the
 /// messages carry. Id 0 is the permanent fallback controller inside the plant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub enum ControllerKind {
     #[serde(rename = "fallback-pd")]
     FallbackPd,

@@ -71,7 +71,11 @@ pub struct Setpoint {
 /// Output of the position loop: collective thrust and attitude references.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("quadmpc::AttitudeCommand"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::AttitudeCommand")
+)]
 pub struct AttitudeCommand {
     pub stamp: Stamp,
     /// Collective thrust U1, N.
@@ -97,7 +101,11 @@ pub enum SolveStatus {
 /// the tick it answers. The plant applies only the active instance's command.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("quadmpc::ActuatorCommand"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::ActuatorCommand")
+)]
 pub struct ActuatorCommand {
     pub stamp: Stamp,
     /// Instance id of the controller process (0 = fallback inside the plant).
@@ -115,7 +123,11 @@ pub struct ActuatorCommand {
 /// Full kinematic state of the vehicle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("quadmpc::VehicleState"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::VehicleState")
+)]
 pub struct VehicleState {
     pub position: [f64; 3],
     pub velocity: [f64; 3],
@@ -150,7 +162,11 @@ pub struct TrueState {
 /// Noisy measurements from the plant's sensors.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("quadmpc::SensorReading"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::SensorReading")
+)]
 pub struct SensorReading {
     pub stamp: Stamp,
     pub attitude: [f64; 3],
@@ -164,7 +180,11 @@ pub struct SensorReading {
 /// The estimator's state estimate, what the controllers act on.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("quadmpc::StateEstimate"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::StateEstimate")
+)]
 pub struct StateEstimate {
     pub stamp: Stamp,
     pub position: [f64; 3],
@@ -236,7 +256,11 @@ pub enum ServiceState {
 /// Status reports from services to the launcher.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("quadmpc::ServiceStatus"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::ServiceStatus")
+)]
 pub struct ServiceStatus {
     pub service: u32,
     pub state: u32,
@@ -260,7 +284,11 @@ pub enum LoopControl {
 
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("quadmpc::ControlMessage"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::ControlMessage")
+)]
 pub struct ControlMessage {
     /// Increasing per message, so a late subscriber can tell old from new.
     pub seq: u64,

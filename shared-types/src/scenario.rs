@@ -6,9 +6,9 @@
 //! its experiments into the flights to fly, each with every setting resolved,
 //! so the launcher and every service agree on what flight N is.
 
+use crate::ControllerKind;
 use crate::outputs::HorizonSettings;
 use crate::vehicle::VehicleParams;
-use crate::ControllerKind;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -154,15 +154,31 @@ pub struct PositionGains {
 impl Default for PositionGains {
     fn default() -> Self {
         let xy = CascadeGains {
-            outer: Pid { kp: 1.0, ki: 0.0, kd: 0.0 },
-            inner: Pid { kp: 0.3, ki: 0.05, kd: 0.0 },
+            outer: Pid {
+                kp: 1.0,
+                ki: 0.0,
+                kd: 0.0,
+            },
+            inner: Pid {
+                kp: 0.3,
+                ki: 0.05,
+                kd: 0.0,
+            },
         };
         Self {
             x: xy,
             y: xy,
             z: CascadeGains {
-                outer: Pid { kp: 2.0, ki: 0.0, kd: 0.0 },
-                inner: Pid { kp: 4.0, ki: 0.5, kd: 0.0 },
+                outer: Pid {
+                    kp: 2.0,
+                    ki: 0.0,
+                    kd: 0.0,
+                },
+                inner: Pid {
+                    kp: 4.0,
+                    ki: 0.5,
+                    kd: 0.0,
+                },
             },
         }
     }
@@ -618,8 +634,14 @@ impl FlightPlan {
     /// Settings of another controller for a swap within this flight,
     /// with the experiment's horizon override applied.
     pub fn settings_for(&self, scenario: &Scenario, kind: ControllerKind) -> Option<MpcSettings> {
-        let exp = scenario.experiments.iter().find(|e| e.name == self.experiment)?;
-        scenario.controllers.get(kind).map(|s| apply_override(s, &exp.horizon))
+        let exp = scenario
+            .experiments
+            .iter()
+            .find(|e| e.name == self.experiment)?;
+        scenario
+            .controllers
+            .get(kind)
+            .map(|s| apply_override(s, &exp.horizon))
     }
 }
 
@@ -702,9 +724,11 @@ impl Scenario {
                         })
                     })
                     .collect(),
-                ExperimentKind::Attitude => {
-                    exp.tests.iter().map(|t| FlightReference::Attitude(*t)).collect()
-                }
+                ExperimentKind::Attitude => exp
+                    .tests
+                    .iter()
+                    .map(|t| FlightReference::Attitude(*t))
+                    .collect(),
             };
             let feedforward = if exp.position_feedforward.is_empty() {
                 vec![self.position.feedforward]
@@ -765,12 +789,27 @@ impl Scenario {
             return err("plant.step_s", format!("must be > 0, got {step}"));
         }
         for (name, v) in [
-            ("sensors.attitude_sigma_rad", self.sensors.attitude_sigma_rad),
-            ("sensors.body_rate_sigma_rad_s", self.sensors.body_rate_sigma_rad_s),
+            (
+                "sensors.attitude_sigma_rad",
+                self.sensors.attitude_sigma_rad,
+            ),
+            (
+                "sensors.body_rate_sigma_rad_s",
+                self.sensors.body_rate_sigma_rad_s,
+            ),
             ("sensors.position_sigma_m", self.sensors.position_sigma_m),
-            ("estimator.angular_accel_sigma_rad_s2", self.estimator.angular_accel_sigma_rad_s2),
-            ("estimator.accel_sigma_m_s2", self.estimator.accel_sigma_m_s2),
-            ("estimator.disturbance_walk_sigma_rad", self.estimator.disturbance_walk_sigma_rad),
+            (
+                "estimator.angular_accel_sigma_rad_s2",
+                self.estimator.angular_accel_sigma_rad_s2,
+            ),
+            (
+                "estimator.accel_sigma_m_s2",
+                self.estimator.accel_sigma_m_s2,
+            ),
+            (
+                "estimator.disturbance_walk_sigma_rad",
+                self.estimator.disturbance_walk_sigma_rad,
+            ),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return err(name, format!("a standard deviation must be >= 0, got {v}"));
@@ -831,7 +870,10 @@ impl Scenario {
         }
         let g = &self.graph;
         if !(g.tick_timeout_ms.is_finite() && g.tick_timeout_ms > 0.0) {
-            return err("graph.tick_timeout_ms", format!("must be > 0, got {}", g.tick_timeout_ms));
+            return err(
+                "graph.tick_timeout_ms",
+                format!("must be > 0, got {}", g.tick_timeout_ms),
+            );
         }
         if g.handover_on_time_ticks == 0 {
             return err("graph.handover_on_time_ticks", "must be at least 1".into());
@@ -857,7 +899,10 @@ impl Scenario {
         if r.path_start_s < r.takeoff_at_s {
             return err(
                 "reference.path_start_s",
-                format!("the path cannot start ({}) before take-off ({})", r.path_start_s, r.takeoff_at_s),
+                format!(
+                    "the path cannot start ({}) before take-off ({})",
+                    r.path_start_s, r.takeoff_at_s
+                ),
             );
         }
         if !r.yaw_rad.is_finite() {
@@ -882,16 +927,28 @@ impl Scenario {
             check_trajectory(&format!("trajectories.{name}"), spec)?;
         }
         if self.experiments.is_empty() {
-            return err("experiments", "the scenario flies nothing: add an [[experiments]] entry".into());
+            return err(
+                "experiments",
+                "the scenario flies nothing: add an [[experiments]] entry".into(),
+            );
         }
         let mut names = std::collections::BTreeSet::new();
         for (i, e) in self.experiments.iter().enumerate() {
             let key = format!("experiments[{i}]");
             if e.name.is_empty() || !names.insert(e.name.clone()) {
-                return err(&format!("{key}.name"), format!("experiment names must be unique and non-empty: '{}'", e.name));
+                return err(
+                    &format!("{key}.name"),
+                    format!(
+                        "experiment names must be unique and non-empty: '{}'",
+                        e.name
+                    ),
+                );
             }
             if e.controllers.is_empty() {
-                return err(&format!("{key}.controllers"), "name at least one controller".into());
+                return err(
+                    &format!("{key}.controllers"),
+                    "name at least one controller".into(),
+                );
             }
             if e.controllers.contains(&ControllerKind::FallbackPd) {
                 return err(
@@ -902,34 +959,51 @@ impl Scenario {
             match e.kind {
                 ExperimentKind::Tracking => {
                     if e.trajectories.is_empty() {
-                        return err(&format!("{key}.trajectories"), "a tracking experiment needs trajectories".into());
+                        return err(
+                            &format!("{key}.trajectories"),
+                            "a tracking experiment needs trajectories".into(),
+                        );
                     }
                     for t in &e.trajectories {
                         if self.trajectory(t).is_none() {
                             return err(
                                 &format!("{key}.trajectories"),
-                                format!("unknown trajectory '{t}' (built-in: circle, helix, figure-eight; or declare [trajectories.{t}])"),
+                                format!(
+                                    "unknown trajectory '{t}' (built-in: circle, helix, figure-eight; or declare [trajectories.{t}])"
+                                ),
                             );
                         }
                     }
                 }
                 ExperimentKind::Attitude => {
                     if e.tests.is_empty() {
-                        return err(&format!("{key}.tests"), "an attitude experiment needs tests (step, sine)".into());
+                        return err(
+                            &format!("{key}.tests"),
+                            "an attitude experiment needs tests (step, sine)".into(),
+                        );
                     }
                 }
             }
             if e.disturbance_sigma_rad.is_empty() {
-                return err(&format!("{key}.disturbance_sigma_rad"), "give at least one σ (0 for none)".into());
+                return err(
+                    &format!("{key}.disturbance_sigma_rad"),
+                    "give at least one σ (0 for none)".into(),
+                );
             }
             for s in &e.disturbance_sigma_rad {
                 if !(s.is_finite() && *s >= 0.0 && *s < 1.0) {
-                    return err(&format!("{key}.disturbance_sigma_rad"), format!("σ must be in [0, 1) rad, got {s}"));
+                    return err(
+                        &format!("{key}.disturbance_sigma_rad"),
+                        format!("σ must be in [0, 1) rad, got {s}"),
+                    );
                 }
             }
             if let Some(d) = e.duration_s {
                 if !(d.is_finite() && d > 0.0) {
-                    return err(&format!("{key}.duration_s"), format!("must be > 0, got {d}"));
+                    return err(
+                        &format!("{key}.duration_s"),
+                        format!("must be > 0, got {d}"),
+                    );
                 }
             }
             for kind in &e.controllers {
@@ -943,7 +1017,10 @@ impl Scenario {
             for (j, ev) in e.events.iter().enumerate() {
                 let ek = format!("{key}.events[{j}]");
                 if !(ev.at.is_finite() && ev.at >= 0.0 && ev.at < duration) {
-                    return err(&format!("{ek}.at"), format!("must be within the flight [0, {duration}) s, got {}", ev.at));
+                    return err(
+                        &format!("{ek}.at"),
+                        format!("must be within the flight [0, {duration}) s, got {}", ev.at),
+                    );
                 }
                 match (&ev.swap, &ev.kill) {
                     (Some(_), None) => {}
@@ -951,7 +1028,9 @@ impl Scenario {
                         if crate::ServiceKind::from_name(service).is_none() {
                             return err(
                                 &format!("{ek}.kill"),
-                                format!("unknown service '{service}' (trajectory, position-pid, attitude-mpc, plant, estimator)"),
+                                format!(
+                                    "unknown service '{service}' (trajectory, position-pid, attitude-mpc, plant, estimator)"
+                                ),
                             );
                         }
                     }
@@ -959,15 +1038,25 @@ impl Scenario {
                 }
                 if let Some(to) = ev.swap {
                     if to == ControllerKind::FallbackPd {
-                        return err(&format!("{ek}.swap"), "swap to an MPC: lmpc, fbl-lmpc or nmpc".into());
+                        return err(
+                            &format!("{ek}.swap"),
+                            "swap to an MPC: lmpc, fbl-lmpc or nmpc".into(),
+                        );
                     }
                     let s = apply_override(self.controllers.get(to).expect("MPC"), &e.horizon);
                     for c in &e.controllers {
-                        let own = apply_override(self.controllers.get(*c).expect("MPC"), &e.horizon);
+                        let own =
+                            apply_override(self.controllers.get(*c).expect("MPC"), &e.horizon);
                         if (own.ts_s - s.ts_s).abs() > 1e-12 {
                             return err(
                                 &format!("{ek}.swap"),
-                                format!("{} runs at ts_s = {} but {} at {}: a swap needs one sample time", c.name(), own.ts_s, to.name(), s.ts_s),
+                                format!(
+                                    "{} runs at ts_s = {} but {} at {}: a swap needs one sample time",
+                                    c.name(),
+                                    own.ts_s,
+                                    to.name(),
+                                    s.ts_s
+                                ),
                             );
                         }
                     }
@@ -981,13 +1070,19 @@ impl Scenario {
 fn check_mpc(key: &str, s: &MpcSettings, plant_step: f64) -> Result<(), (String, String)> {
     let err = |k: &str, m: String| Err((format!("{key}.{k}"), m));
     if !(s.ts_s.is_finite() && s.ts_s > 0.0) {
-        return err("ts_s", format!("the sample time must be > 0, got {}", s.ts_s));
+        return err(
+            "ts_s",
+            format!("the sample time must be > 0, got {}", s.ts_s),
+        );
     }
     let ratio = s.ts_s / plant_step;
     if (ratio - ratio.round()).abs() > 1e-6 || ratio.round() < 1.0 {
         return err(
             "ts_s",
-            format!("the sample time {} s must be a whole multiple of the plant step {} s", s.ts_s, plant_step),
+            format!(
+                "the sample time {} s must be a whole multiple of the plant step {} s",
+                s.ts_s, plant_step
+            ),
         );
     }
     if s.np == 0 {
@@ -997,19 +1092,40 @@ fn check_mpc(key: &str, s: &MpcSettings, plant_step: f64) -> Result<(), (String,
         return err("nc", "the control horizon must be at least 1".into());
     }
     if s.nc > s.np {
-        return err("nc", format!("the control horizon ({}) cannot exceed the prediction horizon ({})", s.nc, s.np));
+        return err(
+            "nc",
+            format!(
+                "the control horizon ({}) cannot exceed the prediction horizon ({})",
+                s.nc, s.np
+            ),
+        );
     }
     if s.np > 200 {
-        return err("np", format!("a horizon of {} steps is beyond what this tool solves in time (max 200)", s.np));
+        return err(
+            "np",
+            format!(
+                "a horizon of {} steps is beyond what this tool solves in time (max 200)",
+                s.np
+            ),
+        );
     }
     if s.q.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
         return err("q", format!("weights must be >= 0, got {:?}", s.q));
     }
     if s.r.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-        return err("r", format!("move weights must be > 0 (the QP needs them), got {:?}", s.r));
+        return err(
+            "r",
+            format!(
+                "move weights must be > 0 (the QP needs them), got {:?}",
+                s.r
+            ),
+        );
     }
     if !(s.slack_weight.is_finite() && s.slack_weight > 0.0) {
-        return err("slack_weight", format!("must be > 0, got {}", s.slack_weight));
+        return err(
+            "slack_weight",
+            format!("must be > 0, got {}", s.slack_weight),
+        );
     }
     if s.max_iterations == 0 {
         return err("max_iterations", "must be at least 1".into());
@@ -1031,8 +1147,18 @@ fn check_trajectory(key: &str, spec: &TrajectorySpec) -> Result<(), (String, Str
         Ok(())
     };
     match spec {
-        TrajectorySpec::Circle { radius_m, rate_rad_s, height_m, centre_m } => {
-            finite(&[("radius_m", *radius_m), ("rate_rad_s", *rate_rad_s), ("height_m", *height_m), ("centre_m", centre_m[0] + centre_m[1])])?;
+        TrajectorySpec::Circle {
+            radius_m,
+            rate_rad_s,
+            height_m,
+            centre_m,
+        } => {
+            finite(&[
+                ("radius_m", *radius_m),
+                ("rate_rad_s", *rate_rad_s),
+                ("height_m", *height_m),
+                ("centre_m", centre_m[0] + centre_m[1]),
+            ])?;
             if *radius_m <= 0.0 {
                 return err("radius_m", "must be > 0".into());
             }
@@ -1040,8 +1166,20 @@ fn check_trajectory(key: &str, spec: &TrajectorySpec) -> Result<(), (String, Str
                 return err("height_m", "must be >= 0 (z is up)".into());
             }
         }
-        TrajectorySpec::Helix { radius_m, rate_rad_s, climb_m_s, start_height_m, centre_m } => {
-            finite(&[("radius_m", *radius_m), ("rate_rad_s", *rate_rad_s), ("climb_m_s", *climb_m_s), ("start_height_m", *start_height_m), ("centre_m", centre_m[0] + centre_m[1])])?;
+        TrajectorySpec::Helix {
+            radius_m,
+            rate_rad_s,
+            climb_m_s,
+            start_height_m,
+            centre_m,
+        } => {
+            finite(&[
+                ("radius_m", *radius_m),
+                ("rate_rad_s", *rate_rad_s),
+                ("climb_m_s", *climb_m_s),
+                ("start_height_m", *start_height_m),
+                ("centre_m", centre_m[0] + centre_m[1]),
+            ])?;
             if *radius_m <= 0.0 {
                 return err("radius_m", "must be > 0".into());
             }
@@ -1049,8 +1187,16 @@ fn check_trajectory(key: &str, spec: &TrajectorySpec) -> Result<(), (String, Str
                 return err("start_height_m", "must be >= 0 (z is up)".into());
             }
         }
-        TrajectorySpec::FigureEight { amplitude_m, rate_rad_s, height_m } => {
-            finite(&[("amplitude_m", *amplitude_m), ("rate_rad_s", *rate_rad_s), ("height_m", *height_m)])?;
+        TrajectorySpec::FigureEight {
+            amplitude_m,
+            rate_rad_s,
+            height_m,
+        } => {
+            finite(&[
+                ("amplitude_m", *amplitude_m),
+                ("rate_rad_s", *rate_rad_s),
+                ("height_m", *height_m),
+            ])?;
             if *amplitude_m <= 0.0 {
                 return err("amplitude_m", "must be > 0".into());
             }
@@ -1064,14 +1210,23 @@ fn check_trajectory(key: &str, spec: &TrajectorySpec) -> Result<(), (String, Str
             }
             let mut last = f64::NEG_INFINITY;
             for (i, p) in points.iter().enumerate() {
-                if !(p.t_s.is_finite() && p.position_m.iter().all(|v| v.is_finite()) && p.yaw_rad.is_finite()) {
+                if !(p.t_s.is_finite()
+                    && p.position_m.iter().all(|v| v.is_finite())
+                    && p.yaw_rad.is_finite())
+                {
                     return err(&format!("points[{i}]"), "must be finite".into());
                 }
                 if p.t_s <= last {
-                    return err(&format!("points[{i}].t_s"), format!("times must increase, got {} after {last}", p.t_s));
+                    return err(
+                        &format!("points[{i}].t_s"),
+                        format!("times must increase, got {} after {last}", p.t_s),
+                    );
                 }
                 if p.position_m[2] < 0.0 {
-                    return err(&format!("points[{i}].position_m"), "z must be >= 0 (z is up)".into());
+                    return err(
+                        &format!("points[{i}].position_m"),
+                        "z must be >= 0 (z is up)".into(),
+                    );
                 }
                 last = p.t_s;
             }
@@ -1089,7 +1244,12 @@ fn from_toml_error(src: &str, e: &toml::de::Error) -> ScenarioError {
         None => (None, None),
     };
     // toml's message repeats the source excerpt; keep its first line.
-    let message = e.message().lines().next().unwrap_or("invalid TOML").to_string();
+    let message = e
+        .message()
+        .lines()
+        .next()
+        .unwrap_or("invalid TOML")
+        .to_string();
     let key = key_at(src, e.span().map(|s| s.start));
     ScenarioError {
         key,
@@ -1102,7 +1262,10 @@ fn from_toml_error(src: &str, e: &toml::de::Error) -> ScenarioError {
 fn line_col(src: &str, offset: usize) -> (usize, usize) {
     let before = &src[..offset.min(src.len())];
     let line = before.matches('\n').count() + 1;
-    let column = before.rfind('\n').map_or(before.len(), |nl| before.len() - nl - 1) + 1;
+    let column = before
+        .rfind('\n')
+        .map_or(before.len(), |nl| before.len() - nl - 1)
+        + 1;
     (line, column)
 }
 
@@ -1121,7 +1284,9 @@ fn key_at(src: &str, offset: Option<usize>) -> String {
         }
     }
     let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    let line_end = src[line_start..].find('\n').map_or(src.len(), |i| line_start + i);
+    let line_end = src[line_start..]
+        .find('\n')
+        .map_or(src.len(), |i| line_start + i);
     let this_line = src[line_start..line_end].trim();
     let key = if this_line.starts_with('[') {
         String::new()
@@ -1146,7 +1311,10 @@ pub fn locate(src: &str, key: &str) -> (Option<usize>, Option<usize>) {
     let mut best = None;
     for part in key.split('.') {
         let (name, index) = match part.find('[') {
-            Some(b) => (&part[..b], part[b + 1..part.len() - 1].parse::<usize>().ok()),
+            Some(b) => (
+                &part[..b],
+                part[b + 1..part.len() - 1].parse::<usize>().ok(),
+            ),
             None => (part, None),
         };
         let Some(next) = item.get(name) else { break };
@@ -1204,7 +1372,10 @@ controllers = ["lmpc", "nmpc"]
 
     #[test]
     fn unknown_key_names_key_and_line() {
-        let src = MINIMAL.replace("kind = \"tracking\"", "kind = \"tracking\"\ncolour = \"red\"");
+        let src = MINIMAL.replace(
+            "kind = \"tracking\"",
+            "kind = \"tracking\"\ncolour = \"red\"",
+        );
         let e = Scenario::parse(&src).unwrap_err();
         assert_eq!(e.line, Some(7), "{e}");
         assert!(e.message.contains("colour"), "{e}");

@@ -84,10 +84,17 @@ impl VehicleParams {
                 return Err((name, format!("must be a finite number > 0, got {v}")));
             }
         }
-        if self.inertia_kg_m2.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+        if self
+            .inertia_kg_m2
+            .iter()
+            .any(|v| !(v.is_finite() && *v > 0.0))
+        {
             return Err((
                 "inertia_kg_m2",
-                format!("each moment of inertia must be > 0, got {:?}", self.inertia_kg_m2),
+                format!(
+                    "each moment of inertia must be > 0, got {:?}",
+                    self.inertia_kg_m2
+                ),
             ));
         }
         let non_negative = [
@@ -128,7 +135,11 @@ mod tests {
     #[test]
     fn derived_quantities_match_the_thesis() {
         let v = VehicleParams::default();
-        assert!((v.hover_rpm() - 3093.0).abs() < 1.0, "hover {}", v.hover_rpm());
+        assert!(
+            (v.hover_rpm() - 3093.0).abs() < 1.0,
+            "hover {}",
+            v.hover_rpm()
+        );
         let [u2, u3, u4] = v.torque_limits_nm();
         assert!((u2 - 1.257).abs() < 1e-3, "U2 limit {u2}");
         assert!((u3 - 1.257).abs() < 1e-3, "U3 limit {u3}");
@@ -138,11 +149,20 @@ mod tests {
 
     #[test]
     fn impossible_vehicles_are_rejected() {
-        let v = VehicleParams { mass_kg: 0.0, ..Default::default() };
+        let v = VehicleParams {
+            mass_kg: 0.0,
+            ..Default::default()
+        };
         assert_eq!(v.validate().unwrap_err().0, "mass_kg");
-        let v = VehicleParams { mass_kg: 10.0, ..Default::default() };
+        let v = VehicleParams {
+            mass_kg: 10.0,
+            ..Default::default()
+        };
         assert_eq!(v.validate().unwrap_err().0, "max_rotor_rpm");
-        let v = VehicleParams { inertia_kg_m2: [1.0, f64::NAN, 1.0], ..Default::default() };
+        let v = VehicleParams {
+            inertia_kg_m2: [1.0, f64::NAN, 1.0],
+            ..Default::default()
+        };
         assert_eq!(v.validate().unwrap_err().0, "inertia_kg_m2");
         assert!(VehicleParams::default().validate().is_ok());
     }

@@ -10,6 +10,7 @@ pub mod messages;
 pub mod outputs;
 pub mod scenario;
 pub mod services;
+pub mod thesis;
 pub mod vehicle;
 
 pub use messages::*;

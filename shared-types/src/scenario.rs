@@ -998,13 +998,13 @@ impl Scenario {
                     );
                 }
             }
-            if let Some(d) = e.duration_s {
-                if !(d.is_finite() && d > 0.0) {
-                    return err(
-                        &format!("{key}.duration_s"),
-                        format!("must be > 0, got {d}"),
-                    );
-                }
+            if let Some(d) = e.duration_s
+                && !(d.is_finite() && d > 0.0)
+            {
+                return err(
+                    &format!("{key}.duration_s"),
+                    format!("must be > 0, got {d}"),
+                );
             }
             for kind in &e.controllers {
                 let s = apply_override(self.controllers.get(*kind).expect("MPC"), &e.horizon);

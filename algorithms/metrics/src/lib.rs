@@ -1,1 +1,335 @@
-//! Tracking, transient, effort and timing metrics
+//! Tracking, transient, effort and timing metrics.
+//!
+//! The signal functions work on uniformly sampled control ticks. Integrals use
+//! the rectangle rule, which is exact for the commands (held constant over
+//! each tick by the zero-order hold) and consistent for the errors.
+//! [`tracking`] and [`attitude`] turn a flight's telemetry into the
+//! `metrics.json` records; the in-process runner and the process-graph
+//! launcher both use them, so both report the same numbers.
+
+use shared_types::outputs::{
+    AttitudeMetrics, Percentiles, Rpy, TelemetryRow, TrackingMetrics, U234, U1234, Xyz,
+};
+use shared_types::scenario::{AttitudeTest, AttitudeTestSettings, FlightPlan, FlightReference};
+
+/// Root mean square of `e` (0 for an empty signal).
+pub fn rmse(e: &[f64]) -> f64 {
+    if e.is_empty() {
+        return 0.0;
+    }
+    (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt()
+}
+
+/// Integral of |e| over time, samples `dt` apart.
+pub fn iae(e: &[f64], dt: f64) -> f64 {
+    e.iter().map(|v| v.abs()).sum::<f64>() * dt
+}
+
+/// Largest |e| (0 for an empty signal).
+pub fn max_abs(e: &[f64]) -> f64 {
+    e.iter().fold(0.0, |m, v| m.max(v.abs()))
+}
+
+/// Control effort of one input held over ticks `dt` long.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Effort {
+    /// ∫|U| dt.
+    pub abs: f64,
+    /// ∫U² dt.
+    pub sq: f64,
+    /// |∫U dt|, the thesis's measure (Tables 5.4–5.5); it cancels for
+    /// symmetric manoeuvres, so it is reported beside the other two only.
+    pub signed_abs: f64,
+}
+
+pub fn effort(u: &[f64], dt: f64) -> Effort {
+    Effort {
+        abs: u.iter().map(|v| v.abs()).sum::<f64>() * dt,
+        sq: u.iter().map(|v| v * v).sum::<f64>() * dt,
+        signed_abs: (u.iter().sum::<f64>() * dt).abs(),
+    }
+}
+
+/// Relative tolerance for "at the limit": the mixer's round trip of a clamped
+/// command loses a few ulps, and a command within 0.5 % of its limit is
+/// saturated for every practical purpose.
+pub const AT_LIMIT: f64 = 0.995;
+
+/// Share of samples with |u| at its limit (within [`AT_LIMIT`]).
+pub fn saturation_share(u: &[f64], limit: f64) -> f64 {
+    if u.is_empty() {
+        return 0.0;
+    }
+    u.iter().filter(|v| v.abs() >= AT_LIMIT * limit).count() as f64 / u.len() as f64
+}
+
+/// Median, 99th percentile and maximum, with linear interpolation between
+/// order statistics (the common "type 7" definition). All zero for an empty
+/// sample; non-finite values are ignored.
+pub fn percentiles(samples: &[f64]) -> Percentiles {
+    let mut s: Vec<f64> = samples.iter().copied().filter(|v| v.is_finite()).collect();
+    if s.is_empty() {
+        return Percentiles::default();
+    }
+    s.sort_by(f64::total_cmp);
+    Percentiles {
+        median: quantile(&s, 0.5),
+        p99: quantile(&s, 0.99),
+        max: s[s.len() - 1],
+    }
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let pos = q * (sorted.len() - 1) as f64;
+    let (lo, frac) = (pos.floor() as usize, pos.fract());
+    match sorted.get(lo + 1) {
+        Some(hi) => sorted[lo] + frac * (hi - sorted[lo]),
+        None => sorted[lo],
+    }
+}
+
+/// Transient measures of a step from `y0` to `target`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepResponse {
+    /// Peak beyond the target, % of the step (0 if it never passes the target).
+    pub overshoot_pct: f64,
+    /// Time after the step from which the response stays within ±2 % of the
+    /// step around the target; `None` if it is still outside at the end.
+    pub settling_s: Option<f64>,
+    /// Time from 10 % to 90 % of the step; `None` if it never reaches 90 %.
+    pub rise_s: Option<f64>,
+}
+
+/// Band of the settling time, share of the step.
+pub const SETTLING_BAND: f64 = 0.02;
+
+/// Transient measures of samples `(t[i], y[i])` for a step applied at `t_step`.
+/// Crossing times are interpolated linearly between samples.
+pub fn step_response(t: &[f64], y: &[f64], y0: f64, target: f64, t_step: f64) -> StepResponse {
+    let span = target - y0;
+    let start = t.partition_point(|&ti| ti < t_step);
+    let (t, y) = (
+        &t[start..t.len().min(y.len())],
+        &y[start..t.len().min(y.len())],
+    );
+    if span == 0.0 || t.is_empty() {
+        return StepResponse::default();
+    }
+    // Progress towards the target: 0 at y0, 1 at the target.
+    let p: Vec<f64> = y.iter().map(|v| (v - y0) / span).collect();
+    let peak = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let overshoot_pct = ((peak - 1.0) * 100.0).max(0.0);
+
+    let outside = |v: f64| (v - 1.0).abs() > SETTLING_BAND;
+    let settling_s = match p.iter().rposition(|&v| outside(v)) {
+        None => Some(0.0),
+        Some(last) if last + 1 == p.len() => None,
+        Some(last) => {
+            // Where the response enters the band between samples `last` and `last + 1`.
+            let edge = if p[last] > 1.0 {
+                1.0 + SETTLING_BAND
+            } else {
+                1.0 - SETTLING_BAND
+            };
+            Some(crossing(t, &p, last, edge) - t_step)
+        }
+    };
+
+    let first_above = |level: f64| p.iter().position(|&v| v >= level);
+    let rise_s = match (first_above(0.1), first_above(0.9)) {
+        (Some(i10), Some(i90)) => {
+            let at = |i: usize, level: f64| {
+                if i == 0 {
+                    t[0]
+                } else {
+                    crossing(t, &p, i - 1, level)
+                }
+            };
+            Some(at(i90, 0.9) - at(i10, 0.1))
+        }
+        _ => None,
+    };
+    StepResponse {
+        overshoot_pct,
+        settling_s,
+        rise_s,
+    }
+}
+
+/// Time at which the line through samples `i` and `i + 1` passes `level`.
+fn crossing(t: &[f64], p: &[f64], i: usize, level: f64) -> f64 {
+    let (a, b) = (p[i], p[i + 1]);
+    if a == b {
+        return t[i + 1];
+    }
+    t[i] + (level - a) / (b - a) * (t[i + 1] - t[i])
+}
+
+fn column(rows: &[TelemetryRow], f: impl Fn(&TelemetryRow) -> f64) -> Vec<f64> {
+    rows.iter().map(f).collect()
+}
+
+/// Tracking metrics of a flight from its telemetry (errors = reference − true
+/// position). `torque_limits` are `[|U2|, |U3|, |U4|]` max (N·m). The caller
+/// sets what the telemetry cannot know: `diverged`, `diagnosis`, `wall_s`, and
+/// `controller` when another controller than the plan's flew.
+pub fn tracking(
+    plan: &FlightPlan,
+    rows: &[TelemetryRow],
+    torque_limits: [f64; 3],
+) -> TrackingMetrics {
+    let dt = plan.mpc.ts_s;
+    let ex = column(rows, |r| r.ref_x_m - r.x_m);
+    let ey = column(rows, |r| r.ref_y_m - r.y_m);
+    let ez = column(rows, |r| r.ref_z_m - r.z_m);
+    let xyz = |f: fn(&[f64]) -> f64| Xyz {
+        x: f(&ex),
+        y: f(&ey),
+        z: f(&ez),
+    };
+    let u = [
+        column(rows, |r| r.u1_n),
+        column(rows, |r| r.u2_nm),
+        column(rows, |r| r.u3_nm),
+        column(rows, |r| r.u4_nm),
+    ];
+    let e = u.each_ref().map(|u| effort(u, dt));
+    let trajectory = match &plan.reference {
+        FlightReference::Path { name, .. } => name.clone(),
+        FlightReference::Attitude(t) => t.name().to_string(),
+    };
+    TrackingMetrics {
+        flight: plan.name.clone(),
+        trajectory,
+        controller: plan.controller.name().to_string(),
+        disturbance_sigma_rad: plan.disturbance_sigma_rad,
+        position_feedforward: plan.position_feedforward,
+        rmse_m: xyz(rmse),
+        iae_m_s: Xyz {
+            x: iae(&ex, dt),
+            y: iae(&ey, dt),
+            z: iae(&ez, dt),
+        },
+        max_err_m: xyz(max_abs),
+        effort_abs: U1234 {
+            u1: e[0].abs,
+            u2: e[1].abs,
+            u3: e[2].abs,
+            u4: e[3].abs,
+        },
+        effort_sq: U1234 {
+            u1: e[0].sq,
+            u2: e[1].sq,
+            u3: e[2].sq,
+            u4: e[3].sq,
+        },
+        effort_signed_abs: U1234 {
+            u1: e[0].signed_abs,
+            u2: e[1].signed_abs,
+            u3: e[2].signed_abs,
+            u4: e[3].signed_abs,
+        },
+        ticks: rows.len() as u64,
+        missed_ticks: rows.last().map_or(0, |r| r.missed_ticks),
+        diverged: false,
+        diagnosis: None,
+        torque_sat_frac: U234 {
+            u2: saturation_share(&u[1], torque_limits[0]),
+            u3: saturation_share(&u[2], torque_limits[1]),
+            u4: saturation_share(&u[3], torque_limits[2]),
+        },
+        ts_s: plan.mpc.ts_s,
+        np: plan.mpc.np,
+        nc: plan.mpc.nc,
+        wall_s: 0.0,
+        complete: rows.len() as u64 == plan.ticks(),
+    }
+}
+
+/// Attitude-test metrics from telemetry. The reference is the attitude the
+/// position loop passed through (`cmd_*_rad`). Overshoot, settling and rise
+/// are defined for the step test only; for the sine test they are 0 / `None`
+/// and `rmse_rad` is the measure. The caller sets `diverged`, `diagnosis` and
+/// `controller` as for [`tracking`].
+pub fn attitude(
+    plan: &FlightPlan,
+    settings: &AttitudeTestSettings,
+    rows: &[TelemetryRow],
+) -> AttitudeMetrics {
+    let dt = plan.mpc.ts_s;
+    let t = column(rows, |r| r.t_s);
+    let angles = [
+        column(rows, |r| r.roll_rad),
+        column(rows, |r| r.pitch_rad),
+        column(rows, |r| r.yaw_rad),
+    ];
+    let refs = [
+        column(rows, |r| r.cmd_roll_rad),
+        column(rows, |r| r.cmd_pitch_rad),
+        column(rows, |r| r.cmd_yaw_rad),
+    ];
+    let test = match plan.reference {
+        FlightReference::Attitude(t) => t,
+        FlightReference::Path { .. } => AttitudeTest::Step,
+    };
+    let step = |i: usize| match test {
+        AttitudeTest::Step => {
+            let y0 = angles[i].first().copied().unwrap_or(0.0);
+            step_response(&t, &angles[i], y0, settings.step_rad, settings.step_at_s)
+        }
+        AttitudeTest::Sine => StepResponse::default(),
+    };
+    let s = [step(0), step(1), step(2)];
+    let err =
+        |i: usize| -> Vec<f64> { refs[i].iter().zip(&angles[i]).map(|(r, y)| r - y).collect() };
+    let rpy = |f: &dyn Fn(usize) -> f64| Rpy {
+        roll: f(0),
+        pitch: f(1),
+        yaw: f(2),
+    };
+    let rpy_opt = |f: &dyn Fn(usize) -> Option<f64>| Rpy {
+        roll: f(0),
+        pitch: f(1),
+        yaw: f(2),
+    };
+    let u = [
+        column(rows, |r| r.u2_nm),
+        column(rows, |r| r.u3_nm),
+        column(rows, |r| r.u4_nm),
+    ];
+    let e = u.each_ref().map(|u| effort(u, dt));
+    AttitudeMetrics {
+        flight: plan.name.clone(),
+        test: test.name().to_string(),
+        controller: plan.controller.name().to_string(),
+        overshoot_pct: rpy(&|i| s[i].overshoot_pct),
+        settling_s: rpy_opt(&|i| s[i].settling_s),
+        rise_s: rpy_opt(&|i| s[i].rise_s),
+        rmse_rad: rpy(&|i| rmse(&err(i))),
+        effort_abs: U234 {
+            u2: e[0].abs,
+            u3: e[1].abs,
+            u4: e[2].abs,
+        },
+        effort_sq: U234 {
+            u2: e[0].sq,
+            u3: e[1].sq,
+            u4: e[2].sq,
+        },
+        effort_signed_abs: U234 {
+            u2: e[0].signed_abs,
+            u3: e[1].signed_abs,
+            u4: e[2].signed_abs,
+        },
+        solve_us: percentiles(&column(rows, |r| r.attitude_mpc_us)),
+        ts_s: plan.mpc.ts_s,
+        np: plan.mpc.np,
+        nc: plan.mpc.nc,
+        diverged: false,
+        diagnosis: None,
+        complete: rows.len() as u64 == plan.ticks(),
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -11,6 +11,7 @@ pub mod outputs;
 pub mod scenario;
 pub mod services;
 pub mod thesis;
+pub mod thesis;
 pub mod vehicle;
 
 pub use messages::*;

@@ -11,7 +11,6 @@ pub mod outputs;
 pub mod scenario;
 pub mod services;
 pub mod thesis;
-pub mod thesis;
 pub mod vehicle;
 
 pub use messages::*;

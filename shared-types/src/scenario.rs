@@ -198,6 +198,9 @@ pub struct PositionSettings {
     pub integral_limit: f64,
     /// Largest speed reference of the outer loops, m/s.
     pub speed_limit_m_s: f64,
+    /// Time constant of the low-pass filter on the measured acceleration the
+    /// inner (speed) loops differentiate for their D terms, s.
+    pub derivative_filter_s: f64,
     /// Gains used when no entry for the attitude controller exists.
     pub gains: PositionGains,
     /// Gains per attitude controller (`lmpc`, `fbl-lmpc`, `nmpc`), as the
@@ -213,6 +216,7 @@ impl Default for PositionSettings {
             feedforward: false,
             integral_limit: 2.0,
             speed_limit_m_s: 5.0,
+            derivative_filter_s: 0.02,
             gains: PositionGains::default(),
             per_controller: BTreeMap::new(),
         }
@@ -833,6 +837,12 @@ impl Scenario {
                 return err(name, format!("must be > 0, got {v}"));
             }
         }
+        if !(p.derivative_filter_s.is_finite() && p.derivative_filter_s >= 0.0) {
+            return err(
+                "position.derivative_filter_s",
+                format!("must be a finite time >= 0, got {}", p.derivative_filter_s),
+            );
+        }
         let mut gain_sets = vec![("position.gains".to_string(), p.gains)];
         for (k, g) in &p.per_controller {
             if ControllerKind::from_name(k).is_none() {
@@ -1006,14 +1016,24 @@ impl Scenario {
                     format!("must be > 0, got {d}"),
                 );
             }
-            for kind in &e.controllers {
-                let s = apply_override(self.controllers.get(*kind).expect("MPC"), &e.horizon);
-                check_mpc(&format!("{key}.horizon"), &s, step)?;
-            }
             let duration = e.duration_s.unwrap_or(match e.kind {
                 ExperimentKind::Tracking => r.duration_s,
                 ExperimentKind::Attitude => a.duration_s,
             });
+            for kind in &e.controllers {
+                let s = apply_override(self.controllers.get(*kind).expect("MPC"), &e.horizon);
+                check_mpc(&format!("{key}.horizon"), &s, step)?;
+                if s.ts_s > duration {
+                    return err(
+                        &format!("{key}.horizon"),
+                        format!(
+                            "{}'s sample time {} s is longer than the flight ({duration} s)",
+                            kind.name(),
+                            s.ts_s
+                        ),
+                    );
+                }
+            }
             for (j, ev) in e.events.iter().enumerate() {
                 let ek = format!("{key}.events[{j}]");
                 if !(ev.at.is_finite() && ev.at >= 0.0 && ev.at < duration) {
@@ -1076,7 +1096,7 @@ fn check_mpc(key: &str, s: &MpcSettings, plant_step: f64) -> Result<(), (String,
         );
     }
     let ratio = s.ts_s / plant_step;
-    if (ratio - ratio.round()).abs() > 1e-6 || ratio.round() < 1.0 {
+    if !ratio.is_finite() || (ratio - ratio.round()).abs() > 1e-6 || ratio.round() < 1.0 {
         return err(
             "ts_s",
             format!(

@@ -2,6 +2,9 @@
 //! attitude controllers (inner) behind one trait, so the `attitude-mpc`
 //! service and the in-process runner can run any of them by name.
 
+pub mod fallback;
+pub mod position;
+
 use shared_types::scenario::{FallbackSettings, MpcSettings};
 use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
 
@@ -34,8 +37,11 @@ pub fn build(
     fallback: &FallbackSettings,
     vehicle: &VehicleParams,
 ) -> Result<Box<dyn AttitudeController>, ControlError> {
-    let _ = (settings, fallback, vehicle);
-    Err(ControlError::NotAvailable(kind))
+    let _ = settings;
+    match kind {
+        ControllerKind::FallbackPd => Ok(Box::new(fallback::FallbackPd::new(fallback, vehicle))),
+        other => Err(ControlError::NotAvailable(other)),
+    }
 }
 
 #[derive(Debug, thiserror::Error)]

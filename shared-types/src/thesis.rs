@@ -14,7 +14,11 @@ use crate::ControllerKind;
 use crate::outputs::{HorizonSettings, Rpy, U234, Xyz};
 
 /// Attitude-controller settings of the thesis's attitude tests (§5.1).
-pub const ATTITUDE_SETTINGS: HorizonSettings = HorizonSettings { ts_s: 0.1, np: 20, nc: 3 };
+pub const ATTITUDE_SETTINGS: HorizonSettings = HorizonSettings {
+    ts_s: 0.1,
+    np: 20,
+    nc: 3,
+};
 
 /// Step response of one controller, thesis Tables 5.1 (LMPC), 5.2 (FBL+LMPC), 5.3 (NMPC).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,7 +105,11 @@ mod tests {
     fn transcribed_tracking_figures_keep_the_thesis_ordering() {
         for path in ["circle", "helix", "figure-eight"] {
             let get = |c| tracking_rmse_pct(path, c).unwrap();
-            let (l, f, n) = (get(ControllerKind::Lmpc), get(ControllerKind::FblLmpc), get(ControllerKind::Nmpc));
+            let (l, f, n) = (
+                get(ControllerKind::Lmpc),
+                get(ControllerKind::FblLmpc),
+                get(ControllerKind::Nmpc),
+            );
             for (lv, fv, nv) in [(l.x, f.x, n.x), (l.y, f.y, n.y), (l.z, f.z, n.z)] {
                 assert!(nv <= fv && fv < lv, "{path}: {nv} {fv} {lv}");
             }

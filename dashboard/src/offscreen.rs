@@ -1,0 +1,407 @@
+//! Off-screen rendering of dashboard pages to PNG, on any wgpu adapter
+//! (in CI: Mesa llvmpipe through GL/EGL, no display).
+
+use crate::gpu::{SCENE_FORMAT, SceneRenderer};
+use crate::model::{DashboardModel, LoadError, Page};
+use crate::view::{self, ViewState};
+use std::path::{Path, PathBuf};
+use std::task::{Context, Poll, Wake, Waker};
+use std::time::Instant;
+
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error(
+        "no wgpu adapter for backends {backends:?} (set WGPU_BACKEND=gl for Mesa llvmpipe): {source}"
+    )]
+    NoAdapter {
+        backends: wgpu::Backends,
+        source: wgpu::RequestAdapterError,
+    },
+    #[error("cannot open a wgpu device on {adapter}: {source}")]
+    NoDevice {
+        adapter: String,
+        source: wgpu::RequestDeviceError,
+    },
+    #[error("reading back the rendered page failed: {0}")]
+    Readback(String),
+    #[error("cannot write {path}: {message}")]
+    Write { path: PathBuf, message: String },
+    #[error("cannot read image {path}: {message}")]
+    Read { path: PathBuf, message: String },
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    #[error(transparent)]
+    Render(#[from] RenderError),
+}
+
+/// Size of a rendered page.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PageSize {
+    pub width_px: u32,
+    pub height_px: u32,
+    pub pixels_per_point: f32,
+}
+
+impl PageSize {
+    /// What `quadmpc report` writes: full HD, text at 1.25× for legibility.
+    pub const REPORT: Self = Self {
+        width_px: 1920,
+        height_px: 1080,
+        pixels_per_point: 1.25,
+    };
+}
+
+/// An 8-bit RGBA image, rows top to bottom, no padding.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RgbaImage {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<u8>,
+}
+
+impl RgbaImage {
+    pub fn save_png(&self, path: &Path) -> Result<(), RenderError> {
+        let err = |e: &dyn std::fmt::Display| RenderError::Write {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        };
+        let file = std::fs::File::create(path).map_err(|e| err(&e))?;
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
+        enc.set_color(png::ColorType::Rgba);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Balanced);
+        let mut w = enc.write_header().map_err(|e| err(&e))?;
+        w.write_image_data(&self.pixels).map_err(|e| err(&e))?;
+        w.finish().map_err(|e| err(&e))
+    }
+
+    pub fn load_png(path: &Path) -> Result<Self, RenderError> {
+        let err = |e: &dyn std::fmt::Display| RenderError::Read {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        };
+        let file = std::fs::File::open(path).map_err(|e| err(&e))?;
+        let mut dec = png::Decoder::new(std::io::BufReader::new(file));
+        dec.set_transformations(png::Transformations::EXPAND);
+        let mut reader = dec.read_info().map_err(|e| err(&e))?;
+        let mut buf = vec![
+            0;
+            reader
+                .output_buffer_size()
+                .ok_or_else(|| err(&"image too large"))?
+        ];
+        let info = reader.next_frame(&mut buf).map_err(|e| err(&e))?;
+        if info.color_type != png::ColorType::Rgba || info.bit_depth != png::BitDepth::Eight {
+            return Err(err(&format!(
+                "expected 8-bit RGBA, found {:?} {:?}",
+                info.color_type, info.bit_depth
+            )));
+        }
+        buf.truncate(info.buffer_size());
+        Ok(Self {
+            width: info.width,
+            height: info.height,
+            pixels: buf,
+        })
+    }
+}
+
+/// A wgpu device with the egui and scene renderers; reuse it for many pages.
+pub struct OffscreenRenderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    egui: egui_wgpu::Renderer,
+    scenes: SceneRenderer,
+    adapter: String,
+}
+
+impl OffscreenRenderer {
+    /// Opens the first adapter of `backends` (no surface, no display).
+    pub fn new(backends: wgpu::Backends) -> Result<Self, RenderError> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+            backends,
+            ..wgpu::InstanceDescriptor::new_without_display_handle()
+        });
+        let adapter = block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
+            .map_err(|source| RenderError::NoAdapter { backends, source })?;
+        let info = adapter.get_info();
+        let name = format!("{} ({:?})", info.name, info.backend);
+        let (device, queue) = block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("quadmpc dashboard"),
+            required_limits:
+                wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|source| RenderError::NoDevice {
+            adapter: name.clone(),
+            source,
+        })?;
+        // Predictable output for snapshot tests: no dithering noise, the same texture filtering everywhere.
+        let egui = egui_wgpu::Renderer::new(
+            &device,
+            SCENE_FORMAT,
+            egui_wgpu::RendererOptions::PREDICTABLE,
+        );
+        let scenes = SceneRenderer::new(&device);
+        Ok(Self {
+            device,
+            queue,
+            egui,
+            scenes,
+            adapter: name,
+        })
+    }
+
+    /// The backends `WGPU_BACKEND` names, else GL (works on Mesa llvmpipe with no extra packages).
+    pub fn backends_from_env() -> wgpu::Backends {
+        wgpu::Backends::from_env().unwrap_or(wgpu::Backends::GL)
+    }
+
+    /// Adapter name and backend, for logs.
+    pub fn adapter(&self) -> &str {
+        &self.adapter
+    }
+
+    /// Draws one page; a fresh egui context each time, so a page looks the
+    /// same whatever was drawn before it.
+    pub fn render_page(
+        &mut self,
+        model: &DashboardModel,
+        page: &Page,
+        size: PageSize,
+    ) -> Result<RgbaImage, RenderError> {
+        let ctx = egui::Context::default();
+        view::apply_style(&ctx);
+        let ppp = size.pixels_per_point;
+        let mut input = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(
+                egui::Pos2::ZERO,
+                egui::vec2(size.width_px as f32, size.height_px as f32) / ppp,
+            )),
+            max_texture_side: Some(self.device.limits().max_texture_dimension_2d as usize),
+            ..Default::default()
+        };
+        input
+            .viewports
+            .entry(egui::ViewportId::ROOT)
+            .or_default()
+            .native_pixels_per_point = Some(ppp);
+
+        let mut state = ViewState::default();
+        let mut textures = Vec::new();
+        // Pass 1 lays out the page and asks for its 3D views; later passes
+        // settle sizes that egui learns from the previous pass (tables, grids).
+        let mut last = None;
+        for pass in 0..3 {
+            let mut out = ctx.run_ui(input.clone(), |ui| view::ui(ui, model, page, &mut state));
+            for (id, deltas) in &out.textures_delta.set {
+                for delta in deltas {
+                    self.egui
+                        .update_texture(&self.device, &self.queue, *id, delta);
+                }
+            }
+            for id in &out.textures_delta.free {
+                self.egui.free_texture(id);
+            }
+            out.textures_delta.clear();
+            for id in state.stale_textures.drain(..) {
+                self.egui.free_texture(&id);
+            }
+            for slot in state.pending_scenes() {
+                let tex = self.scenes.render(
+                    &self.device,
+                    &self.queue,
+                    &slot.scene,
+                    slot.size_px,
+                    slot.pixels_per_point,
+                );
+                let view = tex.create_view(&Default::default());
+                slot.texture = Some(self.egui.register_native_texture(
+                    &self.device,
+                    &view,
+                    wgpu::FilterMode::Nearest,
+                ));
+                textures.push(tex);
+            }
+            if pass == 2 {
+                last = Some(out);
+            }
+        }
+        let out = last.expect("three passes ran");
+        let primitives = ctx.tessellate(out.shapes, out.pixels_per_point);
+        let image = self.draw(&primitives, size)?;
+        for slot in state.scenes.values() {
+            if let Some(id) = slot.texture {
+                self.egui.free_texture(&id);
+            }
+        }
+        for t in textures {
+            t.destroy();
+        }
+        Ok(image)
+    }
+
+    fn draw(
+        &mut self,
+        primitives: &[egui::ClippedPrimitive],
+        size: PageSize,
+    ) -> Result<RgbaImage, RenderError> {
+        let (w, h) = (size.width_px, size.height_px);
+        let target = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("page"),
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: SCENE_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = target.create_view(&Default::default());
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [w, h],
+            pixels_per_point: size.pixels_per_point,
+        };
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("page"),
+            });
+        let user =
+            self.egui
+                .update_buffers(&self.device, &self.queue, &mut encoder, primitives, &screen);
+        {
+            let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("page"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::WHITE),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            self.egui
+                .render(&mut pass.forget_lifetime(), primitives, &screen);
+        }
+        // Rows of a texture-to-buffer copy are padded to 256 bytes.
+        let row = w * 4;
+        let padded =
+            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("page readback"),
+            size: u64::from(padded) * u64::from(h),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        encoder.copy_texture_to_buffer(
+            target.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded),
+                    rows_per_image: Some(h),
+                },
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+        self.queue
+            .submit(user.into_iter().chain([encoder.finish()]));
+        let slice = buffer.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| RenderError::Readback(e.to_string()))?
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        let mut pixels = Vec::with_capacity((row * h) as usize);
+        {
+            let data = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Readback(e.to_string()))?;
+            for y in 0..h as usize {
+                let start = y * padded as usize;
+                pixels.extend_from_slice(&data[start..start + row as usize]);
+            }
+        }
+        buffer.unmap();
+        target.destroy();
+        Ok(RgbaImage {
+            width: w,
+            height: h,
+            pixels,
+        })
+    }
+}
+
+/// What one page took, for the launcher's log.
+#[derive(Debug, Clone)]
+pub struct RenderedPage {
+    pub path: PathBuf,
+    pub seconds: f64,
+}
+
+/// Renders every page of the run in `dir` to `dir/report/<page>.png`.
+pub fn render_report(dir: &Path) -> Result<Vec<RenderedPage>, ReportError> {
+    let model = DashboardModel::load(dir)?;
+    let mut renderer = OffscreenRenderer::new(OffscreenRenderer::backends_from_env())?;
+    let out_dir = dir.join("report");
+    std::fs::create_dir_all(&out_dir).map_err(|e| RenderError::Write {
+        path: out_dir.clone(),
+        message: e.to_string(),
+    })?;
+    let mut pages = Vec::new();
+    for page in model.pages() {
+        let start = Instant::now();
+        let image = renderer.render_page(&model, &page, PageSize::REPORT)?;
+        let path = out_dir.join(format!("{}.png", page.file_stem()));
+        image.save_png(&path)?;
+        pages.push(RenderedPage {
+            path,
+            seconds: start.elapsed().as_secs_f64(),
+        });
+    }
+    Ok(pages)
+}
+
+/// wgpu's native futures complete on the calling thread; park until they do.
+fn block_on<F: std::future::Future>(fut: F) -> F::Output {
+    struct Unpark(std::thread::Thread);
+    impl Wake for Unpark {
+        fn wake(self: std::sync::Arc<Self>) {
+            self.0.unpark();
+        }
+    }
+    let waker = Waker::from(std::sync::Arc::new(Unpark(std::thread::current())));
+    let mut cx = Context::from_waker(&waker);
+    let mut fut = std::pin::pin!(fut);
+    loop {
+        match fut.as_mut().poll(&mut cx) {
+            Poll::Ready(v) => return v,
+            Poll::Pending => std::thread::park(),
+        }
+    }
+}

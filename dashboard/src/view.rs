@@ -1,0 +1,1305 @@
+//! The dashboard view, written once: the off-screen report and the browser
+//! both call [`ui`] with a [`DashboardModel`] and a [`Page`]. The 3D views are
+//! requested through [`ViewState`]; the host renders them with
+//! [`crate::gpu::SceneRenderer`] and hands back texture ids.
+
+use crate::model::{DashboardModel, Flight, FlightKind, Page};
+use crate::scene::{self, Scene, ScenePath};
+use egui::{Align, Color32, FontId, Layout, RichText, Sense, Stroke, Ui, Vec2, pos2, vec2};
+use egui_extras::{Column, TableBuilder};
+use egui_plot::{Bar, BarChart, HLine, Line, LineStyle, Plot, PlotPoints, PlotUi};
+use shared_types::outputs::{AttitudeMetrics, TelemetryRow, TrackingMetrics, Xyz};
+use shared_types::{ControllerKind, VehicleParams, thesis};
+use std::collections::BTreeMap;
+
+/// Services in the order of the loop.
+pub const SERVICES: [&str; 5] = [
+    "trajectory",
+    "position-pid",
+    "attitude-mpc",
+    "plant",
+    "estimator",
+];
+
+/// A 3D view the page asked for, and its texture once the host has drawn it.
+pub struct SceneSlot {
+    pub scene: Scene,
+    pub size_px: [u32; 2],
+    pub pixels_per_point: f32,
+    /// Set by the host after rendering `scene` at `size_px`.
+    pub texture: Option<egui::TextureId>,
+    /// Where the last frame showed it (the browser turns drags on it into camera moves).
+    pub rect: egui::Rect,
+    revision: u64,
+}
+
+/// What the view keeps between frames.
+#[derive(Default)]
+pub struct ViewState {
+    pub scenes: BTreeMap<String, SceneSlot>,
+    /// Textures of replaced scenes; the host frees them.
+    pub stale_textures: Vec<egui::TextureId>,
+    /// Pan/zoom in plots (browser); off for the static report.
+    pub interactive: bool,
+}
+
+impl ViewState {
+    /// Scenes to render before the next frame can show them.
+    pub fn pending_scenes(&mut self) -> impl Iterator<Item = &mut SceneSlot> {
+        self.scenes.values_mut().filter(|s| s.texture.is_none())
+    }
+}
+
+/// Light theme with slightly larger text: the images are read on screens and paper.
+pub fn apply_style(ctx: &egui::Context) {
+    ctx.set_visuals(egui::Visuals::light());
+    ctx.global_style_mut(|style| {
+        use egui::TextStyle::*;
+        for (ts, size) in [
+            (Heading, 20.0),
+            (Body, 13.0),
+            (Monospace, 12.5),
+            (Button, 13.0),
+            (Small, 11.0),
+        ] {
+            if let Some(f) = style.text_styles.get_mut(&ts) {
+                f.size = size;
+            }
+        }
+        style.spacing.item_spacing = vec2(6.0, 3.0);
+    });
+}
+
+/// Colour of a controller, the same on every page.
+pub fn controller_color(controller: &str) -> Color32 {
+    match ControllerKind::from_name(controller) {
+        Some(ControllerKind::Lmpc) => Color32::from_rgb(240, 120, 0),
+        Some(ControllerKind::FblLmpc) => Color32::from_rgb(148, 80, 200),
+        Some(ControllerKind::Nmpc) => Color32::from_rgb(0, 160, 190),
+        Some(ControllerKind::FallbackPd) => Color32::from_rgb(120, 120, 120),
+        None => Color32::from_rgb(150, 110, 60),
+    }
+}
+
+pub fn controller_label(controller: &str) -> String {
+    ControllerKind::from_name(controller)
+        .map(|k| k.label().to_string())
+        .unwrap_or_else(|| controller.to_string())
+}
+
+/// Draws one page of the dashboard into `ui` (its whole available rectangle).
+pub fn ui(ui: &mut Ui, model: &DashboardModel, page: &Page, state: &mut ViewState) {
+    egui::Frame::new()
+        .fill(Color32::WHITE)
+        .inner_margin(10.0)
+        .show(ui, |ui| {
+            ui.set_min_size(ui.available_size());
+            match page {
+                Page::Overview { group } => overview(ui, model, group, state),
+                Page::Comparison { experiment } => comparison(ui, model, experiment, state),
+            }
+        });
+}
+
+// ---------------------------------------------------------------- overview
+
+fn overview(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut ViewState) {
+    let flights = model.group(group);
+    let Some(first) = flights.first() else {
+        ui.label(format!("no flights in {group}"));
+        return;
+    };
+    let kind = first.kind;
+    let key_numbers: Vec<(String, String)> = flights
+        .iter()
+        .map(|f| {
+            let text = match kind {
+                FlightKind::Tracking => match model.tracking(&f.name) {
+                    Some(m) => format!(
+                        "‖RMSE‖ {} m, max |e| {} m",
+                        sig(norm(m.rmse_m)),
+                        sig(max3(m.max_err_m))
+                    ),
+                    None => format!("{} ticks (live)", f.rows.len()),
+                },
+                FlightKind::Attitude => match model.attitude(&f.name) {
+                    Some(m) => format!(
+                        "overshoot {} %, settling {} s",
+                        triple([
+                            m.overshoot_pct.roll,
+                            m.overshoot_pct.pitch,
+                            m.overshoot_pct.yaw
+                        ]),
+                        triple_opt([m.settling_s.roll, m.settling_s.pitch, m.settling_s.yaw]),
+                    ),
+                    None => format!("{} ticks (live)", f.rows.len()),
+                },
+            };
+            (f.key.controller.clone(), text)
+        })
+        .collect();
+    let what = match kind {
+        FlightKind::Tracking => format!("{} tracking", first.key.subject),
+        FlightKind::Attitude => format!("attitude {} test", first.key.subject),
+    };
+    let variant = if first.key.variant.is_empty() {
+        String::new()
+    } else {
+        format!(" · {}", first.key.variant)
+    };
+    title(
+        ui,
+        model,
+        &format!("{what} — {}{variant}", first.key.experiment),
+        &key_numbers,
+        kind == FlightKind::Tracking,
+    );
+
+    let avail = ui.available_size();
+    let table_h = (avail.y * 0.30).max(150.0);
+    let top_h = avail.y - table_h - 8.0;
+    ui.horizontal_top(|ui| {
+        let mut plots_w = avail.x;
+        if kind == FlightKind::Tracking {
+            let scene_w = (top_h * 1.1).min(avail.x * 0.42);
+            plots_w -= scene_w + 8.0;
+            let paths: Vec<ScenePath> = flights
+                .iter()
+                .map(|f| ScenePath {
+                    flight: f,
+                    color: controller_color(&f.key.controller),
+                })
+                .collect();
+            scene_view(
+                ui,
+                state,
+                &format!("overview/{group}"),
+                vec2(scene_w, top_h),
+                model.revision(),
+                |aspect| scene::trajectory_scene(&paths, aspect),
+            );
+        }
+        ui.allocate_ui_with_layout(vec2(plots_w, top_h), Layout::top_down(Align::Min), |ui| {
+            time_plots(
+                ui,
+                &flights,
+                kind,
+                vec2(plots_w, top_h),
+                state.interactive,
+                group,
+            );
+        });
+    });
+    ui.add_space(6.0);
+    ui.horizontal_top(|ui| match kind {
+        FlightKind::Tracking => {
+            let w = ui.available_width();
+            ui.allocate_ui_with_layout(
+                vec2(w * 0.68, table_h),
+                Layout::top_down(Align::Min),
+                |ui| {
+                    tracking_table(ui, model, &flights, false);
+                },
+            );
+            ui.allocate_ui_with_layout(
+                vec2(w * 0.32 - 8.0, table_h),
+                Layout::top_down(Align::Min),
+                |ui| {
+                    service_table(ui, model, &flights);
+                },
+            );
+        }
+        FlightKind::Attitude => {
+            let w = ui.available_width();
+            ui.allocate_ui_with_layout(
+                vec2(w * 0.68, table_h),
+                Layout::top_down(Align::Min),
+                |ui| {
+                    attitude_table(ui, model, &flights, false);
+                },
+            );
+            ui.allocate_ui_with_layout(
+                vec2(w * 0.32 - 8.0, table_h),
+                Layout::top_down(Align::Min),
+                |ui| {
+                    service_table(ui, model, &flights);
+                },
+            );
+        }
+    });
+}
+
+/// Heading, the run's identity, and a colour key with each controller's key numbers.
+fn title(
+    ui: &mut Ui,
+    model: &DashboardModel,
+    headline: &str,
+    key_numbers: &[(String, String)],
+    with_3d: bool,
+) {
+    let m = &model.metrics;
+    ui.horizontal(|ui| {
+        ui.heading(RichText::new(headline).strong().color(Color32::BLACK));
+        ui.add_space(16.0);
+        let mut run = format!(
+            "scenario {} · {} · started {}",
+            m.scenario,
+            m.mode,
+            display_time(&m.started)
+        );
+        if !m.complete {
+            run.push_str(" · run INCOMPLETE");
+        }
+        ui.label(RichText::new(run).color(Color32::DARK_GRAY));
+    });
+    ui.horizontal_wrapped(|ui| {
+        for (controller, text) in key_numbers {
+            swatch(ui, controller_color(controller), 3.0);
+            ui.label(RichText::new(controller_label(controller)).strong());
+            ui.label(text);
+            ui.add_space(12.0);
+        }
+        swatch_dashed(ui, scene::REFERENCE_COLOR);
+        ui.label("reference (dashed: each controller's attitude reference)");
+        if with_3d {
+            ui.add_space(12.0);
+            for (c, n) in scene::BODY_AXIS_COLORS.iter().zip(["x", "y", "z"]) {
+                swatch(ui, *c, 2.0);
+                ui.label(format!("body {n}"));
+            }
+        }
+    });
+    ui.add_space(4.0);
+}
+
+fn swatch(ui: &mut Ui, color: Color32, width: f32) {
+    let (rect, _) = ui.allocate_exact_size(vec2(18.0, 12.0), Sense::hover());
+    ui.painter().line_segment(
+        [rect.left_center(), rect.right_center()],
+        Stroke::new(width, color),
+    );
+}
+
+fn swatch_dashed(ui: &mut Ui, color: Color32) {
+    let (rect, _) = ui.allocate_exact_size(vec2(18.0, 12.0), Sense::hover());
+    let y = rect.center().y;
+    for i in 0..3 {
+        let x = rect.left() + i as f32 * 7.0;
+        ui.painter()
+            .line_segment([pos2(x, y), pos2(x + 4.0, y)], Stroke::new(1.5, color));
+    }
+}
+
+/// Shows a 3D scene at `size`, asking the host to render it when it is new,
+/// resized or the data changed; labels are painted by egui on top.
+fn scene_view(
+    ui: &mut Ui,
+    state: &mut ViewState,
+    key: &str,
+    size: Vec2,
+    revision: u64,
+    build: impl FnOnce(f32) -> Scene,
+) {
+    let ppp = ui.ctx().pixels_per_point();
+    let size_px = [(size.x * ppp).round() as u32, (size.y * ppp).round() as u32];
+    let fresh = state.scenes.get(key).is_some_and(|s| {
+        s.size_px == size_px && s.revision == revision && s.pixels_per_point == ppp
+    });
+    if !fresh {
+        let scene = build(size.x / size.y);
+        if let Some(old) = state.scenes.insert(
+            key.to_string(),
+            SceneSlot {
+                scene,
+                size_px,
+                pixels_per_point: ppp,
+                texture: None,
+                rect: egui::Rect::NOTHING,
+                revision,
+            },
+        ) && let Some(t) = old.texture
+        {
+            state.stale_textures.push(t);
+        }
+    }
+    let (rect, _) = ui.allocate_exact_size(size, Sense::hover());
+    let slot = state.scenes.get_mut(key).expect("inserted above");
+    slot.rect = rect;
+    let painter = ui.painter_at(rect);
+    match slot.texture {
+        Some(tex) => {
+            painter.image(
+                tex,
+                rect,
+                egui::Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0)),
+                Color32::WHITE,
+            );
+        }
+        None => {
+            painter.rect_filled(rect, 0.0, slot.scene.background);
+        }
+    }
+    for label in &slot.scene.labels {
+        let [u, v] = slot.scene.camera.uv(label.at);
+        let at = rect.min + vec2(u * rect.width(), v * rect.height());
+        painter.text(
+            at,
+            label.anchor,
+            &label.text,
+            FontId::proportional(12.0),
+            Color32::from_gray(60),
+        );
+    }
+    painter.rect_stroke(
+        rect,
+        0.0,
+        Stroke::new(1.0, Color32::from_gray(190)),
+        egui::StrokeKind::Inside,
+    );
+}
+
+// -------------------------------------------------------------- time plots
+
+type Series = fn(&TelemetryRow) -> f64;
+
+/// A time plot: a title, per-flight series (solid) and optional reference
+/// series (dashed; shared = drawn once in black), limits as horizontal lines.
+struct TimePlot {
+    title: String,
+    value: Series,
+    reference: Option<(Series, bool)>,
+    limits: Vec<f64>,
+}
+
+impl TimePlot {
+    fn new(title: impl Into<String>, value: Series) -> Self {
+        Self {
+            title: title.into(),
+            value,
+            reference: None,
+            limits: Vec::new(),
+        }
+    }
+    fn shared_ref(mut self, r: Series) -> Self {
+        self.reference = Some((r, true));
+        self
+    }
+    fn own_ref(mut self, r: Series) -> Self {
+        self.reference = Some((r, false));
+        self
+    }
+    fn limits(mut self, l: &[f64]) -> Self {
+        self.limits = l.to_vec();
+        self
+    }
+}
+
+fn time_plots(
+    ui: &mut Ui,
+    flights: &[&Flight],
+    kind: FlightKind,
+    size: Vec2,
+    interactive: bool,
+    id: &str,
+) {
+    let v = VehicleParams::default();
+    let [u2_max, u3_max, u4_max] = v.torque_limits_nm();
+    let u1_max = v.max_thrust_n();
+    let u = |title: &str, s: Series, lim: f64, lo: f64| {
+        TimePlot::new(format!("{title} (limits {}, {})", sig(lo), sig(lim)), s).limits(&[lo, lim])
+    };
+    let attitude_err: Series = |r| {
+        let e = [
+            r.cmd_roll_rad - r.roll_rad,
+            r.cmd_pitch_rad - r.pitch_rad,
+            wrap(r.cmd_yaw_rad - r.yaw_rad),
+        ];
+        (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt()
+    };
+    let rows: Vec<Vec<TimePlot>> = match kind {
+        FlightKind::Tracking => vec![
+            vec![
+                TimePlot::new("x [m]", |r| r.x_m).shared_ref(|r| r.ref_x_m),
+                TimePlot::new("y [m]", |r| r.y_m).shared_ref(|r| r.ref_y_m),
+                TimePlot::new("z [m]", |r| r.z_m).shared_ref(|r| r.ref_z_m),
+                TimePlot::new("tracking error ‖p_ref − p‖ [m]", |r| {
+                    ((r.ref_x_m - r.x_m).powi(2)
+                        + (r.ref_y_m - r.y_m).powi(2)
+                        + (r.ref_z_m - r.z_m).powi(2))
+                    .sqrt()
+                }),
+            ],
+            vec![
+                TimePlot::new("roll φ [rad]", |r| r.roll_rad).own_ref(|r| r.cmd_roll_rad),
+                TimePlot::new("pitch θ [rad]", |r| r.pitch_rad).own_ref(|r| r.cmd_pitch_rad),
+                TimePlot::new("yaw ψ [rad]", |r| r.yaw_rad).own_ref(|r| r.cmd_yaw_rad),
+                TimePlot::new("attitude-mpc compute [µs]", |r| r.attitude_mpc_us),
+            ],
+            vec![
+                u("U1 thrust [N]", |r| r.u1_n, u1_max, 0.0),
+                u("U2 roll torque [N·m]", |r| r.u2_nm, u2_max, -u2_max),
+                u("U3 pitch torque [N·m]", |r| r.u3_nm, u3_max, -u3_max),
+                u("U4 yaw torque [N·m]", |r| r.u4_nm, u4_max, -u4_max),
+            ],
+        ],
+        FlightKind::Attitude => vec![
+            vec![
+                TimePlot::new("roll φ [rad]", |r| r.roll_rad).own_ref(|r| r.cmd_roll_rad),
+                TimePlot::new("pitch θ [rad]", |r| r.pitch_rad).own_ref(|r| r.cmd_pitch_rad),
+                TimePlot::new("yaw ψ [rad]", |r| r.yaw_rad).own_ref(|r| r.cmd_yaw_rad),
+            ],
+            vec![
+                u("U2 roll torque [N·m]", |r| r.u2_nm, u2_max, -u2_max),
+                u("U3 pitch torque [N·m]", |r| r.u3_nm, u3_max, -u3_max),
+                u("U4 yaw torque [N·m]", |r| r.u4_nm, u4_max, -u4_max),
+            ],
+            vec![
+                TimePlot::new("attitude error ‖η_ref − η‖ [rad]", attitude_err),
+                TimePlot::new("solver iterations", |r| f64::from(r.solver_iterations)),
+                TimePlot::new("attitude-mpc compute [µs]", |r| r.attitude_mpc_us),
+            ],
+        ],
+    };
+    let n_rows = rows.len();
+    let title_h = 17.0;
+    let axis_h = 16.0;
+    let cell_h = (size.y - axis_h) / n_rows as f32 - title_h - 4.0;
+    egui::Grid::new(("plots", id))
+        .spacing(vec2(8.0, 4.0))
+        .show(ui, |ui| {
+            for (ri, row) in rows.into_iter().enumerate() {
+                let cols = row.len() as f32;
+                let cell_w = (size.x - 8.0 * (cols - 1.0)) / cols - 1.0;
+                let last = ri + 1 == n_rows;
+                for (ci, p) in row.into_iter().enumerate() {
+                    ui.vertical(|ui| {
+                        ui.label(RichText::new(&p.title).strong().size(12.0));
+                        let h = if last { cell_h + axis_h } else { cell_h };
+                        time_plot(
+                            ui,
+                            (id, ri, ci),
+                            &p,
+                            flights,
+                            vec2(cell_w, h),
+                            last,
+                            interactive,
+                        );
+                    });
+                }
+                ui.end_row();
+            }
+        });
+}
+
+fn time_plot(
+    ui: &mut Ui,
+    id: impl std::hash::Hash + std::fmt::Debug,
+    p: &TimePlot,
+    flights: &[&Flight],
+    size: Vec2,
+    t_label: bool,
+    interactive: bool,
+) {
+    let series = |f: &Flight, s: Series| -> PlotPoints<'static> {
+        f.rows
+            .iter()
+            .map(|r| [r.t_s, s(r)])
+            .filter(|q| q[1].is_finite())
+            .collect()
+    };
+    // Limits far outside the data would flatten it: show them only when the
+    // data comes within a quarter of them (the title always states them).
+    let peak = flights
+        .iter()
+        .flat_map(|f| f.rows.iter().map(|r| (p.value)(r).abs()))
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    let mut plot = Plot::new(id)
+        .width(size.x)
+        .height(size.y)
+        .show_x(false)
+        .show_y(false)
+        .allow_drag(interactive)
+        .allow_zoom(interactive)
+        .allow_scroll(interactive)
+        .allow_boxed_zoom(interactive)
+        .allow_double_click_reset(interactive)
+        .y_axis_min_width(36.0);
+    if t_label {
+        plot = plot.x_axis_label("t [s]");
+    }
+    plot.show(ui, |pui: &mut PlotUi| {
+        if let Some((r, shared)) = p.reference {
+            if shared {
+                if let Some(longest) = flights.iter().max_by_key(|f| f.rows.len()) {
+                    pui.line(
+                        Line::new("reference", series(longest, r))
+                            .color(scene::REFERENCE_COLOR)
+                            .width(1.5)
+                            .style(LineStyle::dashed_dense()),
+                    );
+                }
+            } else {
+                for f in flights {
+                    let c = controller_color(&f.key.controller);
+                    pui.line(
+                        Line::new(format!("{} reference", f.key.controller), series(f, r))
+                            .color(c.gamma_multiply(0.8))
+                            .width(1.2)
+                            .style(LineStyle::dashed_dense()),
+                    );
+                }
+            }
+        }
+        for f in flights {
+            pui.line(
+                Line::new(f.key.controller.clone(), series(f, p.value))
+                    .color(controller_color(&f.key.controller))
+                    .width(1.6),
+            );
+        }
+        for &l in &p.limits {
+            if l != 0.0 && peak >= 0.25 * l.abs() {
+                pui.hline(
+                    HLine::new("limit", l)
+                        .color(Color32::from_rgb(200, 30, 30))
+                        .style(LineStyle::dashed_loose()),
+                );
+            }
+        }
+    });
+}
+
+fn wrap(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+// ------------------------------------------------------------------ tables
+
+/// One table cell: text, and a colour when it should stand out.
+struct Cell(String, Option<Color32>);
+
+impl<T: Into<String>> From<T> for Cell {
+    fn from(s: T) -> Self {
+        Cell(s.into(), None)
+    }
+}
+
+fn table(ui: &mut Ui, id: &str, headers: &[&str], rows: Vec<Vec<Cell>>) {
+    TableBuilder::new(ui)
+        .id_salt(id)
+        .striped(true)
+        .vscroll(false)
+        .cell_layout(Layout::left_to_right(Align::Center))
+        .columns(Column::auto().at_least(30.0), headers.len())
+        .header(18.0, |mut h| {
+            for name in headers {
+                h.col(|ui| {
+                    ui.label(RichText::new(*name).strong().size(12.0));
+                });
+            }
+        })
+        .body(|mut body| {
+            for cells in rows {
+                body.row(17.0, |mut row| {
+                    for Cell(text, color) in cells {
+                        row.col(|ui| {
+                            let mut t = RichText::new(text).size(12.0);
+                            if let Some(c) = color {
+                                t = t.color(c).strong();
+                            }
+                            ui.label(t);
+                        });
+                    }
+                });
+            }
+        });
+}
+
+fn caption(ui: &mut Ui, title: &str, note: &str) {
+    ui.horizontal_wrapped(|ui| {
+        ui.label(
+            RichText::new(title)
+                .strong()
+                .size(14.0)
+                .color(Color32::BLACK),
+        );
+        ui.label(RichText::new(note).size(11.5).color(Color32::DARK_GRAY));
+    });
+}
+
+fn controller_cell(controller: &str) -> Cell {
+    Cell(
+        controller_label(controller),
+        Some(controller_color(controller)),
+    )
+}
+
+fn status_cell(diverged: bool, complete: bool, diagnosis: &Option<String>) -> Cell {
+    if diverged {
+        let why = diagnosis.as_deref().unwrap_or("diverged");
+        Cell(
+            format!("DIVERGED: {why}"),
+            Some(Color32::from_rgb(200, 20, 20)),
+        )
+    } else if !complete {
+        Cell("incomplete".into(), Some(Color32::from_rgb(200, 120, 0)))
+    } else {
+        "ok".into()
+    }
+}
+
+fn tracking_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight], with_path: bool) {
+    caption(
+        ui,
+        "Tracking",
+        "ours in metres; thesis Tables 5.15–5.17 in its \"%\", which has no stated base (compare the ordering only; \
+         without disturbance). Triples are x / y / z.",
+    );
+    let mut headers = vec![];
+    if with_path {
+        headers.push("path");
+    }
+    headers.extend([
+        "controller",
+        "σ [rad]",
+        "Ts, Np, Nc",
+        "RMSE [m]",
+        "thesis RMSE [\"%\"]",
+        "IAE [m·s]",
+        "max |e| [m]",
+        "∫|U|dt U1 [N·s] / U2..U4 [N·m·s]",
+        "at limit U2/U3/U4 [%]",
+        "missed",
+        "status",
+    ]);
+    let rows = flights
+        .iter()
+        .map(|f| {
+            let mut cells: Vec<Cell> = Vec::new();
+            if with_path {
+                cells.push(f.key.subject.clone().into());
+            }
+            cells.push(controller_cell(&f.key.controller));
+            match model.tracking(&f.name) {
+                Some(m) => cells.extend(tracking_cells(m)),
+                None => cells.push(format!("{} ticks so far", f.rows.len()).into()),
+            }
+            cells
+        })
+        .collect();
+    table(ui, "tracking", &headers, rows);
+}
+
+fn tracking_cells(m: &TrackingMetrics) -> Vec<Cell> {
+    let thesis = ControllerKind::from_name(&m.controller)
+        .filter(|_| m.disturbance_sigma_rad == 0.0)
+        .and_then(|c| thesis::tracking_rmse_pct(&m.trajectory, c));
+    let s = m.torque_sat_frac;
+    vec![
+        sig(m.disturbance_sigma_rad).into(),
+        format!("{}, {}, {}", sig(m.ts_s), m.np, m.nc).into(),
+        xyz(m.rmse_m).into(),
+        thesis.map(xyz).unwrap_or_else(|| "—".into()).into(),
+        xyz(m.iae_m_s).into(),
+        xyz(m.max_err_m).into(),
+        format!(
+            "{} / {}",
+            sig(m.effort_abs.u1),
+            triple([m.effort_abs.u2, m.effort_abs.u3, m.effort_abs.u4])
+        )
+        .into(),
+        triple([100.0 * s.u2, 100.0 * s.u3, 100.0 * s.u4]).into(),
+        Cell(
+            m.missed_ticks.to_string(),
+            (m.missed_ticks > 0).then_some(Color32::from_rgb(200, 120, 0)),
+        ),
+        status_cell(m.diverged, m.complete, &m.diagnosis),
+    ]
+}
+
+fn attitude_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight], with_test: bool) {
+    let t = thesis::ATTITUDE_SETTINGS;
+    caption(
+        ui,
+        "Attitude",
+        &format!(
+            "ours (thesis Tables 5.1–5.3 overshoot/settling, 5.4–5.5 signed |∫U dt|; thesis at Ts {} s, Np {}, Nc {}). \
+             Triples are roll / pitch / yaw.",
+            t.ts_s, t.np, t.nc
+        ),
+    );
+    let mut headers = vec![];
+    if with_test {
+        headers.push("test");
+    }
+    headers.extend([
+        "controller",
+        "Ts, Np, Nc",
+        "overshoot [%]",
+        "settling 2 % [s]",
+        "rise [s]",
+        "RMSE [rad]",
+        "|∫U dt| U2/U3/U4 [N·m·s]",
+        "∫|U|dt [N·m·s]",
+        "solve [µs] med/p99/max",
+        "status",
+    ]);
+    let rows = flights
+        .iter()
+        .map(|f| {
+            let mut cells: Vec<Cell> = Vec::new();
+            if with_test {
+                cells.push(f.key.subject.clone().into());
+            }
+            cells.push(controller_cell(&f.key.controller));
+            match model.attitude(&f.name) {
+                Some(m) => cells.extend(attitude_cells(m)),
+                None => cells.push(format!("{} ticks so far", f.rows.len()).into()),
+            }
+            cells
+        })
+        .collect();
+    table(ui, "attitude", &headers, rows);
+}
+
+fn attitude_cells(m: &AttitudeMetrics) -> Vec<Cell> {
+    let kind = ControllerKind::from_name(&m.controller);
+    let transient = kind
+        .filter(|_| m.test == "step")
+        .and_then(thesis::step_transient);
+    let effort = kind.and_then(|k| thesis::attitude_effort_signed(&m.test, k));
+    let beside = |ours: String, theirs: Option<String>| match theirs {
+        Some(t) => format!("{ours} ({t})"),
+        None => ours,
+    };
+    let o = m.overshoot_pct;
+    let s = m.settling_s;
+    let r = m.rise_s;
+    let e = m.effort_signed_abs;
+    vec![
+        format!("{}, {}, {}", sig(m.ts_s), m.np, m.nc).into(),
+        beside(
+            triple([o.roll, o.pitch, o.yaw]),
+            transient.map(|t| {
+                triple([
+                    t.overshoot_pct.roll,
+                    t.overshoot_pct.pitch,
+                    t.overshoot_pct.yaw,
+                ])
+            }),
+        )
+        .into(),
+        beside(
+            triple_opt([s.roll, s.pitch, s.yaw]),
+            transient.map(|t| triple([t.settling_s.roll, t.settling_s.pitch, t.settling_s.yaw])),
+        )
+        .into(),
+        triple_opt([r.roll, r.pitch, r.yaw]).into(),
+        triple([m.rmse_rad.roll, m.rmse_rad.pitch, m.rmse_rad.yaw]).into(),
+        beside(
+            triple([e.u2, e.u3, e.u4]),
+            effort.map(|t| triple([t.u2, t.u3, t.u4])),
+        )
+        .into(),
+        triple([m.effort_abs.u2, m.effort_abs.u3, m.effort_abs.u4]).into(),
+        format!(
+            "{} / {} / {}",
+            sig(m.solve_us.median),
+            sig(m.solve_us.p99),
+            sig(m.solve_us.max)
+        )
+        .into(),
+        status_cell(m.diverged, m.complete, &m.diagnosis),
+    ]
+}
+
+/// Per-service compute time, one column per flight of the page.
+fn service_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight]) {
+    caption(ui, "Compute per service", "µs per tick, median / p99 / max");
+    let labels: Vec<String> = flights
+        .iter()
+        .map(|f| controller_label(&f.key.controller))
+        .collect();
+    let mut headers = vec!["service"];
+    headers.extend(labels.iter().map(String::as_str));
+    let mut rows: Vec<Vec<Cell>> = SERVICES
+        .iter()
+        .map(|svc| {
+            let mut cells: Vec<Cell> = vec![(*svc).into()];
+            for f in flights {
+                let text = model
+                    .services(&f.name)
+                    .and_then(|s| s.services.get(*svc))
+                    .map(|m| {
+                        format!(
+                            "{} / {} / {}",
+                            sig(m.compute_us.median),
+                            sig(m.compute_us.p99),
+                            sig(m.compute_us.max)
+                        )
+                    })
+                    .unwrap_or_else(|| "—".into());
+                cells.push(text.into());
+            }
+            cells
+        })
+        .collect();
+    let mut ticks: Vec<Cell> = vec!["ticks per wall s".into()];
+    let mut ipc: Vec<Cell> = vec!["IPC share of a tick".into()];
+    for f in flights {
+        let s = model.services(&f.name);
+        ticks.push(
+            s.map(|s| sig(s.ticks_per_s))
+                .unwrap_or_else(|| "—".into())
+                .into(),
+        );
+        ipc.push(
+            s.map(|s| format!("{} %", sig(100.0 * s.ipc_share)))
+                .unwrap_or_else(|| "—".into())
+                .into(),
+        );
+    }
+    rows.push(ticks);
+    rows.push(ipc);
+    table(ui, "services", &headers, rows);
+}
+
+// -------------------------------------------------------------- comparison
+
+fn comparison(ui: &mut Ui, model: &DashboardModel, experiment: &str, state: &mut ViewState) {
+    let flights = model.experiment(experiment);
+    let Some(first) = flights.first() else {
+        ui.label(format!("no flights in {experiment}"));
+        return;
+    };
+    let kind = first.kind;
+    let controllers = unique(flights.iter().map(|f| f.key.controller.clone()));
+    let key_numbers: Vec<(String, String)> = controllers
+        .iter()
+        .map(|c| {
+            let of_c = flights.iter().filter(|f| &f.key.controller == c);
+            let text = match kind {
+                FlightKind::Tracking => {
+                    let rmse: Vec<f64> = of_c
+                        .filter_map(|f| model.tracking(&f.name))
+                        .map(|m| norm(m.rmse_m))
+                        .collect();
+                    format!(
+                        "mean ‖RMSE‖ {} m over {} flights",
+                        sig(mean(&rmse)),
+                        rmse.len()
+                    )
+                }
+                FlightKind::Attitude => {
+                    let p99: Vec<f64> = of_c
+                        .filter_map(|f| model.attitude(&f.name))
+                        .map(|m| m.solve_us.p99)
+                        .collect();
+                    format!(
+                        "solve p99 up to {} µs",
+                        sig(p99.iter().copied().fold(0.0, f64::max))
+                    )
+                }
+            };
+            (c.clone(), text)
+        })
+        .collect();
+    let headline = match kind {
+        FlightKind::Tracking => format!("{experiment}: controllers compared on every path"),
+        FlightKind::Attitude => format!("{experiment}: attitude controllers compared"),
+    };
+    title(
+        ui,
+        model,
+        &headline,
+        &key_numbers,
+        kind == FlightKind::Tracking,
+    );
+    match kind {
+        FlightKind::Tracking => {
+            tracking_comparison(ui, model, &flights, &controllers, experiment, state)
+        }
+        FlightKind::Attitude => {
+            attitude_comparison(ui, model, &flights, &controllers, experiment, state)
+        }
+    }
+}
+
+fn tracking_comparison(
+    ui: &mut Ui,
+    model: &DashboardModel,
+    flights: &[&Flight],
+    controllers: &[String],
+    experiment: &str,
+    state: &mut ViewState,
+) {
+    let avail = ui.available_size();
+    let paths = unique(flights.iter().map(|f| f.key.subject.clone()));
+    let variants = unique(flights.iter().map(|f| f.key.variant.clone()));
+    // One 3D view per path, for the first variant (usually no disturbance).
+    let scene_h = (avail.y * 0.36).min(avail.x / paths.len().max(1) as f32 * 0.75);
+    ui.horizontal_top(|ui| {
+        let w = (avail.x - 8.0 * (paths.len() as f32 - 1.0)) / paths.len() as f32;
+        for path in &paths {
+            let of_path: Vec<&Flight> = flights
+                .iter()
+                .copied()
+                .filter(|f| &f.key.subject == path && f.key.variant == variants[0])
+                .collect();
+            ui.vertical(|ui| {
+                let v = if variants[0].is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", variants[0])
+                };
+                ui.label(RichText::new(format!("{path}{v}")).strong().size(13.0));
+                let ps: Vec<ScenePath> = of_path
+                    .iter()
+                    .map(|f| ScenePath {
+                        flight: f,
+                        color: controller_color(&f.key.controller),
+                    })
+                    .collect();
+                scene_view(
+                    ui,
+                    state,
+                    &format!("comparison/{experiment}/{path}"),
+                    vec2(w, scene_h - 18.0),
+                    model.revision(),
+                    |aspect| scene::trajectory_scene(&ps, aspect),
+                );
+            });
+        }
+    });
+    ui.add_space(4.0);
+    let chart_h = avail.y * 0.22;
+    ui.horizontal_top(|ui| {
+        let n = variants.len() as f32 + 1.0;
+        let w = (avail.x - 8.0 * n) / n;
+        for variant in &variants {
+            let v = if variant.is_empty() {
+                "".to_string()
+            } else {
+                format!(", {variant}")
+            };
+            bar_chart(
+                ui,
+                &format!("‖RMSE‖ [m] per path{v}"),
+                (experiment, variant.as_str()),
+                &paths,
+                controllers,
+                |path, c| {
+                    flights
+                        .iter()
+                        .find(|f| {
+                            &f.key.subject == path
+                                && &f.key.controller == c
+                                && &f.key.variant == variant
+                        })
+                        .and_then(|f| model.tracking(&f.name))
+                        .map(|m| norm(m.rmse_m))
+                },
+                vec2(w, chart_h),
+                state.interactive,
+            );
+        }
+        ui.vertical(|ui| {
+            ui.set_width(w);
+            ui.label(
+                RichText::new("Ordering by ‖RMSE‖ (thesis: NMPC ≤ FBL+LMPC < LMPC)")
+                    .strong()
+                    .size(13.0),
+            );
+            for variant in &variants {
+                for path in &paths {
+                    let mut ranked: Vec<(String, f64)> = flights
+                        .iter()
+                        .filter(|f| &f.key.subject == path && &f.key.variant == variant)
+                        .filter_map(|f| {
+                            model
+                                .tracking(&f.name)
+                                .map(|m| (f.key.controller.clone(), norm(m.rmse_m)))
+                        })
+                        .collect();
+                    ranked.sort_by(|a, b| a.1.total_cmp(&b.1));
+                    let v = if variant.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" {variant}")
+                    };
+                    ui.horizontal_wrapped(|ui| {
+                        ui.label(RichText::new(format!("{path}{v}:")).size(12.0));
+                        for (i, (c, r)) in ranked.iter().enumerate() {
+                            if i > 0 {
+                                ui.label(RichText::new("<").size(12.0));
+                            }
+                            ui.label(
+                                RichText::new(format!("{} {}", controller_label(c), sig(*r)))
+                                    .size(12.0)
+                                    .color(controller_color(c)),
+                            );
+                        }
+                    });
+                }
+            }
+        });
+    });
+    ui.add_space(4.0);
+    tracking_table(ui, model, flights, true);
+}
+
+fn attitude_comparison(
+    ui: &mut Ui,
+    model: &DashboardModel,
+    flights: &[&Flight],
+    controllers: &[String],
+    experiment: &str,
+    state: &mut ViewState,
+) {
+    let avail = ui.available_size();
+    let tests = unique(flights.iter().map(|f| f.key.subject.clone()));
+    let axes = ["roll".to_string(), "pitch".to_string(), "yaw".to_string()];
+    let chart_h = avail.y * 0.42;
+    let find = |test: &str, c: &str| -> Option<&AttitudeMetrics> {
+        flights
+            .iter()
+            .find(|f| f.key.subject == test && f.key.controller == c)
+            .and_then(|f| model.attitude(&f.name))
+    };
+    let pick = |axis: &str, v: [f64; 3]| match axis {
+        "roll" => v[0],
+        "pitch" => v[1],
+        _ => v[2],
+    };
+    ui.horizontal_top(|ui| {
+        let n = 2.0 + tests.len() as f32;
+        let w = (avail.x - 8.0 * n) / n;
+        bar_chart(
+            ui,
+            "step overshoot [%]",
+            (experiment, "overshoot"),
+            &axes,
+            controllers,
+            |axis, c| {
+                find("step", c).map(|m| {
+                    pick(
+                        axis,
+                        [
+                            m.overshoot_pct.roll,
+                            m.overshoot_pct.pitch,
+                            m.overshoot_pct.yaw,
+                        ],
+                    )
+                })
+            },
+            vec2(w, chart_h),
+            state.interactive,
+        );
+        bar_chart(
+            ui,
+            "step settling time, 2 % [s] (missing: never settled)",
+            (experiment, "settling"),
+            &axes,
+            controllers,
+            |axis, c| {
+                find("step", c).and_then(|m| {
+                    let s = m.settling_s;
+                    match axis.as_str() {
+                        "roll" => s.roll,
+                        "pitch" => s.pitch,
+                        _ => s.yaw,
+                    }
+                })
+            },
+            vec2(w, chart_h),
+            state.interactive,
+        );
+        for test in &tests {
+            bar_chart(
+                ui,
+                &format!("{test}: ∫|U|dt [N·m·s]"),
+                (experiment, test.as_str()),
+                &["U2".to_string(), "U3".to_string(), "U4".to_string()],
+                controllers,
+                |axis, c| {
+                    find(test, c).map(|m| match axis.as_str() {
+                        "U2" => m.effort_abs.u2,
+                        "U3" => m.effort_abs.u3,
+                        _ => m.effort_abs.u4,
+                    })
+                },
+                vec2(w, chart_h),
+                state.interactive,
+            );
+        }
+    });
+    ui.add_space(6.0);
+    attitude_table(ui, model, flights, true);
+    ui.add_space(6.0);
+    service_table(ui, model, flights);
+}
+
+/// Grouped bars: one group per `groups` entry, one bar per controller.
+#[allow(clippy::too_many_arguments)]
+fn bar_chart(
+    ui: &mut Ui,
+    title: &str,
+    id: impl std::hash::Hash + std::fmt::Debug,
+    groups: &[String],
+    controllers: &[String],
+    value: impl Fn(&String, &String) -> Option<f64>,
+    size: Vec2,
+    interactive: bool,
+) {
+    ui.vertical(|ui| {
+        ui.label(RichText::new(title).strong().size(13.0));
+        let n = controllers.len().max(1) as f64;
+        let width = 0.8 / n;
+        let names = groups.to_vec();
+        Plot::new(id)
+            .width(size.x)
+            .height(size.y - 20.0)
+            .show_x(false)
+            .show_y(false)
+            .allow_drag(interactive)
+            .allow_zoom(interactive)
+            .allow_scroll(interactive)
+            .allow_boxed_zoom(interactive)
+            .include_y(0.0)
+            .x_grid_spacer(move |_| {
+                (0..names.len())
+                    .map(|i| egui_plot::GridMark {
+                        value: i as f64,
+                        step_size: 1.0,
+                    })
+                    .collect()
+            })
+            .x_axis_formatter({
+                let names = groups.to_vec();
+                move |mark, _| {
+                    let i = mark.value.round();
+                    if (mark.value - i).abs() < 1e-6 && i >= 0.0 {
+                        names.get(i as usize).cloned().unwrap_or_default()
+                    } else {
+                        String::new()
+                    }
+                }
+            })
+            .show(ui, |pui| {
+                for (ci, c) in controllers.iter().enumerate() {
+                    let bars = groups
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(gi, g)| {
+                            value(g, c).filter(|v| v.is_finite()).map(|v| {
+                                Bar::new(gi as f64 + (ci as f64 - (n - 1.0) / 2.0) * width, v)
+                                    .width(width * 0.95)
+                            })
+                        })
+                        .collect();
+                    pui.bar_chart(
+                        BarChart::new(controller_label(c), bars).color(controller_color(c)),
+                    );
+                }
+            });
+    });
+}
+
+// ------------------------------------------------------------- formatting
+
+/// Three significant digits, plain notation for everyday magnitudes.
+pub fn sig(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if a >= 100.0 {
+        format!("{v:.0}")
+    } else if a >= 10.0 {
+        format!("{v:.1}")
+    } else if a >= 1.0 {
+        format!("{v:.2}")
+    } else if a >= 0.001 {
+        format!("{v:.3}")
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
+fn triple(v: [f64; 3]) -> String {
+    format!("{} / {} / {}", sig(v[0]), sig(v[1]), sig(v[2]))
+}
+
+fn triple_opt(v: [Option<f64>; 3]) -> String {
+    let f = |x: Option<f64>| x.map(sig).unwrap_or_else(|| "never".into());
+    format!("{} / {} / {}", f(v[0]), f(v[1]), f(v[2]))
+}
+
+fn xyz(v: Xyz) -> String {
+    triple([v.x, v.y, v.z])
+}
+
+fn norm(v: Xyz) -> f64 {
+    (v.x * v.x + v.y * v.y + v.z * v.z).sqrt()
+}
+
+fn max3(v: Xyz) -> f64 {
+    v.x.max(v.y).max(v.z)
+}
+
+fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+}
+
+fn unique(items: impl Iterator<Item = String>) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for i in items {
+        if !out.contains(&i) {
+            out.push(i);
+        }
+    }
+    out
+}
+
+/// "2026-12-03T14:05:09Z" → "2026-12-03 14:05 UTC"; anything else as it is.
+fn display_time(rfc3339: &str) -> String {
+    match (rfc3339.get(..10), rfc3339.get(11..16)) {
+        (Some(d), Some(t)) if rfc3339.ends_with('Z') => format!("{d} {t} UTC"),
+        _ if rfc3339.is_empty() => "(unknown)".into(),
+        _ => rfc3339.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_keep_three_significant_digits() {
+        assert_eq!(sig(0.0), "0");
+        assert_eq!(sig(0.12345), "0.123");
+        assert_eq!(sig(1.2345), "1.23");
+        assert_eq!(sig(12.345), "12.3");
+        assert_eq!(sig(-123.45), "-123");
+        assert_eq!(sig(1.827e-13), "1.8e-13");
+    }
+
+    #[test]
+    fn yaw_error_wraps_to_the_short_way_round() {
+        assert!((wrap(2.0 * std::f64::consts::PI - 0.1) + 0.1).abs() < 1e-12);
+        assert!((wrap(0.3) - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn run_start_time_is_shown_in_utc() {
+        assert_eq!(display_time("2026-12-03T14:05:09Z"), "2026-12-03 14:05 UTC");
+        assert_eq!(display_time(""), "(unknown)");
+    }
+}

@@ -1,0 +1,154 @@
+//! Pictures of the small fixed run, compared with committed goldens.
+//! The backend is pinned to GL (Mesa llvmpipe in CI); goldens are for it.
+//! `UPDATE_SNAPSHOTS=1 cargo test -p quadmpc-dashboard --test snapshots` rewrites them.
+
+use quadmpc_dashboard::{DashboardModel, OffscreenRenderer, Page, PageSize, RgbaImage};
+use std::path::{Path, PathBuf};
+
+const FIXTURE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/small-run");
+const GOLDENS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/snapshots");
+/// Smaller than the report, to keep goldens and test time small.
+const SIZE: PageSize = PageSize {
+    width_px: 1280,
+    height_px: 720,
+    pixels_per_point: 1.0,
+};
+/// A pixel differs when a channel is off by more than this…
+const CHANNEL_TOLERANCE: u8 = 32;
+/// …and a picture differs when more than this share of its pixels do (a lost
+/// 3D path or plot line changes ~0.1 %).
+const MAX_DIFFERING_SHARE: f64 = 0.0002;
+
+fn renderer() -> OffscreenRenderer {
+    OffscreenRenderer::new(wgpu::Backends::GL)
+        .expect("GL adapter (Mesa llvmpipe) for off-screen rendering")
+}
+
+fn check(actual: &RgbaImage, name: &str) {
+    let golden_path = Path::new(GOLDENS).join(format!("{name}.png"));
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
+        std::fs::create_dir_all(GOLDENS).unwrap();
+        actual.save_png(&golden_path).unwrap();
+        return;
+    }
+    let golden = RgbaImage::load_png(&golden_path)
+        .unwrap_or_else(|e| panic!("{e} — run with UPDATE_SNAPSHOTS=1 to create it"));
+    assert_eq!(
+        (actual.width, actual.height),
+        (golden.width, golden.height),
+        "{name}: size changed"
+    );
+    let mut diff = golden.clone();
+    let mut differing = 0usize;
+    for (i, (a, g)) in actual
+        .pixels
+        .chunks(4)
+        .zip(golden.pixels.chunks(4))
+        .enumerate()
+    {
+        let off = a
+            .iter()
+            .zip(g)
+            .any(|(x, y)| x.abs_diff(*y) > CHANNEL_TOLERANCE);
+        if off {
+            differing += 1;
+        }
+        // Differences in red over a faded golden.
+        let px = &mut diff.pixels[i * 4..i * 4 + 4];
+        if off {
+            px.copy_from_slice(&[255, 0, 0, 255]);
+        } else {
+            for c in &mut px[..3] {
+                *c = 200 + *c / 5;
+            }
+        }
+    }
+    let share = differing as f64 / (actual.width * actual.height) as f64;
+    if share > MAX_DIFFERING_SHARE {
+        let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+        actual
+            .save_png(&out.join(format!("{name}.actual.png")))
+            .unwrap();
+        diff.save_png(&out.join(format!("{name}.diff.png")))
+            .unwrap();
+        panic!(
+            "{name}: {differing} pixels ({:.3} %) differ from {}; see {}/{name}.actual.png and .diff.png",
+            100.0 * share,
+            golden_path.display(),
+            out.display()
+        );
+    }
+}
+
+/// Share of pixels within `tol` of `color`.
+fn share_of(img: &RgbaImage, color: [u8; 3], tol: u8) -> f64 {
+    let n = img
+        .pixels
+        .chunks(4)
+        .filter(|p| p.iter().zip(color).all(|(a, b)| a.abs_diff(b) <= tol))
+        .count();
+    n as f64 / (img.width * img.height) as f64
+}
+
+#[test]
+fn small_run_pages_match_their_goldens() {
+    let model = DashboardModel::load(Path::new(FIXTURE)).unwrap();
+    let mut r = renderer();
+    for page in [
+        Page::Overview {
+            group: "tracking/circle".into(),
+        },
+        Page::Overview {
+            group: "attitude-thesis/step".into(),
+        },
+        Page::Comparison {
+            experiment: "tracking".into(),
+        },
+    ] {
+        let img = r.render_page(&model, &page, SIZE).unwrap();
+        // Independent of the goldens: the page is not blank and shows each
+        // flight in its controller's colour (plots and 3D paths).
+        let white = share_of(&img, [255, 255, 255], 0);
+        assert!(white < 0.95, "{page:?}: {:.1} % white", 100.0 * white);
+        let controllers: &[[u8; 3]] = match &page {
+            Page::Overview { group } if group.starts_with("attitude") => &[[0, 160, 190]],
+            _ => &[[240, 120, 0], [0, 160, 190]],
+        };
+        for c in controllers {
+            assert!(
+                share_of(&img, *c, 12) > 0.001,
+                "{page:?}: colour {c:?} missing"
+            );
+        }
+        check(&img, &page.file_stem());
+    }
+}
+
+/// The 3D view is drawn by wgpu into a texture: its paths must appear inside
+/// the view's rectangle (left part of the overview), not only in the plots.
+#[test]
+fn the_3d_view_shows_the_flown_paths() {
+    let model = DashboardModel::load(Path::new(FIXTURE)).unwrap();
+    let img = renderer()
+        .render_page(
+            &model,
+            &Page::Overview {
+                group: "tracking/circle".into(),
+            },
+            SIZE,
+        )
+        .unwrap();
+    let left = RgbaImage {
+        width: img.width / 3,
+        height: img.height / 2,
+        pixels: (img.height / 5..img.height / 5 + img.height / 2)
+            .flat_map(|y| {
+                let start = (y * img.width * 4) as usize;
+                img.pixels[start..start + (img.width / 3 * 4) as usize].to_vec()
+            })
+            .collect(),
+    };
+    for c in [[240, 120, 0], [0, 160, 190], [30, 30, 30]] {
+        assert!(share_of(&left, c, 12) > 0.002, "3D view lacks colour {c:?}");
+    }
+}

@@ -234,6 +234,19 @@ pub enum FblInputLimits {
     StateDependent,
 }
 
+/// How FBL+LMPC reads `r`: a weight on Δv is per (rad/s²)², one on a
+/// torque move per (N·m)², and Δv = ΔU/I.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum FblWeightUnits {
+    /// `r` weighs torque moves, as for LMPC; applied to Δv as r·I²
+    /// (Δv = ΔU/I), so the same numbers mean the same for both controllers.
+    #[default]
+    Torque,
+    /// `r` weighs Δv literally (the thesis used the same numbers for both).
+    Virtual,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum NmpcMode {
@@ -262,6 +275,8 @@ pub struct MpcSettings {
     pub slack_weight: f64,
     /// fbl-lmpc only.
     pub input_limits: FblInputLimits,
+    /// fbl-lmpc only: the units `r` is given in.
+    pub fbl_r_units: FblWeightUnits,
     /// nmpc only.
     pub mode: NmpcMode,
     /// nmpc only: SQP iteration cap in converged mode.
@@ -281,6 +296,7 @@ impl MpcSettings {
             angle_limits: true,
             slack_weight: 1.0e4,
             input_limits: FblInputLimits::Clip,
+            fbl_r_units: FblWeightUnits::Torque,
             mode: NmpcMode::Rti,
             max_iterations: 10,
             tolerance: 1.0e-6,

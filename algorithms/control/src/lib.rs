@@ -3,7 +3,12 @@
 //! service and the in-process runner can run any of them by name.
 
 pub mod fallback;
+pub mod fbl;
+pub mod lmpc;
+mod mpc;
+pub mod nmpc;
 pub mod position;
+pub mod qp;
 
 use shared_types::scenario::{FallbackSettings, MpcSettings};
 use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
@@ -37,11 +42,12 @@ pub fn build(
     fallback: &FallbackSettings,
     vehicle: &VehicleParams,
 ) -> Result<Box<dyn AttitudeController>, ControlError> {
-    let _ = settings;
-    match kind {
-        ControllerKind::FallbackPd => Ok(Box::new(fallback::FallbackPd::new(fallback, vehicle))),
-        other => Err(ControlError::NotAvailable(other)),
-    }
+    Ok(match kind {
+        ControllerKind::Lmpc => Box::new(lmpc::Lmpc::new(settings, vehicle)?),
+        ControllerKind::FblLmpc => Box::new(fbl::FblLmpc::new(settings, vehicle)?),
+        ControllerKind::Nmpc => Box::new(nmpc::Nmpc::new(settings, vehicle)?),
+        ControllerKind::FallbackPd => Box::new(fallback::FallbackPd::new(fallback, vehicle)),
+    })
 }
 
 #[derive(Debug, thiserror::Error)]

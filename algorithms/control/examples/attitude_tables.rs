@@ -1,0 +1,139 @@
+//! Attitude-only experiments (SPEC §6, thesis Tables 5.1–5.5): simultaneous
+//! 1 rad steps and 1 rad / 1 rad/s sines on roll, pitch and yaw for each
+//! controller, at the thesis's attitude settings and at the tracking
+//! settings, on the thesis plant with the true state fed back.
+//!
+//! `cargo run --release -p quadmpc-control --example attitude_tables`
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use common::{effort, fly, overshoot_pct, percentile, rmse, settling_s};
+use quadmpc_control::build;
+use shared_types::scenario::{
+    FallbackSettings, FblInputLimits, FblWeightUnits, MpcSettings, NmpcMode,
+};
+use shared_types::{ControllerKind, VehicleParams, VehicleState};
+
+struct Variant {
+    label: &'static str,
+    kind: ControllerKind,
+    tweak: fn(&mut MpcSettings),
+}
+
+fn main() {
+    let vehicle = VehicleParams::default();
+    let variants = [
+        Variant {
+            label: "LMPC",
+            kind: ControllerKind::Lmpc,
+            tweak: |_| {},
+        },
+        Variant {
+            label: "FBL+LMPC",
+            kind: ControllerKind::FblLmpc,
+            tweak: |_| {},
+        },
+        Variant {
+            label: "FBL+LMPC state-dep.",
+            kind: ControllerKind::FblLmpc,
+            tweak: |s| s.input_limits = FblInputLimits::StateDependent,
+        },
+        Variant {
+            label: "FBL+LMPC r on Δv",
+            kind: ControllerKind::FblLmpc,
+            tweak: |s| s.fbl_r_units = FblWeightUnits::Virtual,
+        },
+        Variant {
+            label: "NMPC rti",
+            kind: ControllerKind::Nmpc,
+            tweak: |_| {},
+        },
+        Variant {
+            label: "NMPC converged",
+            kind: ControllerKind::Nmpc,
+            tweak: |s| s.mode = NmpcMode::Converged,
+        },
+    ];
+    let settings = [
+        (
+            "thesis attitude settings: Ts 0.1 s, Np 20, Nc 3",
+            0.1,
+            20,
+            20,
+            3,
+        ),
+        (
+            "tracking settings: Ts 0.01 s, Np 30 (NMPC 20), Nc 6",
+            0.01,
+            30,
+            20,
+            6,
+        ),
+    ];
+    for (title, ts, np, np_nmpc, nc) in settings {
+        println!("\n## {title}\n");
+        for test in ["step", "sine"] {
+            println!("### {test}\n");
+            println!(
+                "| controller | overshoot % r/p/y | settling s r/p/y | RMSE rad r/p/y | ∫|U|dt U2/U3/U4 | ∫U²dt U2/U3/U4 | |∫U dt| U2/U3/U4 | solve µs median/p99/max | iter median |"
+            );
+            println!("|---|---|---|---|---|---|---|---|---|");
+            for v in &variants {
+                let mut s = MpcSettings {
+                    ts_s: ts,
+                    np: if v.kind == ControllerKind::Nmpc {
+                        np_nmpc
+                    } else {
+                        np
+                    },
+                    nc,
+                    ..MpcSettings::default()
+                };
+                (v.tweak)(&mut s);
+                let mut ctrl = build(v.kind, &s, &FallbackSettings::default(), &vehicle)
+                    .expect("valid settings");
+                let reference = move |t: f64| match test {
+                    "step" => [1.0; 3],
+                    _ => [t.sin(); 3],
+                };
+                let tr = fly(
+                    ctrl.as_mut(),
+                    &vehicle,
+                    ts,
+                    10.0,
+                    &VehicleState::default(),
+                    reference,
+                );
+                let f3 = |f: &dyn Fn(usize) -> String| format!("{} / {} / {}", f(0), f(1), f(2));
+                let (os, st) = if test == "step" {
+                    (
+                        f3(&|a| format!("{:.1}", overshoot_pct(&tr, a, 1.0))),
+                        f3(&|a| {
+                            settling_s(&tr, a, 1.0).map_or("—".into(), |t| format!("{t:.2}"))
+                        }),
+                    )
+                } else {
+                    ("".into(), "".into())
+                };
+                let mut iters: Vec<f64> = tr.iterations.iter().map(|&i| f64::from(i)).collect();
+                iters.sort_by(f64::total_cmp);
+                println!(
+                    "| {} | {} | {} | {} | {} | {} | {} | {:.0} / {:.0} / {:.0} | {:.0} |",
+                    v.label,
+                    os,
+                    st,
+                    f3(&|a| format!("{:.3}", rmse(&tr, a))),
+                    f3(&|a| format!("{:.3}", effort(&tr, a + 1).0)),
+                    f3(&|a| format!("{:.4}", effort(&tr, a + 1).1)),
+                    f3(&|a| format!("{:.2e}", effort(&tr, a + 1).2)),
+                    percentile(&tr.solve_us, 50.0),
+                    percentile(&tr.solve_us, 99.0),
+                    percentile(&tr.solve_us, 100.0),
+                    percentile(&iters, 50.0),
+                );
+            }
+            println!();
+        }
+    }
+}

@@ -1,0 +1,328 @@
+//! Linear MPC of the attitude (thesis §4.2.1, SPEC §4).
+//!
+//! The attitude model linearised at hover is three double integrators with
+//! gains 1/I; it is discretised exactly (zero-order hold, any Ts) and
+//! augmented with the input move as Wang (2009) / eq. 4.8 do, in the
+//! *velocity form*: state `[Δx(k); y(k)]` with Δx(k) = x(k) − x(k−1), input
+//! Δu(k). That form is what makes the controller offset-free: a constant
+//! disturbance acting on the state cancels in Δx, and the integrator on y
+//! removes what is left, without a disturbance model. x(k−1) is the estimate
+//! this controller saw on the previous tick; when it did not see tick k−1
+//! (first step, after a swap) x(k−1) is taken from the model itself,
+//! x(k−1) = Ad⁻¹(x(k) − Bd u(k−1)), so the controller starts bumpless.
+//!
+//! Over Np steps with Nc moves (moves after Nc are zero: the last input is
+//! held) the prediction is condensed to `Y = F x_a + Φ ΔU` and the QP is
+//!
+//! ```text
+//! min  Σᵢ₌₁..Np eᵢᵀQ eᵢ + Σⱼ₌₀..Nc−1 Δuⱼᵀ R Δuⱼ + ρ Σₐ sₐ²
+//! s.t. u_min ≤ u(k−1) + Σₗ≤ⱼ Δuₗ ≤ u_max            (j < Nc)
+//!      −y_max − sₐ ≤ yₐ(k+i) ≤ y_max + sₐ             (i = 1..Np, soft angle limits)
+//! ```
+//!
+//! with one slack per axis (ρ = `slack_weight`). The penalty is quadratic
+//! only: a linear term would make it exact but costs the interior-point
+//! method many iterations at ρ = 10⁴; the quadratic one lets an active limit
+//! be exceeded by about multiplier/2ρ, milliradians here. The angle rows are
+//! solved lazily ([`crate::mpc::SoftAngleQp`]): only a plan that would break
+//! a limit pays for them. Every matrix is built once; per step only q and b
+//! change, both affine in (x_a, u(k−1), r) through matrices also built once.
+
+use crate::mpc::{
+    ANGLE_LIMITS_RAD, ANGLE_ROWS, InputPlan, Limits, SoftAngleQp, applied_torques, attitude_state,
+    check_settings, reference,
+};
+use crate::qp::SparsePattern;
+use crate::{AttitudeController, ControlError, ControlOutput};
+use nalgebra::{DMatrix, DVector, DVectorView, Matrix6, Matrix6x3, Vector3, Vector6};
+use quadmpc_model::{AttitudeCoefficients, discretise_zoh, hover_linearisation};
+use shared_types::scenario::MpcSettings;
+use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
+
+/// Augmented state size: Δx (6) and y (3).
+const NA: usize = 9;
+
+/// Bounds on the absolute input over the control horizon, per axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct InputBounds {
+    pub lower: Vector3<f64>,
+    pub upper: Vector3<f64>,
+}
+
+/// The condensed velocity-form MPC of a linear 6-state, 3-input model whose
+/// outputs are the three angles: the QP behind both [`Lmpc`] and the
+/// FBL+LMPC (which runs it on the double integrator in the virtual input).
+pub(crate) struct VelocityFormMpc {
+    nc: usize,
+    ad_inv: Matrix6<f64>,
+    bd: Matrix6x3<f64>,
+    /// Free response of the angles over the horizon, `3Np × 9`.
+    f_angles: DMatrix<f64>,
+    /// Forced response of the angles to the moves, `3Np × 3Nc`.
+    phi: DMatrix<f64>,
+    /// q of the moves = `kx·x_a + kr·r`.
+    kx: DMatrix<f64>,
+    kr: DMatrix<f64>,
+    input_rows: bool,
+    angle_rows: bool,
+    qp: SoftAngleQp,
+    plan: InputPlan,
+    /// `(tick, x)` of the last step.
+    last: Option<(u64, Vector6<f64>)>,
+    xa: DVector<f64>,
+    fx: DVector<f64>,
+    /// Angles predicted by a candidate plan.
+    y: DVector<f64>,
+    q_moves: DVector<f64>,
+    r_buf: DVector<f64>,
+    q: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl VelocityFormMpc {
+    /// `a`, `b`: the continuous model; `r`: weights on the moves of its
+    /// input; `input_rows`: whether the QP carries input bounds.
+    pub fn new(
+        a: &Matrix6<f64>,
+        b: &Matrix6x3<f64>,
+        s: &MpcSettings,
+        r: [f64; 3],
+        input_rows: bool,
+    ) -> Result<Self, ControlError> {
+        check_settings(s)?;
+        let (np, nc) = (s.np as usize, s.nc as usize);
+        let (ad, bd) = discretise_zoh(
+            &DMatrix::from_column_slice(6, 6, a.as_slice()),
+            &DMatrix::from_column_slice(6, 3, b.as_slice()),
+            s.ts_s,
+        );
+        let ad = Matrix6::from_column_slice(ad.as_slice());
+        let bd = Matrix6x3::from_column_slice(bd.as_slice());
+        let ad_inv = ad
+            .try_inverse()
+            .ok_or_else(|| ControlError::Settings("the discretised model is singular".into()))?;
+
+        // Eq. 4.8: A_a = [Ad 0; C·Ad I], B_a = [Bd; C·Bd], y = [0 I] x_a.
+        let mut c = DMatrix::zeros(3, 6);
+        for (i, &row) in ANGLE_ROWS.iter().enumerate() {
+            c[(i, row)] = 1.0;
+        }
+        let ad_d = DMatrix::from_column_slice(6, 6, ad.as_slice());
+        let bd_d = DMatrix::from_column_slice(6, 3, bd.as_slice());
+        let mut aa = DMatrix::zeros(NA, NA);
+        aa.view_mut((0, 0), (6, 6)).copy_from(&ad_d);
+        aa.view_mut((6, 0), (3, 6)).copy_from(&(&c * &ad_d));
+        aa.view_mut((6, 6), (3, 3)).fill_with_identity();
+        let mut ba = DMatrix::zeros(NA, 3);
+        ba.view_mut((0, 0), (6, 3)).copy_from(&bd_d);
+        ba.view_mut((6, 0), (3, 3)).copy_from(&(&c * &bd_d));
+        let mut ca = DMatrix::zeros(3, NA);
+        ca.view_mut((0, 6), (3, 3)).fill_with_identity();
+
+        // F: rows C_a A_a^i; Φ: blocks C_a A_a^(i−1−j) B_a (i = 1..Np).
+        let mut f = DMatrix::zeros(3 * np, NA);
+        let mut markov = Vec::with_capacity(np);
+        let mut ca_pow = ca.clone(); // C_a A_a^k
+        for i in 0..np {
+            markov.push(&ca_pow * &ba);
+            ca_pow = &ca_pow * &aa;
+            f.view_mut((3 * i, 0), (3, NA)).copy_from(&ca_pow);
+        }
+        let mut phi = DMatrix::zeros(3 * np, 3 * nc);
+        for i in 0..np {
+            for j in 0..nc.min(i + 1) {
+                phi.view_mut((3 * i, 3 * j), (3, 3))
+                    .copy_from(&markov[i - j]);
+            }
+        }
+        let qbar = DVector::from_fn(3 * np, |k, _| s.q[k % 3]);
+        let rbar = DVector::from_fn(3 * nc, |k, _| r[k % 3]);
+        let qphi = DMatrix::from_fn(3 * np, 3 * nc, |i, j| qbar[i] * phi[(i, j)]);
+        let mut h = phi.transpose() * &qphi;
+        for k in 0..3 * nc {
+            h[(k, k)] += rbar[k];
+        }
+        let kx = qphi.transpose() * &f * 2.0;
+        let stack = DMatrix::from_fn(3 * np, 3, |i, j| f64::from(u8::from(i % 3 == j)));
+        let kr = qphi.transpose() * stack * -2.0;
+
+        let angle_rows = s.angle_limits;
+        let ns = if angle_rows { 3 } else { 0 };
+        let n = 3 * nc + ns;
+        let mut p = DMatrix::zeros(n, n);
+        p.view_mut((0, 0), (3 * nc, 3 * nc)).copy_from(&(h * 2.0));
+        for a in 0..ns {
+            p[(3 * nc + a, 3 * nc + a)] = 2.0 * s.slack_weight;
+        }
+
+        let m_in = if input_rows { 6 * nc } else { 0 };
+        let m_ang = if angle_rows { 6 * np } else { 0 };
+        let mut am = DMatrix::zeros(m_in + m_ang, n);
+        if input_rows {
+            // Σₗ≤ⱼ Δuₗ, once with + (upper) and once with − (lower).
+            for j in 0..nc {
+                for l in 0..=j {
+                    for ax in 0..3 {
+                        am[(3 * j + ax, 3 * l + ax)] = 1.0;
+                        am[(3 * nc + 3 * j + ax, 3 * l + ax)] = -1.0;
+                    }
+                }
+            }
+        }
+        if angle_rows {
+            let o = m_in;
+            am.view_mut((o, 0), (3 * np, 3 * nc)).copy_from(&phi);
+            am.view_mut((o + 3 * np, 0), (3 * np, 3 * nc))
+                .copy_from(&(-&phi));
+            for i in 0..3 * np {
+                am[(o + i, 3 * nc + i % 3)] = -1.0;
+                am[(o + 3 * np + i, 3 * nc + i % 3)] = -1.0;
+            }
+        }
+        let q = vec![0.0; n];
+        let b = vec![1.0; am.nrows()];
+        let qp = SoftAngleQp::new(
+            &p,
+            SparsePattern::upper_nonzeros_of(&p),
+            &q,
+            &am,
+            SparsePattern::nonzeros_of(&am),
+            &b,
+            3 * nc,
+            m_in,
+            angle_rows,
+        )?;
+        Ok(Self {
+            nc,
+            ad_inv,
+            bd,
+            f_angles: f,
+            phi,
+            kx,
+            kr,
+            input_rows,
+            angle_rows,
+            qp,
+            plan: InputPlan::new(nc),
+            last: None,
+            xa: DVector::zeros(NA),
+            fx: DVector::zeros(3 * np),
+            y: DVector::zeros(3 * np),
+            q_moves: DVector::zeros(3 * nc),
+            r_buf: DVector::zeros(3),
+            q,
+            b,
+        })
+    }
+
+    /// One sample: the new input `u(k)` from the state `x(k)`, the input
+    /// really applied over the last interval `u(k−1)` and the angle
+    /// reference. `bounds` is used only if the QP was built with input rows.
+    pub fn step(
+        &mut self,
+        tick: u64,
+        x: &Vector6<f64>,
+        u_prev: &Vector3<f64>,
+        r: &Vector3<f64>,
+        bounds: &InputBounds,
+    ) -> (Vector3<f64>, SolveStatus, u32) {
+        let x_prev = match self.last {
+            Some((t, xp)) if tick == t.wrapping_add(1) => xp,
+            _ => self.ad_inv * (x - self.bd * u_prev),
+        };
+        self.last = Some((tick, *x));
+        let dx = x - x_prev;
+        self.xa.rows_mut(0, 6).copy_from(&dx);
+        for (i, &row) in ANGLE_ROWS.iter().enumerate() {
+            self.xa[6 + i] = x[row];
+        }
+        self.r_buf.copy_from(r);
+        self.fx.gemv(1.0, &self.f_angles, &self.xa, 0.0);
+        self.q_moves.gemv(1.0, &self.kx, &self.xa, 0.0);
+        self.q_moves.gemv(1.0, &self.kr, &self.r_buf, 1.0);
+
+        let nc3 = 3 * self.nc;
+        self.q[..nc3].copy_from_slice(self.q_moves.as_slice());
+        let mut row = 0;
+        if self.input_rows {
+            for j in 0..self.nc {
+                for ax in 0..3 {
+                    self.b[3 * j + ax] = bounds.upper[ax] - u_prev[ax];
+                    self.b[nc3 + 3 * j + ax] = u_prev[ax] - bounds.lower[ax];
+                }
+            }
+            row = 2 * nc3;
+        }
+        if self.angle_rows {
+            let n = self.fx.len();
+            for (i, &fx) in self.fx.iter().enumerate() {
+                let lim = ANGLE_LIMITS_RAD[i % 3];
+                self.b[row + i] = lim - fx;
+                self.b[row + n + i] = lim + fx;
+            }
+        }
+        let (phi, fx, y) = (&self.phi, &self.fx, &mut self.y);
+        let angles_ok = |moves: &[f64]| {
+            y.copy_from(fx);
+            y.gemv(1.0, phi, &DVectorView::from_slice(moves, moves.len()), 1.0);
+            within_angle_limits(y.as_slice())
+        };
+        match self.qp.solve(None, None, &self.q, &self.b, angles_ok) {
+            Some(iterations) => {
+                let moves = self.qp.moves();
+                self.plan.store(u_prev, moves);
+                let u = u_prev + Vector3::new(moves[0], moves[1], moves[2]);
+                (u, SolveStatus::Solved, iterations)
+            }
+            None => {
+                self.plan.shift();
+                let u = self.plan.first().unwrap_or(*u_prev);
+                (u, SolveStatus::FellBack, 0)
+            }
+        }
+    }
+}
+
+/// Whether stacked predicted angles `[φ, θ, ψ, φ, …]` keep the limits.
+pub(crate) fn within_angle_limits(y: &[f64]) -> bool {
+    y.iter()
+        .enumerate()
+        .all(|(i, v)| v.abs() <= ANGLE_LIMITS_RAD[i % 3])
+}
+
+/// LMPC on the attitude model linearised at hover (SPEC §4, controller 1).
+pub struct Lmpc {
+    mpc: VelocityFormMpc,
+    limits: Limits,
+}
+
+impl Lmpc {
+    pub fn new(settings: &MpcSettings, vehicle: &VehicleParams) -> Result<Self, ControlError> {
+        let (a, b) = hover_linearisation(&AttitudeCoefficients::new(vehicle));
+        Ok(Self {
+            mpc: VelocityFormMpc::new(&a, &b, settings, settings.r, true)?,
+            limits: Limits::new(vehicle),
+        })
+    }
+}
+
+impl AttitudeController for Lmpc {
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Lmpc
+    }
+
+    fn step(&mut self, cmd: &AttitudeCommand, est: &StateEstimate) -> ControlOutput {
+        let bounds = InputBounds {
+            lower: -self.limits.torque,
+            upper: self.limits.torque,
+        };
+        let (u, status, iterations) = self.mpc.step(
+            est.stamp.tick,
+            &attitude_state(est),
+            &applied_torques(est),
+            &reference(cmd),
+            &bounds,
+        );
+        self.limits.output(cmd, &u, status, iterations)
+    }
+}

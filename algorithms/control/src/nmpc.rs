@@ -1,0 +1,397 @@
+//! Nonlinear MPC of the attitude (thesis §4.2.3, SPEC §4).
+//!
+//! **Predictor.** The nonlinear attitude model f1 (eq. 3.38, ωr = 0) under a
+//! zero-order hold, discretised with one classical RK4 step per sample
+//! rather than the thesis's implicit trapezoidal rule. Both are exact on the
+//! double-integrator part of the model; RK4 is fourth order on the coupling
+//! where the trapezoidal rule is second, and it is explicit, so a prediction
+//! step needs no Newton solve and its Jacobian is a plain chain rule. The
+//! implicit rule's stability buys nothing here: the model is not stiff (the
+//! coupling's eigenvalues are |a|·rate ≲ 3 s⁻¹, h·λ ≤ 0.3 even at Ts = 0.1 s).
+//!
+//! **Problem.** Decision variables are the Nc input moves ΔU (after Nc the
+//! last input is held to the end of the horizon) and one slack per angle;
+//! the cost is eq. 4.51–4.53 with the scale factors s = 1, written as the
+//! same quadratic form as the LMPC (the weights of 4.52/4.53 enter squared;
+//! Q and R are those squares):
+//!
+//! ```text
+//! J = Σᵢ₌₁..Np (r − yᵢ)ᵀQ(r − yᵢ) + Σⱼ₌₀..Nc−1 ΔuⱼᵀRΔuⱼ + ρ Σₐ sₐ²
+//! ```
+//!
+//! with the torque limits on u and the angle limits soft on every predicted
+//! angle, solved lazily, as in [`crate::lmpc`].
+//!
+//! **Solver.** SQP in single-shooting (condensed) form: the decision space
+//! is only 3·Nc (+3) long, so eliminating the states is cheaper than
+//! carrying them. Each iteration rolls the model out along the current
+//! iterate, propagates the exact sensitivities ∂xᵢ/∂ΔU (the analytic
+//! Jacobians of f1 chained through the four RK4 stages, then forward along
+//! the horizon), and solves the Gauss–Newton QP (Hessian 2(SᵀQS + R), the
+//! constraints linearised) with clarabel on a sparsity pattern fixed at
+//! set-up. It is warm-started from the previous plan shifted by one sample.
+//! `mode = "rti"`: one QP per sample (real-time iteration). `mode =
+//! "converged"`: iterate until the ∞-norm of the step is below `tolerance`
+//! (status `Solved`) or `max_iterations` QPs (status `MaxIterations`, last
+//! iterate used). Full steps, no line search: on this mildly nonlinear model
+//! Gauss–Newton contracts quickly, and the cap bounds the time. A QP that
+//! fails makes the step fall back to the shifted previous plan (status
+//! `FellBack`), never to an unfinished iterate.
+
+use crate::lmpc::within_angle_limits;
+use crate::mpc::{
+    ANGLE_LIMITS_RAD, ANGLE_ROWS, InputPlan, Limits, SoftAngleQp, applied_torques, attitude_state,
+    check_settings, reference,
+};
+use crate::qp::SparsePattern;
+use crate::{AttitudeController, ControlError, ControlOutput};
+use nalgebra::{DMatrix, DVector, DVectorView, Matrix6, Matrix6x3, Vector3, Vector6};
+use quadmpc_model::{AttitudeCoefficients, attitude_dynamics, attitude_jacobians};
+use shared_types::scenario::{MpcSettings, NmpcMode};
+use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
+
+/// One RK4 step of the attitude model over `h` with the torques held, and
+/// its exact Jacobians `(x⁺, ∂x⁺/∂x, ∂x⁺/∂u)`.
+pub fn rk4_with_jacobians(
+    c: &AttitudeCoefficients,
+    x: &Vector6<f64>,
+    u: &Vector3<f64>,
+    h: f64,
+) -> (Vector6<f64>, Matrix6<f64>, Matrix6x3<f64>) {
+    let eye = Matrix6::identity();
+    let k1 = attitude_dynamics(c, x, u);
+    let (a1, b1) = attitude_jacobians(c, x, u);
+    let x2 = x + k1 * (h / 2.0);
+    let k2 = attitude_dynamics(c, &x2, u);
+    let (a2, b2) = attitude_jacobians(c, &x2, u);
+    let x3 = x + k2 * (h / 2.0);
+    let k3 = attitude_dynamics(c, &x3, u);
+    let (a3, b3) = attitude_jacobians(c, &x3, u);
+    let x4 = x + k3 * h;
+    let k4 = attitude_dynamics(c, &x4, u);
+    let (a4, b4) = attitude_jacobians(c, &x4, u);
+    // kᵢ depends on x and u through its stage point: chain rule stage by stage.
+    let k2x = a2 * (eye + a1 * (h / 2.0));
+    let k2u = a2 * b1 * (h / 2.0) + b2;
+    let k3x = a3 * (eye + k2x * (h / 2.0));
+    let k3u = a3 * k2u * (h / 2.0) + b3;
+    let k4x = a4 * (eye + k3x * h);
+    let k4u = a4 * k3u * h + b4;
+    let w = h / 6.0;
+    (
+        x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * w,
+        eye + (a1 + k2x * 2.0 + k3x * 2.0 + k4x) * w,
+        (b1 + k2u * 2.0 + k3u * 2.0 + k4u) * w,
+    )
+}
+
+/// The Gauss–Newton QP of one SQP iteration and the work space to build it,
+/// all sized once.
+struct Problem {
+    coeffs: AttitudeCoefficients,
+    torque_limits: Vector3<f64>,
+    ts: f64,
+    np: usize,
+    nc: usize,
+    q_weights: Vector3<f64>,
+    r_weights: Vector3<f64>,
+    angle_rows: bool,
+    /// The current iterate ΔU.
+    moves: DVector<f64>,
+    inputs: Vec<Vector3<f64>>,
+    states: Vec<Vector6<f64>>,
+    jac_x: Vec<Matrix6<f64>>,
+    jac_u: Vec<Matrix6x3<f64>>,
+    sens: DMatrix<f64>,
+    sens_next: DMatrix<f64>,
+    /// ∂(predicted angles)/∂ΔU, `3Np × 3Nc`.
+    sy: DMatrix<f64>,
+    qsy: DMatrix<f64>,
+    /// Predicted angles minus `sy·moves`: the affine part of the linearisation.
+    y_aff: DVector<f64>,
+    /// Angles a candidate plan predicts (linearised).
+    y_check: DVector<f64>,
+    resid: DVector<f64>,
+    q_moves: DVector<f64>,
+    p_moves: DMatrix<f64>,
+    p: DMatrix<f64>,
+    a: DMatrix<f64>,
+    q: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl Problem {
+    fn new(settings: &MpcSettings, vehicle: &VehicleParams) -> Self {
+        let (np, nc) = (settings.np as usize, settings.nc as usize);
+        let angle_rows = settings.angle_limits;
+        let ns = if angle_rows { 3 } else { 0 };
+        let n = 3 * nc + ns;
+        let m = 6 * nc + if angle_rows { 6 * np } else { 0 };
+
+        // The constant entries of A and P; the rest is filled by `linearise`.
+        let mut a = DMatrix::zeros(m, n);
+        for j in 0..nc {
+            for l in 0..=j {
+                for ax in 0..3 {
+                    a[(3 * j + ax, 3 * l + ax)] = 1.0;
+                    a[(3 * nc + 3 * j + ax, 3 * l + ax)] = -1.0;
+                }
+            }
+        }
+        if angle_rows {
+            let o = 6 * nc;
+            for i in 0..3 * np {
+                a[(o + i, 3 * nc + i % 3)] = -1.0;
+                a[(o + 3 * np + i, 3 * nc + i % 3)] = -1.0;
+            }
+        }
+        let mut p = DMatrix::zeros(n, n);
+        for ax in 0..ns {
+            p[(3 * nc + ax, 3 * nc + ax)] = 2.0 * settings.slack_weight;
+        }
+        Self {
+            coeffs: AttitudeCoefficients::new(vehicle),
+            torque_limits: Vector3::from(vehicle.torque_limits_nm()),
+            ts: settings.ts_s,
+            np,
+            nc,
+            q_weights: Vector3::from(settings.q),
+            r_weights: Vector3::from(settings.r),
+            angle_rows,
+            moves: DVector::zeros(3 * nc),
+            inputs: vec![Vector3::zeros(); np],
+            states: vec![Vector6::zeros(); np + 1],
+            jac_x: vec![Matrix6::zeros(); np],
+            jac_u: vec![Matrix6x3::zeros(); np],
+            sens: DMatrix::zeros(6, 3 * nc),
+            sens_next: DMatrix::zeros(6, 3 * nc),
+            sy: DMatrix::zeros(3 * np, 3 * nc),
+            qsy: DMatrix::zeros(3 * np, 3 * nc),
+            y_aff: DVector::zeros(3 * np),
+            y_check: DVector::zeros(3 * np),
+            resid: DVector::zeros(3 * np),
+            q_moves: DVector::zeros(3 * nc),
+            p_moves: DMatrix::zeros(3 * nc, 3 * nc),
+            p,
+            a,
+            q: vec![0.0; n],
+            b: vec![0.0; m],
+        }
+    }
+
+    /// Every entry of P that can ever be nonzero: the moves block is dense.
+    fn p_pattern(&self) -> SparsePattern {
+        let nc3 = 3 * self.nc;
+        let n = self.p.nrows();
+        SparsePattern::from_mask(n, n, |r, c| r <= c && (c < nc3 || r == c))
+    }
+
+    /// Every entry of A that can ever be nonzero.
+    fn a_pattern(&self) -> SparsePattern {
+        let (nc3, np3) = (3 * self.nc, 3 * self.np);
+        SparsePattern::from_mask(self.a.nrows(), self.a.ncols(), |row, col| {
+            if row < 2 * nc3 {
+                // Input rows: Σₗ≤ⱼ Δuₗ per axis.
+                let (j, ax) = ((row % nc3) / 3, row % 3);
+                return col < nc3 && col % 3 == ax && col / 3 <= j;
+            }
+            let r = row - 2 * nc3;
+            // The angle at step i + 1 depends on the moves l ≤ i of every
+            // axis (the coupling), and on its own slack.
+            let (i, ax) = ((r % np3) / 3, r % 3);
+            if col >= nc3 {
+                col == nc3 + ax
+            } else {
+                col / 3 <= i
+            }
+        })
+    }
+
+    /// Rolls the model out from `x0` along `self.moves` and fills P, q, A, b
+    /// of the Gauss–Newton QP at that iterate.
+    fn linearise(&mut self, x0: &Vector6<f64>, u_prev: &Vector3<f64>, r: &Vector3<f64>) {
+        let (np, nc) = (self.np, self.nc);
+        let (nc3, np3) = (3 * nc, 3 * np);
+        let mut u = *u_prev;
+        for j in 0..np {
+            if j < nc {
+                u += self.moves.fixed_rows::<3>(3 * j);
+            }
+            self.inputs[j] = u;
+        }
+        self.states[0] = *x0;
+        for i in 0..np {
+            let (x, jx, ju) =
+                rk4_with_jacobians(&self.coeffs, &self.states[i], &self.inputs[i], self.ts);
+            self.states[i + 1] = x;
+            self.jac_x[i] = jx;
+            self.jac_u[i] = ju;
+        }
+        // S_{i+1} = A_i S_i + B_i E_i, E_i = [I … I 0 …] (moves l ≤ i).
+        self.sens.fill(0.0);
+        for i in 0..np {
+            self.sens_next.gemm(1.0, &self.jac_x[i], &self.sens, 0.0);
+            for l in 0..nc.min(i + 1) {
+                let mut block = self.sens_next.fixed_view_mut::<6, 3>(0, 3 * l);
+                block += self.jac_u[i];
+            }
+            std::mem::swap(&mut self.sens, &mut self.sens_next);
+            for (k, &row) in ANGLE_ROWS.iter().enumerate() {
+                self.sy.row_mut(3 * i + k).copy_from(&self.sens.row(row));
+                self.y_aff[3 * i + k] = self.states[i + 1][row];
+            }
+        }
+        self.y_aff.gemv(-1.0, &self.sy, &self.moves, 1.0);
+
+        // Cost: Σ (y_aff + S ΔU − r)ᵀQ(…) + ΔUᵀRΔU, times 2 for the ½ of the QP.
+        self.qsy.copy_from(&self.sy);
+        for i in 0..np3 {
+            let w = self.q_weights[i % 3];
+            self.resid[i] = w * (self.y_aff[i] - r[i % 3]);
+            self.qsy.row_mut(i).scale_mut(w);
+        }
+        self.q_moves.gemv_tr(2.0, &self.sy, &self.resid, 0.0);
+        self.p_moves.gemm_tr(2.0, &self.sy, &self.qsy, 0.0);
+        for k in 0..nc3 {
+            self.p_moves[(k, k)] += 2.0 * self.r_weights[k % 3];
+        }
+        self.p.view_mut((0, 0), (nc3, nc3)).copy_from(&self.p_moves);
+        self.q[..nc3].copy_from_slice(self.q_moves.as_slice());
+
+        for j in 0..nc {
+            for ax in 0..3 {
+                let lim = self.torque_limits[ax];
+                self.b[3 * j + ax] = lim - u_prev[ax];
+                self.b[nc3 + 3 * j + ax] = lim + u_prev[ax];
+            }
+        }
+        if self.angle_rows {
+            let o = 2 * nc3;
+            for c in 0..nc3 {
+                for i in 0..np3 {
+                    let v = self.sy[(i, c)];
+                    self.a[(o + i, c)] = v;
+                    self.a[(o + np3 + i, c)] = -v;
+                }
+            }
+            for i in 0..np3 {
+                let lim = ANGLE_LIMITS_RAD[i % 3];
+                self.b[o + i] = lim - self.y_aff[i];
+                self.b[o + np3 + i] = lim + self.y_aff[i];
+            }
+        }
+    }
+}
+
+/// NMPC of the attitude; see the module documentation.
+pub struct Nmpc {
+    problem: Problem,
+    qp: SoftAngleQp,
+    plan: InputPlan,
+    limits: Limits,
+    mode: NmpcMode,
+    max_iterations: u32,
+    tolerance: f64,
+}
+
+impl Nmpc {
+    pub fn new(settings: &MpcSettings, vehicle: &VehicleParams) -> Result<Self, ControlError> {
+        check_settings(settings)?;
+        let mut problem = Problem::new(settings, vehicle);
+        // Set the QP up (and let clarabel equilibrate it) on the data at rest.
+        problem.linearise(&Vector6::zeros(), &Vector3::zeros(), &Vector3::zeros());
+        let qp = SoftAngleQp::new(
+            &problem.p,
+            problem.p_pattern(),
+            &problem.q,
+            &problem.a,
+            problem.a_pattern(),
+            &problem.b,
+            3 * problem.nc,
+            6 * problem.nc,
+            problem.angle_rows,
+        )?;
+        Ok(Self {
+            qp,
+            plan: InputPlan::new(problem.nc),
+            problem,
+            limits: Limits::new(vehicle),
+            mode: settings.mode,
+            max_iterations: settings.max_iterations,
+            tolerance: settings.tolerance,
+        })
+    }
+
+    /// One SQP iteration at the current iterate: `None` if the QP failed,
+    /// else the ∞-norm of the step it took.
+    fn iterate(
+        &mut self,
+        x0: &Vector6<f64>,
+        u_prev: &Vector3<f64>,
+        r: &Vector3<f64>,
+    ) -> Option<f64> {
+        let pb = &mut self.problem;
+        pb.linearise(x0, u_prev, r);
+        let (sy, y_aff, y) = (&pb.sy, &pb.y_aff, &mut pb.y_check);
+        let angles_ok = |moves: &[f64]| {
+            y.copy_from(y_aff);
+            y.gemv(1.0, sy, &DVectorView::from_slice(moves, moves.len()), 1.0);
+            within_angle_limits(y.as_slice())
+        };
+        self.qp
+            .solve(Some(&pb.p), Some(&pb.a), &pb.q, &pb.b, angles_ok)?;
+        let z = self.qp.moves();
+        let step = z
+            .iter()
+            .zip(pb.moves.iter())
+            .fold(0.0_f64, |acc, (new, old)| acc.max((new - old).abs()));
+        pb.moves.copy_from_slice(z);
+        Some(step)
+    }
+
+    /// The attitude states `x(k+1..k+Np)` predicted at the last iterate.
+    pub fn predicted_states(&self) -> &[Vector6<f64>] {
+        &self.problem.states[1..]
+    }
+}
+
+impl AttitudeController for Nmpc {
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Nmpc
+    }
+
+    fn step(&mut self, cmd: &AttitudeCommand, est: &StateEstimate) -> ControlOutput {
+        let x0 = attitude_state(est);
+        let u_prev = applied_torques(est);
+        let r = reference(cmd);
+        self.plan.shift();
+        self.plan
+            .moves_from(&u_prev, self.problem.moves.as_mut_slice());
+        let cap = match self.mode {
+            NmpcMode::Rti => 1,
+            NmpcMode::Converged => self.max_iterations,
+        };
+        let mut status = SolveStatus::MaxIterations;
+        let mut iterations = 0;
+        while iterations < cap {
+            iterations += 1;
+            match self.iterate(&x0, &u_prev, &r) {
+                None => {
+                    let u = self.plan.first().unwrap_or(u_prev);
+                    return self
+                        .limits
+                        .output(cmd, &u, SolveStatus::FellBack, iterations);
+                }
+                Some(step) if self.mode == NmpcMode::Rti || step < self.tolerance => {
+                    status = SolveStatus::Solved;
+                    break;
+                }
+                Some(_) => {}
+            }
+        }
+        let moves = &self.problem.moves;
+        self.plan.store(&u_prev, moves.as_slice());
+        let u = u_prev + moves.fixed_rows::<3>(0);
+        self.limits.output(cmd, &u, status, iterations)
+    }
+}

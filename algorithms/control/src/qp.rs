@@ -1,0 +1,403 @@
+//! A thin wrapper over clarabel for the QPs of the MPCs:
+//!
+//! ```text
+//! min ½ zᵀP z + qᵀz   s.t.   A z ≤ b
+//! ```
+//!
+//! The sparsity of P and A is fixed when the QP is built; afterwards only
+//! values change. clarabel 0.11 updates data in place (`update_q`,
+//! `update_b`, `update_P`, `update_A` overwrite its internal copies, reapply
+//! the equilibration computed at set-up and keep the symbolic factorisation),
+//! so a solve allocates nothing on our side and no solver is rebuilt. That
+//! needs presolve off (it could drop rows) and structural zeros kept, which
+//! is what [`Qp::new`] sets. clarabel is an interior-point method: every
+//! solve starts from its own default point, so "warm" here means warm data,
+//! not a warm-started iterate.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
+
+/// Which entries of a dense source matrix a sparse matrix stores, in CSC
+/// order, with the source (column-major) index of each so values can be
+/// refreshed from the dense copy. The sparse matrix may be a leading block
+/// of its source.
+#[derive(Debug, Clone)]
+pub struct SparsePattern {
+    nrows: usize,
+    ncols: usize,
+    source_shape: (usize, usize),
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    source_index: Vec<usize>,
+}
+
+impl SparsePattern {
+    /// Stores entry `(r, c)` of an `nrows × ncols` matrix where `keep(r, c)`.
+    pub fn from_mask(nrows: usize, ncols: usize, keep: impl Fn(usize, usize) -> bool) -> Self {
+        let mut colptr = Vec::with_capacity(ncols + 1);
+        let mut rowval = Vec::new();
+        let mut source_index = Vec::new();
+        colptr.push(0);
+        for c in 0..ncols {
+            for r in 0..nrows {
+                if keep(r, c) {
+                    rowval.push(r);
+                    source_index.push(r + c * nrows);
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        Self {
+            nrows,
+            ncols,
+            source_shape: (nrows, ncols),
+            colptr,
+            rowval,
+            source_index,
+        }
+    }
+
+    /// The entries of `m` that are not exactly zero: the structure of a
+    /// matrix whose values never change.
+    pub fn nonzeros_of(m: &DMatrix<f64>) -> Self {
+        Self::from_mask(m.nrows(), m.ncols(), |r, c| m[(r, c)] != 0.0)
+    }
+
+    /// Upper triangle of the nonzeros of a symmetric `m` (clarabel's P).
+    pub fn upper_nonzeros_of(m: &DMatrix<f64>) -> Self {
+        Self::from_mask(m.nrows(), m.ncols(), |r, c| r <= c && m[(r, c)] != 0.0)
+    }
+
+    /// The same pattern cut to its leading `nrows × ncols` block, still
+    /// reading from the full source matrix.
+    pub fn leading_block(&self, nrows: usize, ncols: usize) -> Self {
+        let mut colptr = Vec::with_capacity(ncols + 1);
+        let mut rowval = Vec::new();
+        let mut source_index = Vec::new();
+        colptr.push(0);
+        for c in 0..ncols.min(self.ncols) {
+            for k in self.colptr[c]..self.colptr[c + 1] {
+                if self.rowval[k] < nrows {
+                    rowval.push(self.rowval[k]);
+                    source_index.push(self.source_index[k]);
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        Self {
+            nrows,
+            ncols,
+            source_shape: self.source_shape,
+            colptr,
+            rowval,
+            source_index,
+        }
+    }
+
+    pub fn nnz(&self) -> usize {
+        self.rowval.len()
+    }
+
+    fn is_upper_triangular(&self) -> bool {
+        (0..self.ncols).all(|c| {
+            self.rowval[self.colptr[c]..self.colptr[c + 1]]
+                .iter()
+                .all(|&r| r <= c)
+        })
+    }
+
+    fn check(&self, m: &DMatrix<f64>) {
+        assert_eq!(
+            m.shape(),
+            self.source_shape,
+            "matrix does not have the shape of its sparsity pattern's source"
+        );
+    }
+
+    /// The stored values of `m`, in CSC order.
+    pub fn gather(&self, m: &DMatrix<f64>, out: &mut [f64]) {
+        self.check(m);
+        let data = m.as_slice();
+        for (o, &i) in out.iter_mut().zip(&self.source_index) {
+            *o = data[i];
+        }
+    }
+
+    fn csc(&self, m: &DMatrix<f64>) -> CscMatrix<f64> {
+        let mut nzval = vec![0.0; self.nnz()];
+        self.gather(m, &mut nzval);
+        CscMatrix::new(
+            self.nrows,
+            self.ncols,
+            self.colptr.clone(),
+            self.rowval.clone(),
+            nzval,
+        )
+    }
+
+    /// The leading block of a dense source, densely.
+    fn dense_block(&self, m: &DMatrix<f64>) -> DMatrix<f64> {
+        self.check(m);
+        m.view((0, 0), (self.nrows, self.ncols)).into_owned()
+    }
+}
+
+/// Outcome of one QP solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QpOutcome {
+    /// The solution is usable (clarabel's `Solved` or `AlmostSolved`, and finite).
+    pub solved: bool,
+    /// Interior-point iterations.
+    pub iterations: u32,
+}
+
+enum Backend {
+    Clarabel(Box<DefaultSolver<f64>>),
+    /// No constraints: z = −P⁻¹q by a Cholesky factor of P.
+    Unconstrained {
+        chol: Cholesky<f64, Dyn>,
+        q: Vec<f64>,
+        z: DVector<f64>,
+    },
+}
+
+/// A QP built once; per solve only the values of q, b (and, where the
+/// caller changes them, P and A) are replaced.
+pub struct Qp {
+    backend: Backend,
+    p_pattern: SparsePattern,
+    a_pattern: SparsePattern,
+    // clarabel's update functions take owned vectors (its slice impl is unsized).
+    scratch_p: Vec<f64>,
+    scratch_a: Vec<f64>,
+    scratch_q: Vec<f64>,
+    scratch_b: Vec<f64>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum QpError {
+    #[error("the QP could not be set up: {0}")]
+    Setup(String),
+    #[error("the Hessian of an unconstrained QP is not positive definite")]
+    NotConvex,
+}
+
+impl Qp {
+    /// `p` is symmetric (only its upper triangle under `p_pattern` is read),
+    /// `a` has one row per constraint `aᵢᵀz ≤ bᵢ`; both may be larger
+    /// sources whose leading blocks the patterns select (then q and b are
+    /// the leading parts of their vectors, see [`Qp::set_q`]).
+    pub fn new(
+        p: &DMatrix<f64>,
+        p_pattern: SparsePattern,
+        q: &[f64],
+        a: &DMatrix<f64>,
+        a_pattern: SparsePattern,
+        b: &[f64],
+    ) -> Result<Self, QpError> {
+        p_pattern.check(p);
+        a_pattern.check(a);
+        if !p_pattern.is_upper_triangular() {
+            return Err(QpError::Setup("P pattern must be upper triangular".into()));
+        }
+        let (n, m) = (p_pattern.ncols, a_pattern.nrows);
+        if a_pattern.ncols != n || p_pattern.nrows != n {
+            return Err(QpError::Setup(format!(
+                "P is {}x{}, A is {}x{}",
+                p_pattern.nrows, n, m, a_pattern.ncols
+            )));
+        }
+        let (q, b) = (&q[..n], &b[..m]);
+        let backend = if m == 0 {
+            Backend::Unconstrained {
+                chol: Cholesky::new(p_pattern.dense_block(p)).ok_or(QpError::NotConvex)?,
+                q: q.to_vec(),
+                z: DVector::zeros(n),
+            }
+        } else {
+            let settings = DefaultSettings {
+                verbose: false,
+                presolve_enable: false,
+                input_sparse_dropzeros: false,
+                max_iter: 100,
+                // A third of the solve time on these small, strictly convex
+                // QPs and no fewer iterations; the termination test is on
+                // the true residuals either way, so a `Solved` is as accurate.
+                iterative_refinement_enable: false,
+                ..DefaultSettings::default()
+            };
+            let cones = [NonnegativeConeT(m)];
+            let solver =
+                DefaultSolver::new(&p_pattern.csc(p), q, &a_pattern.csc(a), b, &cones, settings)
+                    .map_err(|e| QpError::Setup(e.to_string()))?;
+            Backend::Clarabel(Box::new(solver))
+        };
+        Ok(Self {
+            backend,
+            scratch_p: vec![0.0; p_pattern.nnz()],
+            scratch_a: vec![0.0; a_pattern.nnz()],
+            scratch_q: q.to_vec(),
+            scratch_b: b.to_vec(),
+            p_pattern,
+            a_pattern,
+        })
+    }
+
+    /// New q; a longer slice is cut to the QP's variables.
+    pub fn set_q(&mut self, q: &[f64]) {
+        let q = &q[..self.p_pattern.ncols];
+        match &mut self.backend {
+            Backend::Clarabel(s) => {
+                self.scratch_q.copy_from_slice(q);
+                s.update_q(&self.scratch_q).expect(UPDATE);
+            }
+            Backend::Unconstrained { q: own, .. } => own.copy_from_slice(q),
+        }
+    }
+
+    /// New b; a longer slice is cut to the QP's constraints.
+    pub fn set_b(&mut self, b: &[f64]) {
+        let b = &b[..self.a_pattern.nrows];
+        if let Backend::Clarabel(s) = &mut self.backend {
+            self.scratch_b.copy_from_slice(b);
+            s.update_b(&self.scratch_b).expect(UPDATE);
+        }
+    }
+
+    /// New values of P (the source) on the pattern given at set-up.
+    pub fn set_p(&mut self, p: &DMatrix<f64>) {
+        match &mut self.backend {
+            Backend::Clarabel(s) => {
+                self.p_pattern.gather(p, &mut self.scratch_p);
+                s.update_P(&self.scratch_p).expect(UPDATE);
+            }
+            Backend::Unconstrained { chol, .. } => {
+                // A P that lost definiteness keeps the last good factor.
+                if let Some(c) = Cholesky::new(self.p_pattern.dense_block(p)) {
+                    *chol = c;
+                }
+            }
+        }
+    }
+
+    /// New values of A (the source) on the pattern given at set-up.
+    pub fn set_a(&mut self, a: &DMatrix<f64>) {
+        if let Backend::Clarabel(s) = &mut self.backend {
+            self.a_pattern.gather(a, &mut self.scratch_a);
+            s.update_A(&self.scratch_a).expect(UPDATE);
+        }
+    }
+
+    pub fn solve(&mut self) -> QpOutcome {
+        match &mut self.backend {
+            Backend::Clarabel(s) => {
+                s.solve();
+                let sol = &s.solution;
+                let ok = matches!(
+                    sol.status,
+                    SolverStatus::Solved | SolverStatus::AlmostSolved
+                );
+                QpOutcome {
+                    solved: ok && sol.x.iter().all(|v| v.is_finite()),
+                    iterations: sol.iterations,
+                }
+            }
+            Backend::Unconstrained { chol, q, z } => {
+                for (zi, qi) in z.iter_mut().zip(q.iter()) {
+                    *zi = -qi;
+                }
+                chol.solve_mut(z);
+                QpOutcome {
+                    solved: z.iter().all(|v| v.is_finite()),
+                    iterations: 0,
+                }
+            }
+        }
+    }
+
+    /// The solution of the last [`Qp::solve`].
+    pub fn z(&self) -> &[f64] {
+        match &self.backend {
+            Backend::Clarabel(s) => &s.solution.x,
+            Backend::Unconstrained { z, .. } => z.as_slice(),
+        }
+    }
+}
+
+/// Updates only fail on a length or pattern mismatch: a bug in this crate.
+const UPDATE: &str = "QP data update with the dimensions fixed at set-up";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn box_qp() -> (DMatrix<f64>, DMatrix<f64>) {
+        // min ½(3z0² + 2z1²) + q'z s.t. −1 ≤ z ≤ 1 (as four rows).
+        let p = DMatrix::from_row_slice(2, 2, &[3.0, 0.0, 0.0, 2.0]);
+        let a = DMatrix::from_row_slice(4, 2, &[1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, -1.0]);
+        (p, a)
+    }
+
+    #[test]
+    fn solves_a_box_qp_and_follows_updates_of_q_and_b() {
+        let (p, a) = box_qp();
+        let pp = SparsePattern::upper_nonzeros_of(&p);
+        let ap = SparsePattern::nonzeros_of(&a);
+        let mut qp = Qp::new(&p, pp, &[-1.5, 10.0], &a, ap, &[1.0; 4]).unwrap();
+        assert!(qp.solve().solved);
+        // Unconstrained optimum (0.5, −5): z1 sits on its lower bound.
+        assert!((qp.z()[0] - 0.5).abs() < 1e-6);
+        assert!((qp.z()[1] + 1.0).abs() < 1e-6);
+        // Unconstrained (2, −0.5); now z0 ≤ 1.5 and z1 ≥ −0.25 bind.
+        qp.set_q(&[-6.0, 1.0]);
+        qp.set_b(&[1.5, 2.0, 2.0, 0.25]);
+        assert!(qp.solve().solved);
+        assert!((qp.z()[0] - 1.5).abs() < 1e-6);
+        assert!((qp.z()[1] + 0.25).abs() < 1e-6);
+    }
+
+    #[test]
+    fn follows_updates_of_p_and_a_on_a_fixed_pattern() {
+        let (p, a) = box_qp();
+        // Keep every entry, so values that start at zero can change.
+        let pp = SparsePattern::from_mask(2, 2, |r, c| r <= c);
+        let ap = SparsePattern::from_mask(4, 2, |_, _| true);
+        let mut qp = Qp::new(&p, pp, &[-1.0, -1.0], &a, ap, &[10.0; 4]).unwrap();
+        let p2 = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0]);
+        qp.set_p(&p2);
+        assert!(qp.solve().solved);
+        // (P2)⁻¹·[1, 1] = [1/3, 1/3].
+        assert!((qp.z()[0] - 1.0 / 3.0).abs() < 1e-6);
+        // z0 + z1 ≤ 0.2 through a changed first row.
+        let mut a2 = a.clone();
+        a2[(0, 1)] = 1.0;
+        qp.set_a(&a2);
+        qp.set_b(&[0.2, 10.0, 10.0, 10.0]);
+        assert!(qp.solve().solved);
+        assert!((qp.z()[0] + qp.z()[1] - 0.2).abs() < 1e-6);
+    }
+
+    #[test]
+    fn an_infeasible_qp_is_not_reported_solved() {
+        let (p, a) = box_qp();
+        let pp = SparsePattern::upper_nonzeros_of(&p);
+        let ap = SparsePattern::nonzeros_of(&a);
+        // z0 ≤ −1 and −z0 ≤ −1 (z0 ≥ 1).
+        let mut qp = Qp::new(&p, pp, &[0.0, 0.0], &a, ap, &[-1.0, 1.0, -1.0, 1.0]).unwrap();
+        assert!(!qp.solve().solved);
+    }
+
+    #[test]
+    fn a_qp_without_constraints_is_solved_directly() {
+        let p = DMatrix::from_row_slice(2, 2, &[2.0, 0.5, 0.5, 1.0]);
+        let pp = SparsePattern::upper_nonzeros_of(&p);
+        let a = DMatrix::zeros(0, 2);
+        let ap = SparsePattern::nonzeros_of(&a);
+        let mut qp = Qp::new(&p, pp, &[1.0, -2.0], &a, ap, &[]).unwrap();
+        assert!(qp.solve().solved);
+        let z = nalgebra::DVector::from_column_slice(qp.z());
+        let grad = &p * &z + nalgebra::DVector::from_column_slice(&[1.0, -2.0]);
+        assert!(grad.norm() < 1e-12);
+    }
+}

@@ -53,6 +53,16 @@ impl PageSize {
         height_px: 1080,
         pixels_per_point: 1.25,
     };
+
+    /// [`Self::REPORT`], taller when the page's tables need it.
+    pub fn report(model: &DashboardModel, page: &Page) -> Self {
+        let r = Self::REPORT;
+        let needed = (view::page_height(model, page) * r.pixels_per_point).ceil() as u32;
+        Self {
+            height_px: r.height_px.max(needed),
+            ..r
+        }
+    }
 }
 
 /// An 8-bit RGBA image, rows top to bottom, no padding.
@@ -376,7 +386,7 @@ pub fn render_report(dir: &Path) -> Result<Vec<RenderedPage>, ReportError> {
     let mut pages = Vec::new();
     for page in model.pages() {
         let start = Instant::now();
-        let image = renderer.render_page(&model, &page, PageSize::REPORT)?;
+        let image = renderer.render_page(&model, &page, PageSize::report(&model, &page))?;
         let path = out_dir.join(format!("{}.png", page.file_stem()));
         image.save_png(&path)?;
         pages.push(RenderedPage {

@@ -8,7 +8,7 @@ use crate::scene::{self, Scene, ScenePath};
 use egui::{Align, Color32, FontId, Layout, RichText, Sense, Stroke, Ui, Vec2, pos2, vec2};
 use egui_extras::{Column, TableBuilder};
 use egui_plot::{Bar, BarChart, HLine, Line, LineStyle, Plot, PlotPoints, PlotUi};
-use shared_types::outputs::{AttitudeMetrics, TelemetryRow, TrackingMetrics, Xyz};
+use shared_types::outputs::{AttitudeMetrics, Rpy, TelemetryRow, TrackingMetrics, Xyz};
 use shared_types::{ControllerKind, VehicleParams, thesis};
 use std::collections::BTreeMap;
 
@@ -116,8 +116,8 @@ fn overview(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut ViewSt
             let text = match kind {
                 FlightKind::Tracking => match model.tracking(&f.name) {
                     Some(m) => format!(
-                        "‖RMSE‖ {} m, max |e| {} m",
-                        sig(norm(m.rmse_m)),
+                        "RMSE x/y/z {} m, max error {} m",
+                        xyz(m.rmse_m),
                         sig(max3(m.max_err_m))
                     ),
                     None => format!("{} ticks (live)", f.rows.len()),
@@ -142,21 +142,21 @@ fn overview(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut ViewSt
         FlightKind::Tracking => format!("{} tracking", first.key.subject),
         FlightKind::Attitude => format!("attitude {} test", first.key.subject),
     };
-    let variant = if first.key.variant.is_empty() {
-        String::new()
-    } else {
-        format!(" · {}", first.key.variant)
-    };
     title(
         ui,
         model,
-        &format!("{what} — {}{variant}", first.key.experiment),
+        &format!(
+            "{what}{} · experiment {}",
+            variant_label(&first.key.variant),
+            first.key.experiment
+        ),
         &key_numbers,
         kind == FlightKind::Tracking,
     );
 
+    // Two tables below (metrics, compute), one row per flight each.
+    let table_h = 2.0 * table_height(flights.len()) + 24.0;
     let avail = ui.available_size();
-    let table_h = (avail.y * 0.30).max(150.0);
     let top_h = avail.y - table_h - 8.0;
     ui.horizontal_top(|ui| {
         let mut plots_w = avail.x;
@@ -191,42 +191,34 @@ fn overview(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut ViewSt
         });
     });
     ui.add_space(6.0);
-    ui.horizontal_top(|ui| match kind {
-        FlightKind::Tracking => {
-            let w = ui.available_width();
-            ui.allocate_ui_with_layout(
-                vec2(w * 0.68, table_h),
-                Layout::top_down(Align::Min),
-                |ui| {
-                    tracking_table(ui, model, &flights, false);
-                },
-            );
-            ui.allocate_ui_with_layout(
-                vec2(w * 0.32 - 8.0, table_h),
-                Layout::top_down(Align::Min),
-                |ui| {
-                    service_table(ui, model, &flights);
-                },
-            );
-        }
-        FlightKind::Attitude => {
-            let w = ui.available_width();
-            ui.allocate_ui_with_layout(
-                vec2(w * 0.68, table_h),
-                Layout::top_down(Align::Min),
-                |ui| {
-                    attitude_table(ui, model, &flights, false);
-                },
-            );
-            ui.allocate_ui_with_layout(
-                vec2(w * 0.32 - 8.0, table_h),
-                Layout::top_down(Align::Min),
-                |ui| {
-                    service_table(ui, model, &flights);
-                },
-            );
-        }
-    });
+    match kind {
+        FlightKind::Tracking => tracking_table(ui, model, &flights, false),
+        FlightKind::Attitude => attitude_table(ui, model, &flights, false),
+    }
+    ui.add_space(4.0);
+    service_table(ui, model, &flights, false);
+}
+
+/// Height of a captioned table of `rows` rows (see [`table`]).
+fn table_height(rows: usize) -> f32 {
+    CAPTION_H + HEADER_H + rows as f32 * ROW_H + 4.0
+}
+
+const CAPTION_H: f32 = 20.0;
+const HEADER_H: f32 = 18.0;
+const ROW_H: f32 = 17.0;
+
+/// "sigma=0.02/ff" → ", σ = 0.02 rad, feed-forward".
+fn variant_label(variant: &str) -> String {
+    variant
+        .split('/')
+        .filter(|p| !p.is_empty())
+        .map(|p| match p.split_once('=') {
+            Some(("sigma", v)) => format!(", σ = {v} rad"),
+            _ if p == "ff" => ", thrust feed-forward".to_string(),
+            _ => format!(", {p}"),
+        })
+        .collect()
 }
 
 /// Heading, the run's identity, and a colour key with each controller's key numbers.
@@ -260,7 +252,7 @@ fn title(
             ui.add_space(12.0);
         }
         swatch_dashed(ui, scene::REFERENCE_COLOR);
-        ui.label("reference (dashed: each controller's attitude reference)");
+        ui.label("reference (dashed in plots; attitude references per controller)");
         if with_3d {
             ui.add_space(12.0);
             for (c, n) in scene::BODY_AXIS_COLORS.iter().zip(["x", "y", "z"]) {
@@ -406,7 +398,12 @@ fn time_plots(
     let [u2_max, u3_max, u4_max] = v.torque_limits_nm();
     let u1_max = v.max_thrust_n();
     let u = |title: &str, s: Series, lim: f64, lo: f64| {
-        TimePlot::new(format!("{title} (limits {}, {})", sig(lo), sig(lim)), s).limits(&[lo, lim])
+        let range = if lo == -lim {
+            format!("limit ±{}", sig(lim))
+        } else {
+            format!("limits {} to {}", sig(lo), sig(lim))
+        };
+        TimePlot::new(format!("{title}, {range}"), s).limits(&[lo, lim])
     };
     let attitude_err: Series = |r| {
         let e = [
@@ -422,7 +419,7 @@ fn time_plots(
                 TimePlot::new("x [m]", |r| r.x_m).shared_ref(|r| r.ref_x_m),
                 TimePlot::new("y [m]", |r| r.y_m).shared_ref(|r| r.ref_y_m),
                 TimePlot::new("z [m]", |r| r.z_m).shared_ref(|r| r.ref_z_m),
-                TimePlot::new("tracking error ‖p_ref − p‖ [m]", |r| {
+                TimePlot::new("tracking error |p_ref − p| [m]", |r| {
                     ((r.ref_x_m - r.x_m).powi(2)
                         + (r.ref_y_m - r.y_m).powi(2)
                         + (r.ref_z_m - r.z_m).powi(2))
@@ -454,7 +451,7 @@ fn time_plots(
                 u("U4 yaw torque [N·m]", |r| r.u4_nm, u4_max, -u4_max),
             ],
             vec![
-                TimePlot::new("attitude error ‖η_ref − η‖ [rad]", attitude_err),
+                TimePlot::new("attitude error |η_ref − η| [rad]", attitude_err),
                 TimePlot::new("solver iterations", |r| f64::from(r.solver_iterations)),
                 TimePlot::new("attitude-mpc compute [µs]", |r| r.attitude_mpc_us),
             ],
@@ -524,7 +521,9 @@ fn time_plot(
         .allow_scroll(interactive)
         .allow_boxed_zoom(interactive)
         .allow_double_click_reset(interactive)
-        .y_axis_min_width(36.0);
+        .y_axis_min_width(44.0)
+        .y_grid_spacer(egui_plot::uniform_grid_spacer(steps_125))
+        .y_axis_formatter(|mark, _| mark_label(mark));
     if t_label {
         plot = plot.x_axis_label("t [s]");
     }
@@ -570,6 +569,30 @@ fn time_plot(
     });
 }
 
+/// Grid steps of 1, 2 or 5 × 10ⁿ with about five labelled lines (egui_plot's
+/// default steps by 10 and can leave a small signal with a single label).
+fn steps_125(input: egui_plot::GridInput) -> [f64; 3] {
+    let range = (input.bounds.1 - input.bounds.0).abs().max(1e-12);
+    let large = f64::from(scene::nice_step((range / 5.0) as f32));
+    [large / 10.0, large / 2.0, large]
+}
+
+/// A grid label with as many decimals as its step needs (0.025 → 3).
+fn mark_label(mark: egui_plot::GridMark) -> String {
+    let decimals = (0..7)
+        .find(|&d| {
+            let k = mark.step_size * 10f64.powi(d);
+            (k - k.round()).abs() < 1e-6 * k.max(1.0)
+        })
+        .unwrap_or(6) as usize;
+    let v = if mark.value.abs() < mark.step_size * 1e-6 {
+        0.0
+    } else {
+        mark.value
+    };
+    format!("{v:.decimals$}")
+}
+
 fn wrap(a: f64) -> f64 {
     (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
@@ -592,7 +615,7 @@ fn table(ui: &mut Ui, id: &str, headers: &[&str], rows: Vec<Vec<Cell>>) {
         .vscroll(false)
         .cell_layout(Layout::left_to_right(Align::Center))
         .columns(Column::auto().at_least(30.0), headers.len())
-        .header(18.0, |mut h| {
+        .header(HEADER_H, |mut h| {
             for name in headers {
                 h.col(|ui| {
                     ui.label(RichText::new(*name).strong().size(12.0));
@@ -601,7 +624,7 @@ fn table(ui: &mut Ui, id: &str, headers: &[&str], rows: Vec<Vec<Cell>>) {
         })
         .body(|mut body| {
             for cells in rows {
-                body.row(17.0, |mut row| {
+                body.row(ROW_H, |mut row| {
                     for Cell(text, color) in cells {
                         row.col(|ui| {
                             let mut t = RichText::new(text).size(12.0);
@@ -617,7 +640,8 @@ fn table(ui: &mut Ui, id: &str, headers: &[&str], rows: Vec<Vec<Cell>>) {
 }
 
 fn caption(ui: &mut Ui, title: &str, note: &str) {
-    ui.horizontal_wrapped(|ui| {
+    ui.horizontal(|ui| {
+        ui.set_height(CAPTION_H);
         ui.label(
             RichText::new(title)
                 .strong()
@@ -654,7 +678,7 @@ fn tracking_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight], with
         ui,
         "Tracking",
         "ours in metres; thesis Tables 5.15–5.17 in its \"%\", which has no stated base (compare the ordering only; \
-         without disturbance). Triples are x / y / z.",
+         without disturbance). Triples are x / y / z; ff: thrust feed-forward.",
     );
     let mut headers = vec![];
     if with_path {
@@ -662,7 +686,7 @@ fn tracking_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight], with
     }
     headers.extend([
         "controller",
-        "σ [rad]",
+        "σ [rad], ff",
         "Ts, Np, Nc",
         "RMSE [m]",
         "thesis RMSE [\"%\"]",
@@ -697,7 +721,12 @@ fn tracking_cells(m: &TrackingMetrics) -> Vec<Cell> {
         .and_then(|c| thesis::tracking_rmse_pct(&m.trajectory, c));
     let s = m.torque_sat_frac;
     vec![
-        sig(m.disturbance_sigma_rad).into(),
+        format!(
+            "{}{}",
+            sig(m.disturbance_sigma_rad),
+            if m.position_feedforward { ", ff" } else { "" }
+        )
+        .into(),
         format!("{}, {}, {}", sig(m.ts_s), m.np, m.nc).into(),
         xyz(m.rmse_m).into(),
         thesis.map(xyz).unwrap_or_else(|| "—".into()).into(),
@@ -736,11 +765,11 @@ fn attitude_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight], with
     headers.extend([
         "controller",
         "Ts, Np, Nc",
-        "overshoot [%]",
-        "settling 2 % [s]",
+        "overshoot [%] (thesis)",
+        "settling 2 % [s] (thesis)",
         "rise [s]",
         "RMSE [rad]",
-        "|∫U dt| U2/U3/U4 [N·m·s]",
+        "|∫U dt| U2/U3/U4 [N·m·s] (thesis)",
         "∫|U|dt [N·m·s]",
         "solve [µs] med/p99/max",
         "status",
@@ -814,23 +843,39 @@ fn attitude_cells(m: &AttitudeMetrics) -> Vec<Cell> {
     ]
 }
 
-/// Per-service compute time, one column per flight of the page.
-fn service_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight]) {
-    caption(ui, "Compute per service", "µs per tick, median / p99 / max");
-    let labels: Vec<String> = flights
+/// Per-service compute time, one row per flight.
+fn service_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight], with_subject: bool) {
+    caption(
+        ui,
+        "Compute per service",
+        "µs per tick, median / p99 / max; ticks per wall second of the whole loop; \
+         share of a tick's wall time outside the services (IPC, waiting)",
+    );
+    let mut headers = vec![];
+    if with_subject {
+        headers.extend(["path / test", "variant"]);
+    }
+    headers.push("controller");
+    headers.extend(SERVICES);
+    headers.extend(["ticks / wall s", "outside services"]);
+    let rows = flights
         .iter()
-        .map(|f| controller_label(&f.key.controller))
-        .collect();
-    let mut headers = vec!["service"];
-    headers.extend(labels.iter().map(String::as_str));
-    let mut rows: Vec<Vec<Cell>> = SERVICES
-        .iter()
-        .map(|svc| {
-            let mut cells: Vec<Cell> = vec![(*svc).into()];
-            for f in flights {
-                let text = model
-                    .services(&f.name)
-                    .and_then(|s| s.services.get(*svc))
+        .map(|f| {
+            let mut cells: Vec<Cell> = Vec::new();
+            if with_subject {
+                cells.push(f.key.subject.clone().into());
+                cells.push(
+                    variant_label(&f.key.variant)
+                        .trim_start_matches(", ")
+                        .to_string()
+                        .into(),
+                );
+            }
+            cells.push(controller_cell(&f.key.controller));
+            let s = model.services(&f.name);
+            for svc in SERVICES {
+                let text = s
+                    .and_then(|s| s.services.get(svc))
                     .map(|m| {
                         format!(
                             "{} / {} / {}",
@@ -842,26 +887,19 @@ fn service_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight]) {
                     .unwrap_or_else(|| "—".into());
                 cells.push(text.into());
             }
+            cells.push(
+                s.map(|s| sig(s.ticks_per_s))
+                    .unwrap_or_else(|| "—".into())
+                    .into(),
+            );
+            cells.push(
+                s.map(|s| format!("{} %", sig(100.0 * s.ipc_share)))
+                    .unwrap_or_else(|| "—".into())
+                    .into(),
+            );
             cells
         })
         .collect();
-    let mut ticks: Vec<Cell> = vec!["ticks per wall s".into()];
-    let mut ipc: Vec<Cell> = vec!["IPC share of a tick".into()];
-    for f in flights {
-        let s = model.services(&f.name);
-        ticks.push(
-            s.map(|s| sig(s.ticks_per_s))
-                .unwrap_or_else(|| "—".into())
-                .into(),
-        );
-        ipc.push(
-            s.map(|s| format!("{} %", sig(100.0 * s.ipc_share)))
-                .unwrap_or_else(|| "—".into())
-                .into(),
-        );
-    }
-    rows.push(ticks);
-    rows.push(ipc);
     table(ui, "services", &headers, rows);
 }
 
@@ -886,7 +924,7 @@ fn comparison(ui: &mut Ui, model: &DashboardModel, experiment: &str, state: &mut
                         .map(|m| norm(m.rmse_m))
                         .collect();
                     format!(
-                        "mean ‖RMSE‖ {} m over {} flights",
+                        "mean RMSE norm {} m over {} flights",
                         sig(mean(&rmse)),
                         rmse.len()
                     )
@@ -934,13 +972,13 @@ fn tracking_comparison(
     experiment: &str,
     state: &mut ViewState,
 ) {
-    let avail = ui.available_size();
+    let width = ui.available_width();
     let paths = unique(flights.iter().map(|f| f.key.subject.clone()));
     let variants = unique(flights.iter().map(|f| f.key.variant.clone()));
     // One 3D view per path, for the first variant (usually no disturbance).
-    let scene_h = (avail.y * 0.36).min(avail.x / paths.len().max(1) as f32 * 0.75);
+    let n = paths.len().max(1) as f32;
+    let scene_w = ((width - 8.0 * (n - 1.0)) / n).min(COMPARISON_SCENE_H * 1.8);
     ui.horizontal_top(|ui| {
-        let w = (avail.x - 8.0 * (paths.len() as f32 - 1.0)) / paths.len() as f32;
         for path in &paths {
             let of_path: Vec<&Flight> = flights
                 .iter()
@@ -948,12 +986,11 @@ fn tracking_comparison(
                 .filter(|f| &f.key.subject == path && f.key.variant == variants[0])
                 .collect();
             ui.vertical(|ui| {
-                let v = if variants[0].is_empty() {
-                    String::new()
-                } else {
-                    format!(" ({})", variants[0])
-                };
-                ui.label(RichText::new(format!("{path}{v}")).strong().size(13.0));
+                ui.label(
+                    RichText::new(format!("{path}{}", variant_label(&variants[0])))
+                        .strong()
+                        .size(13.0),
+                );
                 let ps: Vec<ScenePath> = of_path
                     .iter()
                     .map(|f| ScenePath {
@@ -965,7 +1002,7 @@ fn tracking_comparison(
                     ui,
                     state,
                     &format!("comparison/{experiment}/{path}"),
-                    vec2(w, scene_h - 18.0),
+                    vec2(scene_w, COMPARISON_SCENE_H - 18.0),
                     model.revision(),
                     |aspect| scene::trajectory_scene(&ps, aspect),
                 );
@@ -973,19 +1010,13 @@ fn tracking_comparison(
         }
     });
     ui.add_space(4.0);
-    let chart_h = avail.y * 0.22;
     ui.horizontal_top(|ui| {
         let n = variants.len() as f32 + 1.0;
-        let w = (avail.x - 8.0 * n) / n;
+        let w = (width - 8.0 * n) / n;
         for variant in &variants {
-            let v = if variant.is_empty() {
-                "".to_string()
-            } else {
-                format!(", {variant}")
-            };
             bar_chart(
                 ui,
-                &format!("‖RMSE‖ [m] per path{v}"),
+                &format!("RMSE, norm of x, y, z [m]{}", variant_label(variant)),
                 (experiment, variant.as_str()),
                 &paths,
                 controllers,
@@ -1000,14 +1031,15 @@ fn tracking_comparison(
                         .and_then(|f| model.tracking(&f.name))
                         .map(|m| norm(m.rmse_m))
                 },
-                vec2(w, chart_h),
+                |_, _| None,
+                vec2(w, CHART_H),
                 state.interactive,
             );
         }
         ui.vertical(|ui| {
             ui.set_width(w);
             ui.label(
-                RichText::new("Ordering by ‖RMSE‖ (thesis: NMPC ≤ FBL+LMPC < LMPC)")
+                RichText::new("Ordering by RMSE norm (thesis: NMPC ≤ FBL+LMPC < LMPC)")
                     .strong()
                     .size(13.0),
             );
@@ -1023,13 +1055,10 @@ fn tracking_comparison(
                         })
                         .collect();
                     ranked.sort_by(|a, b| a.1.total_cmp(&b.1));
-                    let v = if variant.is_empty() {
-                        String::new()
-                    } else {
-                        format!(" {variant}")
-                    };
-                    ui.horizontal_wrapped(|ui| {
-                        ui.label(RichText::new(format!("{path}{v}:")).size(12.0));
+                    ui.horizontal(|ui| {
+                        ui.label(
+                            RichText::new(format!("{path}{}:", variant_label(variant))).size(12.0),
+                        );
                         for (i, (c, r)) in ranked.iter().enumerate() {
                             if i > 0 {
                                 ui.label(RichText::new("<").size(12.0));
@@ -1047,6 +1076,31 @@ fn tracking_comparison(
     });
     ui.add_space(4.0);
     tracking_table(ui, model, flights, true);
+    ui.add_space(4.0);
+    service_table(ui, model, flights, true);
+}
+
+const TITLE_H: f32 = 64.0;
+const COMPARISON_SCENE_H: f32 = 300.0;
+const CHART_H: f32 = 230.0;
+
+/// Height (points) a page needs to show all its rows; the off-screen report
+/// makes tall comparison pages taller than the screen.
+pub fn page_height(model: &DashboardModel, page: &Page) -> f32 {
+    let margins = 2.0 * 10.0 + 20.0;
+    match page {
+        Page::Overview { group } => {
+            TITLE_H + 480.0 + 2.0 * table_height(model.group(group).len()) + margins
+        }
+        Page::Comparison { experiment } => {
+            let flights = model.experiment(experiment);
+            let charts = match flights.first().map(|f| f.kind) {
+                Some(FlightKind::Tracking) => COMPARISON_SCENE_H + CHART_H + 28.0,
+                _ => CHART_H + 70.0,
+            };
+            TITLE_H + charts + 2.0 * table_height(flights.len()) + margins
+        }
+    }
 }
 
 fn attitude_comparison(
@@ -1057,48 +1111,41 @@ fn attitude_comparison(
     experiment: &str,
     state: &mut ViewState,
 ) {
-    let avail = ui.available_size();
+    let width = ui.available_width();
     let tests = unique(flights.iter().map(|f| f.key.subject.clone()));
     let axes = ["roll".to_string(), "pitch".to_string(), "yaw".to_string()];
-    let chart_h = avail.y * 0.42;
     let find = |test: &str, c: &str| -> Option<&AttitudeMetrics> {
         flights
             .iter()
             .find(|f| f.key.subject == test && f.key.controller == c)
             .and_then(|f| model.attitude(&f.name))
     };
-    let pick = |axis: &str, v: [f64; 3]| match axis {
-        "roll" => v[0],
-        "pitch" => v[1],
-        _ => v[2],
+    let pick = |axis: &str, v: Rpy<f64>| match axis {
+        "roll" => v.roll,
+        "pitch" => v.pitch,
+        _ => v.yaw,
     };
+    let thesis_step = |c: &String| ControllerKind::from_name(c).and_then(thesis::step_transient);
+    let t = thesis::ATTITUDE_SETTINGS;
+    let light = format!("light: thesis at Ts {} s, Np {}, Nc {}", t.ts_s, t.np, t.nc);
     ui.horizontal_top(|ui| {
         let n = 2.0 + tests.len() as f32;
-        let w = (avail.x - 8.0 * n) / n;
+        let w = (width - 8.0 * n) / n;
+        let h = CHART_H + 50.0;
         bar_chart(
             ui,
-            "step overshoot [%]",
+            &format!("step overshoot [%] ({light})"),
             (experiment, "overshoot"),
             &axes,
             controllers,
-            |axis, c| {
-                find("step", c).map(|m| {
-                    pick(
-                        axis,
-                        [
-                            m.overshoot_pct.roll,
-                            m.overshoot_pct.pitch,
-                            m.overshoot_pct.yaw,
-                        ],
-                    )
-                })
-            },
-            vec2(w, chart_h),
+            |axis, c| find("step", c).map(|m| pick(axis, m.overshoot_pct)),
+            |axis, c| thesis_step(c).map(|t| pick(axis, t.overshoot_pct)),
+            vec2(w, h),
             state.interactive,
         );
         bar_chart(
             ui,
-            "step settling time, 2 % [s] (missing: never settled)",
+            "step settling time, 2 % [s] (none: never settled)",
             (experiment, "settling"),
             &axes,
             controllers,
@@ -1112,7 +1159,8 @@ fn attitude_comparison(
                     }
                 })
             },
-            vec2(w, chart_h),
+            |axis, c| thesis_step(c).map(|t| pick(axis, t.settling_s)),
+            vec2(w, h),
             state.interactive,
         );
         for test in &tests {
@@ -1129,18 +1177,20 @@ fn attitude_comparison(
                         _ => m.effort_abs.u4,
                     })
                 },
-                vec2(w, chart_h),
+                |_, _| None,
+                vec2(w, h),
                 state.interactive,
             );
         }
     });
     ui.add_space(6.0);
     attitude_table(ui, model, flights, true);
-    ui.add_space(6.0);
-    service_table(ui, model, flights);
+    ui.add_space(4.0);
+    service_table(ui, model, flights, true);
 }
 
-/// Grouped bars: one group per `groups` entry, one bar per controller.
+/// Grouped bars: one group per `groups` entry, one bar per controller, and
+/// beside it a light bar for the thesis's figure where `thesis` has one.
 #[allow(clippy::too_many_arguments)]
 fn bar_chart(
     ui: &mut Ui,
@@ -1149,14 +1199,20 @@ fn bar_chart(
     groups: &[String],
     controllers: &[String],
     value: impl Fn(&String, &String) -> Option<f64>,
+    thesis: impl Fn(&String, &String) -> Option<f64>,
     size: Vec2,
     interactive: bool,
 ) {
     ui.vertical(|ui| {
         ui.label(RichText::new(title).strong().size(13.0));
-        let n = controllers.len().max(1) as f64;
+        let with_thesis = groups
+            .iter()
+            .any(|g| controllers.iter().any(|c| thesis(g, c).is_some()));
+        let per_controller = if with_thesis { 2.0 } else { 1.0 };
+        let n = controllers.len().max(1) as f64 * per_controller;
         let width = 0.8 / n;
         let names = groups.to_vec();
+        let offset = move |slot: f64| (slot - (n - 1.0) / 2.0) * width;
         Plot::new(id)
             .width(size.x)
             .height(size.y - 20.0)
@@ -1167,6 +1223,7 @@ fn bar_chart(
             .allow_scroll(interactive)
             .allow_boxed_zoom(interactive)
             .include_y(0.0)
+            .y_axis_min_width(44.0)
             .x_grid_spacer(move |_| {
                 (0..names.len())
                     .map(|i| egui_plot::GridMark {
@@ -1188,19 +1245,31 @@ fn bar_chart(
             })
             .show(ui, |pui| {
                 for (ci, c) in controllers.iter().enumerate() {
-                    let bars = groups
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(gi, g)| {
-                            value(g, c).filter(|v| v.is_finite()).map(|v| {
-                                Bar::new(gi as f64 + (ci as f64 - (n - 1.0) / 2.0) * width, v)
-                                    .width(width * 0.95)
+                    let slot = ci as f64 * per_controller;
+                    let bars = |f: &dyn Fn(&String, &String) -> Option<f64>, slot: f64| {
+                        groups
+                            .iter()
+                            .enumerate()
+                            .filter_map(|(gi, g)| {
+                                f(g, c).filter(|v| v.is_finite()).map(|v| {
+                                    Bar::new(gi as f64 + offset(slot), v).width(width * 0.95)
+                                })
                             })
-                        })
-                        .collect();
+                            .collect::<Vec<_>>()
+                    };
+                    let color = controller_color(c);
                     pui.bar_chart(
-                        BarChart::new(controller_label(c), bars).color(controller_color(c)),
+                        BarChart::new(controller_label(c), bars(&value, slot)).color(color),
                     );
+                    if with_thesis {
+                        pui.bar_chart(
+                            BarChart::new(
+                                format!("{} (thesis)", controller_label(c)),
+                                bars(&thesis, slot + 1.0),
+                            )
+                            .color(color.gamma_multiply(0.35)),
+                        );
+                    }
                 }
             });
     });

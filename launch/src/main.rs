@@ -31,6 +31,9 @@ enum Command {
     },
     /// Validate a scenario without flying it.
     Check { scenario: PathBuf },
+    /// Re-make the dashboard images (DIR/report/*.png, off-screen) and report.md
+    /// of a finished run directory.
+    Report { dir: PathBuf },
 }
 
 fn main() -> ExitCode {
@@ -41,6 +44,7 @@ fn main() -> ExitCode {
             quadmpc::sim::main(scenario.as_deref(), out.as_deref(), only.as_deref())
         }
         Command::Check { scenario } => quadmpc::scenario_file::check(&scenario),
+        Command::Report { dir } => quadmpc::report::main(&dir),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

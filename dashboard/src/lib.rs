@@ -7,6 +7,7 @@
 //! - [`gpu`]: draws a scene with wgpu into a texture egui shows.
 //! - [`view`]: the pages: title, 3D views, egui_plot time plots, egui_extras tables.
 //! - `offscreen`: a headless wgpu device, pages to PNG, [`render_report`].
+//! - `web` (wasm32 only): the browser app on a WebGL2 canvas, fed by `quadmpc serve`.
 
 pub mod gpu;
 pub mod model;
@@ -14,6 +15,8 @@ pub mod model;
 pub mod offscreen;
 pub mod scene;
 pub mod view;
+#[cfg(target_arch = "wasm32")]
+pub mod web;
 
 pub use model::{DashboardModel, FlightKind, LoadError, Page};
 #[cfg(not(target_arch = "wasm32"))]

@@ -6,7 +6,9 @@ use shared_types::outputs::{
     AttitudeMetrics, FlightServices, METRICS_SCHEMA, RunMetrics, TelemetryRow, TrackingMetrics,
     telemetry_file,
 };
-use std::path::{Path, PathBuf};
+#[cfg(not(target_arch = "wasm32"))]
+use std::path::Path;
+use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {

@@ -6,6 +6,7 @@
 //! forward / y left / z up, ZYX Euler angles (roll φ about x, pitch θ about y,
 //! yaw ψ about z), SI units throughout.
 
+pub mod api;
 pub mod messages;
 pub mod outputs;
 pub mod scenario;
@@ -42,6 +43,13 @@ impl ControllerKind {
             Self::FblLmpc => "fbl-lmpc",
             Self::Nmpc => "nmpc",
         }
+    }
+
+    /// The kind a message carries as `u32` (order of declaration).
+    pub fn from_u32(v: u32) -> Option<Self> {
+        [Self::FallbackPd, Self::Lmpc, Self::FblLmpc, Self::Nmpc]
+            .into_iter()
+            .find(|k| *k as u32 == v)
     }
 
     pub fn from_name(name: &str) -> Option<Self> {

@@ -309,6 +309,20 @@ pub struct Handover {
     pub on_time_ticks: u32,
 }
 
+/// Asks the launcher of a live flight to swap its MPC (from `quadmpc serve`'s
+/// `/api/swap`); the launcher treats it like a scenario `swap` event at the
+/// current sim time.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("quadmpc::SwapRequest"))]
+pub struct SwapRequest {
+    /// Increasing per request of one requester.
+    pub seq: u64,
+    /// [`crate::ControllerKind`] as `u32` (order of declaration); one of the MPCs.
+    pub controller_kind: u32,
+    pub _reserved: u32,
+}
+
 /// Anything that can be checked for finite numbers before it is used.
 pub trait Finite {
     /// `None` if every number is finite, else the name of the first bad field.

@@ -50,8 +50,11 @@ pub const STATUS: Topic = topic("quadmpc/status", 12, 0);
 /// History 1: a process that connects late still sees the last command.
 pub const CONTROL: Topic = topic("quadmpc/control", 2, 1);
 pub const HANDOVER: Topic = topic("quadmpc/handover", 2, 1);
+/// Live swap requests to the launcher (publisher: `quadmpc serve`). No
+/// history: a request is for now, not for a launcher that connects later.
+pub const SWAP_REQUEST: Topic = topic("quadmpc/swap-request", 2, 0);
 
-pub const ALL: [Topic; 10] = [
+pub const ALL: [Topic; 11] = [
     TICK,
     SETPOINT,
     SENSOR,
@@ -62,6 +65,7 @@ pub const ALL: [Topic; 10] = [
     STATUS,
     CONTROL,
     HANDOVER,
+    SWAP_REQUEST,
 ];
 
 /// iceoryx2 prefix of a run's namespace: processes of different runs (and

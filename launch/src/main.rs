@@ -28,23 +28,31 @@ enum Command {
         /// Fly only flights whose name contains this text.
         #[arg(long)]
         only: Option<String>,
+        /// Fly every flight with this attitude controller instead of the
+        /// scenario's (e.g. `fallback-pd`).
+        #[arg(long)]
+        attitude: Option<shared_types::ControllerKind>,
     },
     /// Validate a scenario without flying it.
     Check { scenario: PathBuf },
-    /// Re-make the dashboard images (DIR/report/*.png, off-screen) and report.md
-    /// of a finished run directory.
-    Report { dir: PathBuf },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run { scenario, out } => quadmpc::run::main(scenario.as_deref(), out.as_deref()),
-        Command::Sim { scenario, out, only } => {
-            quadmpc::sim::main(scenario.as_deref(), out.as_deref(), only.as_deref())
-        }
+        Command::Sim {
+            scenario,
+            out,
+            only,
+            attitude,
+        } => quadmpc::sim::main_with(
+            scenario.as_deref(),
+            out.as_deref(),
+            only.as_deref(),
+            attitude,
+        ),
         Command::Check { scenario } => quadmpc::scenario_file::check(&scenario),
-        Command::Report { dir } => quadmpc::report::main(&dir),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,1 +1,182 @@
-pub fn main(_s: Option<&std::path::Path>, _o: Option<&std::path::Path>, _only: Option<&str>) -> anyhow::Result<()> { anyhow::bail!("`quadmpc sim` is being built (issue #2)") }
+//! `quadmpc sim`: fly a scenario's flights in this process (the same step
+//! functions as the process graph, no IPC), print a table per flight, and
+//! with `--out DIR` write the run directory (telemetry CSVs, metrics.json
+//! with mode "in-process", and the scenario flown).
+
+use crate::scenario_file;
+use anyhow::{Context, Result, bail};
+use quadmpc_sim::{FlightMetrics, FlightResult, fly};
+use shared_types::ControllerKind;
+use shared_types::outputs::{
+    FlightServices, RunMetrics, ServiceMetrics, TelemetryRow, rfc3339_utc, telemetry_file,
+};
+use std::path::Path;
+use std::time::{Instant, SystemTime};
+
+/// `quadmpc sim [SCENARIO] [--out DIR] [--only TEXT]`.
+pub fn main(scenario: Option<&Path>, out: Option<&Path>, only: Option<&str>) -> Result<()> {
+    main_with(scenario, out, only, None)
+}
+
+/// As [`main`], with every flight's attitude controller replaced by
+/// `attitude` (e.g. the fallback PD) when given.
+pub fn main_with(
+    scenario: Option<&Path>,
+    out: Option<&Path>,
+    only: Option<&str>,
+    attitude: Option<ControllerKind>,
+) -> Result<()> {
+    let (scenario, src) = scenario_file::load(scenario)?;
+    let flights: Vec<_> = scenario
+        .flights()
+        .into_iter()
+        .filter(|f| only.is_none_or(|o| f.name.contains(o)))
+        .collect();
+    if flights.is_empty() {
+        bail!(
+            "no flight of '{}' matches --only '{}'",
+            scenario.name,
+            only.unwrap_or("")
+        );
+    }
+    if let Some(dir) = out {
+        std::fs::create_dir_all(dir.join("telemetry"))
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        std::fs::write(dir.join("scenario.toml"), &src)
+            .with_context(|| format!("cannot write {}", dir.join("scenario.toml").display()))?;
+    }
+    let started = Instant::now();
+    let mut run = RunMetrics::new(&scenario.name, "in-process");
+    run.started = rfc3339_utc(SystemTime::now());
+    println!(
+        "{:<44} {:<12} {:>8} {:>8} {:>8} {:>8}  {:>17}  {:>6}",
+        "flight",
+        "controller",
+        "rmse x",
+        "rmse y",
+        "rmse z",
+        "max err",
+        "at limit u2/u3/u4",
+        "wall s"
+    );
+    for plan in &flights {
+        let result = fly(&scenario, plan, attitude)?;
+        print_row(&result);
+        if let Some(dir) = out {
+            write_telemetry(&dir.join(telemetry_file(&result.flight)), &result.telemetry)?;
+        }
+        run.services.push(services(&result));
+        match result.metrics {
+            FlightMetrics::Tracking(m) => run.tracking.push(m),
+            FlightMetrics::Attitude(m) => run.attitude.push(m),
+        }
+    }
+    run.complete = true;
+    run.wall_s = started.elapsed().as_secs_f64();
+    if let Some(dir) = out {
+        let path = dir.join("metrics.json");
+        let json = serde_json::to_string_pretty(&run)?;
+        std::fs::write(&path, json).with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", dir.display());
+    }
+    Ok(())
+}
+
+fn print_row(r: &FlightResult) {
+    let status = match &r.divergence {
+        Some(d) => format!("  DIVERGED: {d}"),
+        None => String::new(),
+    };
+    match &r.metrics {
+        FlightMetrics::Tracking(m) => {
+            let max = m.max_err_m.x.max(m.max_err_m.y).max(m.max_err_m.z);
+            let sat = m.torque_sat_frac;
+            println!(
+                "{:<44} {:<12} {:>7.4}m {:>7.4}m {:>7.4}m {:>7.3}m  {:>4.0}%/{:>3.0}%/{:>3.0}%  {:>6.2}{status}",
+                m.flight,
+                m.controller,
+                m.rmse_m.x,
+                m.rmse_m.y,
+                m.rmse_m.z,
+                max,
+                100.0 * sat.u2,
+                100.0 * sat.u3,
+                100.0 * sat.u4,
+                r.wall_s
+            );
+        }
+        FlightMetrics::Attitude(m) => {
+            let settle = |s: Option<f64>| s.map_or("never".to_string(), |v| format!("{v:.2}s"));
+            println!(
+                "{:<44} {:<12} rmse {:.3}/{:.3}/{:.3} rad, overshoot {:.1}/{:.1}/{:.1} %, settling {}/{}/{}  {:>6.2}{status}",
+                m.flight,
+                m.controller,
+                m.rmse_rad.roll,
+                m.rmse_rad.pitch,
+                m.rmse_rad.yaw,
+                m.overshoot_pct.roll,
+                m.overshoot_pct.pitch,
+                m.overshoot_pct.yaw,
+                settle(m.settling_s.roll),
+                settle(m.settling_s.pitch),
+                settle(m.settling_s.yaw),
+                r.wall_s
+            );
+        }
+    }
+}
+
+/// CSV with a header of the [`TelemetryRow`] field names (they carry units).
+fn write_telemetry(path: &Path, rows: &[TelemetryRow]) -> Result<()> {
+    let mut w =
+        csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
+    for row in rows {
+        w.serialize(row)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Per-step compute times as the process graph reports per service; all
+/// steps run in this one process.
+fn services(r: &FlightResult) -> FlightServices {
+    let pid = std::process::id();
+    let ticks = r.telemetry.len() as u64;
+    let columns: [(&str, fn(&TelemetryRow) -> f64); 5] = [
+        ("trajectory", |t| t.trajectory_us),
+        ("position-pid", |t| t.position_pid_us),
+        ("attitude-mpc", |t| t.attitude_mpc_us),
+        ("plant", |t| t.plant_us),
+        ("estimator", |t| t.estimator_us),
+    ];
+    let mut computing_s = 0.0;
+    let services = columns
+        .iter()
+        .map(|(name, f)| {
+            let samples: Vec<f64> = r.telemetry.iter().map(f).collect();
+            computing_s += samples.iter().sum::<f64>() * 1e-6;
+            let m = ServiceMetrics {
+                pid,
+                messages: ticks,
+                compute_us: quadmpc_metrics::percentiles(&samples),
+                rejected: 0,
+            };
+            (name.to_string(), m)
+        })
+        .collect();
+    FlightServices {
+        flight: r.flight.clone(),
+        services,
+        ticks_per_s: if r.wall_s > 0.0 {
+            ticks as f64 / r.wall_s
+        } else {
+            0.0
+        },
+        // No IPC here: the share is the loop's own bookkeeping (telemetry, sensors).
+        ipc_share: if r.wall_s > 0.0 {
+            (1.0 - computing_s / r.wall_s).max(0.0)
+        } else {
+            0.0
+        },
+    }
+}

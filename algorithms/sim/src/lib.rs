@@ -1,1 +1,328 @@
-//! In-process closed loop wiring the same step functions the services use
+//! The in-process closed loop: one flight of a scenario with the same step
+//! functions the services run (reference, estimator, position loop, attitude
+//! controller, plant and sensors), without IPC. Fast checks, sweeps, and the
+//! proof that the flight core flies.
+//!
+//! Timing of one control tick k (t = k·Ts, Ts = the attitude controller's
+//! sample time): the sensors measure the plant, the estimate is formed, the
+//! reference gives the setpoint, the position loop and the attitude
+//! controller answer, and the plant integrates the command under zero-order
+//! hold for Ts at its own RK4 step. The telemetry row of tick k holds the
+//! state at t and the command applied over [t, t + Ts).
+
+use quadmpc_control::position::PositionController;
+use quadmpc_control::{AttitudeController, ControlError, build};
+use quadmpc_model::{Plant, Sensors, check_envelope, euler_rate_matrix};
+use quadmpc_trajectory::{Reference, TrajectoryError};
+use shared_types::outputs::{AttitudeMetrics, TelemetryRow, TrackingMetrics};
+use shared_types::scenario::{FlightPlan, Scenario};
+use shared_types::{ControllerKind, SensorReading, StateEstimate};
+use std::time::Instant;
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("flight {flight}: {source}")]
+    Trajectory {
+        flight: String,
+        source: TrajectoryError,
+    },
+    #[error("flight {flight}: {source}")]
+    Control {
+        flight: String,
+        source: ControlError,
+    },
+    #[error("flight {flight}: {message}")]
+    Plan { flight: String, message: String },
+}
+
+/// Where and why a flight left the envelope.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DivergenceRecord {
+    pub tick: u64,
+    pub t_s: f64,
+    pub quantity: &'static str,
+    pub value: f64,
+    pub limit: f64,
+}
+
+impl std::fmt::Display for DivergenceRecord {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "plant: {} = {:.4} outside the envelope (limit {:.4}) at tick {} (t = {:.2} s)",
+            self.quantity, self.value, self.limit, self.tick, self.t_s
+        )
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum FlightMetrics {
+    Tracking(TrackingMetrics),
+    Attitude(AttitudeMetrics),
+}
+
+/// Everything one flight produced.
+#[derive(Debug, Clone)]
+pub struct FlightResult {
+    pub flight: String,
+    /// The attitude controller that flew (the plan's, or the override).
+    pub controller: ControllerKind,
+    pub telemetry: Vec<TelemetryRow>,
+    pub metrics: FlightMetrics,
+    pub divergence: Option<DivergenceRecord>,
+    pub wall_s: f64,
+}
+
+/// Flies one flight of `scenario` in this process. `attitude` overrides the
+/// plan's attitude controller (e.g. the fallback PD before the MPCs exist);
+/// swap events then do not apply. Kill events concern processes and are
+/// ignored here.
+pub fn fly(
+    scenario: &Scenario,
+    plan: &FlightPlan,
+    attitude: Option<ControllerKind>,
+) -> Result<FlightResult, SimError> {
+    let flight = plan.name.clone();
+    let started = Instant::now();
+    let vehicle = &scenario.vehicle;
+    let ts = plan.mpc.ts_s;
+    let step = scenario.plant.step_s;
+    let substeps = ts / step;
+    if !(ts > 0.0 && (substeps - substeps.round()).abs() < 1e-6 && substeps.round() >= 1.0) {
+        return Err(SimError::Plan {
+            flight,
+            message: format!(
+                "the control sample time {ts} s is not a whole multiple of the plant step {step} s"
+            ),
+        });
+    }
+    let attitude_only = plan.is_attitude_only();
+    let reference = Reference::new(plan, scenario).map_err(|source| SimError::Trajectory {
+        flight: flight.clone(),
+        source,
+    })?;
+    let control_err = |source| SimError::Control {
+        flight: flight.clone(),
+        source,
+    };
+    let mut position = PositionController::new(
+        &plan.position_gains,
+        &scenario.position,
+        plan.position_feedforward,
+        vehicle,
+        ts,
+    )
+    .map_err(control_err)?;
+    let first = attitude.unwrap_or(plan.controller);
+    let make = |kind: ControllerKind| -> Result<Box<dyn AttitudeController>, SimError> {
+        let settings = plan
+            .settings_for(scenario, kind)
+            .unwrap_or_else(|| plan.mpc.clone());
+        build(kind, &settings, &scenario.controllers.fallback, vehicle).map_err(control_err)
+    };
+    let mut controller = make(first)?;
+    // Instance ids as the plant sees them: 0 is the fallback.
+    let mut controller_id = u32::from(first != ControllerKind::FallbackPd);
+    let mut swaps: Vec<(f64, ControllerKind)> = if attitude.is_some() {
+        Vec::new()
+    } else {
+        plan.events
+            .iter()
+            .filter_map(|e| e.swap.map(|to| (e.at, to)))
+            .collect()
+    };
+    swaps.sort_by(|a, b| b.0.total_cmp(&a.0));
+
+    let mut plant = Plant::new(scenario.plant.model, vehicle, step, attitude_only);
+    let mut sensors = Sensors::new(
+        &scenario.sensors,
+        plan.disturbance_sigma_rad,
+        scenario.sensors.seed,
+    );
+    let ticks = plan.ticks();
+    let mut telemetry = Vec::with_capacity(ticks as usize);
+    let mut applied = [0.0; 4];
+    let mut last_reading: Option<SensorReading> = None;
+    let mut divergence = None;
+
+    for tick in 0..ticks {
+        let t = tick as f64 * ts;
+        if swaps.last().is_some_and(|(at, _)| *at <= t) {
+            let (_, to) = swaps.pop().expect("checked");
+            controller = make(to)?;
+            controller_id += 1;
+        }
+        let truth = plant.state();
+        let reading = sensors.measure(tick, t, &truth, applied);
+
+        let clock = Instant::now();
+        let est = estimate_from_sensors(&reading, last_reading.as_ref(), ts);
+        let estimator_us = micros(clock);
+        last_reading = Some(reading);
+
+        let clock = Instant::now();
+        let sp = reference.setpoint(tick, t);
+        let trajectory_us = micros(clock);
+
+        let clock = Instant::now();
+        let cmd = position.step(&sp, &est);
+        let position_pid_us = micros(clock);
+
+        let clock = Instant::now();
+        let out = controller.step(&cmd, &est);
+        let attitude_mpc_us = micros(clock);
+
+        let clock = Instant::now();
+        applied = plant.advance(out.u, ts);
+        let plant_us = micros(clock);
+        let rotors = plant.state().rotor_rpm;
+
+        telemetry.push(TelemetryRow {
+            tick,
+            t_s: t,
+            ref_x_m: sp.position[0],
+            ref_y_m: sp.position[1],
+            ref_z_m: sp.position[2],
+            ref_yaw_rad: sp.yaw,
+            cmd_thrust_n: cmd.thrust,
+            cmd_roll_rad: cmd.roll,
+            cmd_pitch_rad: cmd.pitch,
+            cmd_yaw_rad: cmd.yaw,
+            x_m: truth.position[0],
+            y_m: truth.position[1],
+            z_m: truth.position[2],
+            vx_m_s: truth.velocity[0],
+            vy_m_s: truth.velocity[1],
+            vz_m_s: truth.velocity[2],
+            roll_rad: truth.attitude[0],
+            pitch_rad: truth.attitude[1],
+            yaw_rad: truth.attitude[2],
+            roll_rate_rad_s: truth.euler_rates[0],
+            pitch_rate_rad_s: truth.euler_rates[1],
+            yaw_rate_rad_s: truth.euler_rates[2],
+            est_x_m: est.position[0],
+            est_y_m: est.position[1],
+            est_z_m: est.position[2],
+            est_roll_rad: est.attitude[0],
+            est_pitch_rad: est.attitude[1],
+            est_yaw_rad: est.attitude[2],
+            u1_n: applied[0],
+            u2_nm: applied[1],
+            u3_nm: applied[2],
+            u4_nm: applied[3],
+            rotor1_rpm: rotors[0],
+            rotor2_rpm: rotors[1],
+            rotor3_rpm: rotors[2],
+            rotor4_rpm: rotors[3],
+            controller: controller.kind().name().to_string(),
+            controller_id,
+            missed_ticks: 0,
+            solver_iterations: out.iterations,
+            solve_status: out.status as u32,
+            trajectory_us,
+            position_pid_us,
+            attitude_mpc_us,
+            plant_us,
+            estimator_us,
+        });
+
+        if let Err(d) = check_envelope(&plant.state(), attitude_only) {
+            divergence = Some(DivergenceRecord {
+                tick: tick + 1,
+                t_s: t + ts,
+                quantity: d.quantity,
+                value: d.value,
+                limit: d.limit,
+            });
+            break;
+        }
+    }
+
+    let wall_s = started.elapsed().as_secs_f64();
+    let diagnosis = divergence.as_ref().map(|d| d.to_string());
+    let metrics = if attitude_only {
+        let mut m = quadmpc_metrics::attitude(plan, &scenario.attitude_tests, &telemetry);
+        m.controller = first.name().to_string();
+        m.diverged = divergence.is_some();
+        m.diagnosis = diagnosis;
+        m.complete = true;
+        FlightMetrics::Attitude(m)
+    } else {
+        let mut m = quadmpc_metrics::tracking(plan, &telemetry, vehicle.torque_limits_nm());
+        m.controller = first.name().to_string();
+        m.diverged = divergence.is_some();
+        m.diagnosis = diagnosis;
+        m.wall_s = wall_s;
+        m.complete = true;
+        FlightMetrics::Tracking(m)
+    };
+    Ok(FlightResult {
+        flight: plan.name.clone(),
+        controller: first,
+        telemetry,
+        metrics,
+        divergence,
+        wall_s,
+    })
+}
+
+/// Stand-in for the estimator until `quadmpc-estimator` exists: the
+/// measurements passed through, Euler rates from the body rates via T
+/// (η̇ = T ω), velocity by backward difference of the measured position.
+fn estimate_from_sensors(
+    r: &SensorReading,
+    last: Option<&SensorReading>,
+    ts: f64,
+) -> StateEstimate {
+    let [roll, pitch, _] = r.attitude;
+    let rates = euler_rate_matrix(roll, pitch) * nalgebra::Vector3::from(r.body_rates);
+    let velocity = match last {
+        Some(l) => std::array::from_fn(|i| (r.position[i] - l.position[i]) / ts),
+        None => [0.0; 3],
+    };
+    StateEstimate {
+        stamp: r.stamp,
+        position: r.position,
+        velocity,
+        attitude: r.attitude,
+        euler_rates: rates.into(),
+        attitude_disturbance: [0.0; 3],
+        applied: r.applied,
+    }
+}
+
+fn micros(since: Instant) -> f64 {
+    since.elapsed().as_secs_f64() * 1e6
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::Stamp;
+
+    #[test]
+    fn stand_in_estimate_maps_body_rates_to_euler_rates_and_differences_position() {
+        let (roll, pitch) = (0.3f64, 0.2f64);
+        let reading = |tick: u64, x: f64| SensorReading {
+            stamp: Stamp::new(tick, tick as f64 * 0.01),
+            attitude: [roll, pitch, 1.0],
+            body_rates: [0.0, 0.0, 1.0],
+            position: [x, 0.0, 2.0],
+            applied: [15.0, 0.1, 0.0, 0.0],
+        };
+        let first = estimate_from_sensors(&reading(0, 1.0), None, 0.01);
+        assert_eq!(first.velocity, [0.0; 3]);
+        // η̇ = T ω with ω = (0, 0, 1): (cφ tan θ, −sφ, cφ / cθ).
+        let expected = [
+            roll.cos() * pitch.tan(),
+            -roll.sin(),
+            roll.cos() / pitch.cos(),
+        ];
+        for (got, want) in first.euler_rates.iter().zip(expected) {
+            assert!((got - want).abs() < 1e-12, "{:?}", first.euler_rates);
+        }
+        let next = estimate_from_sensors(&reading(1, 1.02), Some(&reading(0, 1.0)), 0.01);
+        assert!((next.velocity[0] - 2.0).abs() < 1e-9);
+        assert_eq!(next.applied, [15.0, 0.1, 0.0, 0.0]);
+    }
+}

@@ -7,9 +7,17 @@
 //! runs on that integrator; its v is mapped back to torques and clipped to
 //! the torque limits.
 //!
-//! Anti-windup: the previous input of the Δv formulation is the v that the
-//! torques *really applied* produce at the current rates,
-//! v(k−1) = a·(rate products) + b·U_applied, never the v the QP asked for.
+//! Anti-windup: the previous input of the Δv formulation is rebuilt from the
+//! torques *really applied* over the last interval, never taken from what
+//! the QP asked for: v(k−1) = c(k−1) + b·U_applied(k−1), with c the coupling
+//! a·(rate products) at the rates of tick k−1, where U(k−1) was computed.
+//! Unclipped, that is exactly the v the QP chose, so the Δv model sees only
+//! the cancellation's residual. Rebuilding it with the *current* rates
+//! instead would count the coupling's change over the sample as a move of
+//! v: the cancellation then drops out of U(k) = U(k−1) + Δv/b and the
+//! controller is algebraically the LMPC (the velocity form rejects the
+//! coupling as a disturbance, one sample late). The current rates are used
+//! only when this controller did not see tick k−1 (first step, after a swap).
 //!
 //! Torque limits (`input_limits`): with `clip` (the thesis) the QP knows no
 //! input limits and the torques are clipped after mapping back. With
@@ -50,6 +58,8 @@ pub struct FblLmpc {
     gains: Vector3<f64>,
     limits: Limits,
     input_limits: FblInputLimits,
+    /// `(tick, Euler rates)` of the last step.
+    last: Option<(u64, [f64; 3])>,
 }
 
 impl FblLmpc {
@@ -74,6 +84,7 @@ impl FblLmpc {
             gains,
             limits: Limits::new(vehicle),
             input_limits: settings.input_limits,
+            last: None,
         })
     }
 }
@@ -85,8 +96,17 @@ impl AttitudeController for FblLmpc {
 
     fn step(&mut self, cmd: &AttitudeCommand, est: &StateEstimate) -> ControlOutput {
         let rates = est.euler_rates;
-        let coupling = Vector3::from(self.coeffs.angular_acceleration(rates, [0.0; 3], 0.0));
-        let v_prev = coupling + self.gains.component_mul(&applied_torques(est));
+        let coupling_at = |r| Vector3::from(self.coeffs.angular_acceleration(r, [0.0; 3], 0.0));
+        let coupling = coupling_at(rates);
+        let prev_rates = match self.last {
+            Some((t, r)) if est.stamp.tick == t.wrapping_add(1) => r,
+            _ => rates,
+        };
+        self.last = rates
+            .iter()
+            .all(|r| r.is_finite())
+            .then_some((est.stamp.tick, rates));
+        let v_prev = coupling_at(prev_rates) + self.gains.component_mul(&applied_torques(est));
         let bounds = match self.input_limits {
             FblInputLimits::StateDependent => {
                 let reach = self.gains.component_mul(&self.limits.torque);

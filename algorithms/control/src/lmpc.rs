@@ -230,7 +230,8 @@ impl VelocityFormMpc {
             Some((t, xp)) if tick == t.wrapping_add(1) => xp,
             _ => self.ad_inv * (x - self.bd * u_prev),
         };
-        self.last = Some((tick, *x));
+        // A non-finite estimate must not poison the next step's Δx.
+        self.last = x.iter().all(|v| v.is_finite()).then_some((tick, *x));
         let dx = x - x_prev;
         self.xa.rows_mut(0, 6).copy_from(&dx);
         for (i, &row) in ANGLE_ROWS.iter().enumerate() {

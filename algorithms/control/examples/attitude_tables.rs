@@ -19,40 +19,61 @@ struct Variant {
     label: &'static str,
     kind: ControllerKind,
     tweak: fn(&mut MpcSettings),
+    /// Only at the tracking settings (horizon comparisons).
+    tracking_only: bool,
 }
 
 fn main() {
     let vehicle = VehicleParams::default();
-    let variants = [
+    let variants = vec![
         Variant {
             label: "LMPC",
             kind: ControllerKind::Lmpc,
             tweak: |_| {},
+            tracking_only: false,
         },
         Variant {
             label: "FBL+LMPC",
             kind: ControllerKind::FblLmpc,
             tweak: |_| {},
+            tracking_only: false,
         },
         Variant {
             label: "FBL+LMPC state-dep.",
             kind: ControllerKind::FblLmpc,
             tweak: |s| s.input_limits = FblInputLimits::StateDependent,
+            tracking_only: false,
         },
         Variant {
             label: "FBL+LMPC r on Δv",
             kind: ControllerKind::FblLmpc,
             tweak: |s| s.fbl_r_units = FblWeightUnits::Virtual,
+            tracking_only: false,
         },
         Variant {
             label: "NMPC rti",
             kind: ControllerKind::Nmpc,
             tweak: |_| {},
+            tracking_only: false,
         },
         Variant {
             label: "NMPC converged",
             kind: ControllerKind::Nmpc,
             tweak: |s| s.mode = NmpcMode::Converged,
+            tracking_only: false,
+        },
+        // The same horizon for both, to tell the model from the horizon.
+        Variant {
+            label: "LMPC Np 20",
+            kind: ControllerKind::Lmpc,
+            tweak: |s| s.np = 20,
+            tracking_only: true,
+        },
+        Variant {
+            label: "NMPC rti Np 30",
+            kind: ControllerKind::Nmpc,
+            tweak: |s| s.np = 30,
+            tracking_only: true,
         },
     ];
     let settings = [
@@ -79,7 +100,7 @@ fn main() {
                 "| controller | overshoot % r/p/y | settling s r/p/y | RMSE rad r/p/y | ∫|U|dt U2/U3/U4 | ∫U²dt U2/U3/U4 | |∫U dt| U2/U3/U4 | solve µs median/p99/max | iter median |"
             );
             println!("|---|---|---|---|---|---|---|---|---|");
-            for v in &variants {
+            for v in variants.iter().filter(|v| ts < 0.05 || !v.tracking_only) {
                 let mut s = MpcSettings {
                     ts_s: ts,
                     np: if v.kind == ControllerKind::Nmpc {

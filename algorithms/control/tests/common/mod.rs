@@ -9,18 +9,23 @@ use shared_types::scenario::PlantModel;
 use shared_types::{AttitudeCommand, Stamp, StateEstimate, VehicleParams, VehicleState};
 use std::time::Instant;
 
+/// A flight, sampled at the plant step (`t`, `reference`, `attitude`,
+/// `applied`) and at the controller's sample time (`commanded`,
+/// `solve_us`, `iterations`).
 pub struct Trace {
-    pub ts: f64,
+    pub dt: f64,
     pub t: Vec<f64>,
     pub reference: Vec<[f64; 3]>,
     pub attitude: Vec<[f64; 3]>,
+    /// What the rotors produced, `[U1..U4]`.
+    pub applied: Vec<[f64; 4]>,
     /// Command as the controller gave it, `[U1..U4]`.
     pub commanded: Vec<[f64; 4]>,
-    /// What the rotors produced over the interval.
-    pub applied: Vec<[f64; 4]>,
     pub solve_us: Vec<f64>,
     pub iterations: Vec<u32>,
 }
+
+const PLANT_STEP_S: f64 = 0.001;
 
 /// Flies `duration_s` at the controller's sample time `ts` from `start`.
 pub fn fly(
@@ -31,15 +36,16 @@ pub fn fly(
     start: &VehicleState,
     reference: impl Fn(f64) -> [f64; 3],
 ) -> Trace {
-    let mut plant = Plant::new(PlantModel::Thesis, vehicle, 0.001, true).with_state(start);
+    let mut plant = Plant::new(PlantModel::Thesis, vehicle, PLANT_STEP_S, true).with_state(start);
     let n = (duration_s / ts).round() as usize;
+    let sub = (ts / PLANT_STEP_S).round() as usize;
     let mut tr = Trace {
-        ts,
-        t: Vec::with_capacity(n),
-        reference: Vec::with_capacity(n),
-        attitude: Vec::with_capacity(n),
+        dt: PLANT_STEP_S,
+        t: Vec::with_capacity(n * sub),
+        reference: Vec::with_capacity(n * sub),
+        attitude: Vec::with_capacity(n * sub),
+        applied: Vec::with_capacity(n * sub),
         commanded: Vec::with_capacity(n),
-        applied: Vec::with_capacity(n),
         solve_us: Vec::with_capacity(n),
         iterations: Vec::with_capacity(n),
     };
@@ -71,13 +77,16 @@ pub fn fly(
             out.u.iter().all(|v| v.is_finite()),
             "non-finite command at t = {t}"
         );
-        applied = plant.advance(out.u, ts);
-        tr.t.push(t);
-        tr.reference.push([roll, pitch, yaw]);
-        tr.attitude.push(s.attitude);
         tr.commanded.push(out.u);
-        tr.applied.push(applied);
         tr.iterations.push(out.iterations);
+        for j in 0..sub {
+            let tj = t + j as f64 * PLANT_STEP_S;
+            tr.t.push(tj);
+            tr.reference.push(reference(tj));
+            tr.attitude.push(plant.state().attitude);
+            applied = plant.advance(out.u, PLANT_STEP_S);
+            tr.applied.push(applied);
+        }
     }
     tr
 }
@@ -118,9 +127,9 @@ pub fn rmse(tr: &Trace, axis: usize) -> f64 {
 pub fn effort(tr: &Trace, i: usize) -> (f64, f64, f64) {
     let (mut abs, mut sq, mut signed) = (0.0, 0.0, 0.0);
     for u in &tr.applied {
-        abs += u[i].abs() * tr.ts;
-        sq += u[i] * u[i] * tr.ts;
-        signed += u[i] * tr.ts;
+        abs += u[i].abs() * tr.dt;
+        sq += u[i] * u[i] * tr.dt;
+        signed += u[i] * tr.dt;
     }
     (abs, sq, signed.abs())
 }

@@ -25,7 +25,7 @@ struct Variant {
 
 fn main() {
     let vehicle = VehicleParams::default();
-    let variants = vec![
+    let variants = [
         Variant {
             label: "LMPC",
             kind: ControllerKind::Lmpc,

@@ -350,11 +350,15 @@ fn fbl_removes_the_cross_coupling_that_lmpc_has_to_reject() {
     let a = fly(fbl.as_mut(), &v, s.ts_s, 3.0, &VehicleState::default(), r);
     let b = fly(lmpc.as_mut(), &v, s.ts_s, 3.0, &VehicleState::default(), r);
     for tr in [&a, &b] {
+        let sub = tr.applied.len() / tr.commanded.len();
         let cut = tr
             .commanded
             .iter()
-            .zip(&tr.applied)
-            .flat_map(|(c, p)| (1..4).map(move |i| (c[i] - p[i]).abs()))
+            .zip(tr.applied.chunks(sub))
+            .flat_map(|(c, ps)| {
+                ps.iter()
+                    .flat_map(move |p| (1..4).map(move |i| (c[i] - p[i]).abs()))
+            })
             .fold(0.0, f64::max);
         assert!(cut < 1e-9, "the mixer saturated ({cut} N·m)");
     }

@@ -330,7 +330,8 @@ fn services(flight: &str, rows: &[TelemetryRow]) -> FlightServices {
             max: at(1.0),
         }
     };
-    let columns: [(&str, fn(&TelemetryRow) -> f64); 5] = [
+    type Column = (&'static str, fn(&TelemetryRow) -> f64);
+    let columns: [Column; 5] = [
         ("trajectory", |r| r.trajectory_us),
         ("position-pid", |r| r.position_pid_us),
         ("attitude-mpc", |r| r.attitude_mpc_us),

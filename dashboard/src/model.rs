@@ -334,7 +334,7 @@ pub fn parse_telemetry(file: &str, text: &str) -> Result<Vec<TelemetryRow>, Load
             return Err(err(format!("tick {}: time is {}", row.tick, row.t_s)));
         }
         if let Some(prev) = rows.last().map(|r: &TelemetryRow| r.t_s)
-            && !(row.t_s > prev)
+            && row.t_s <= prev
         {
             return Err(err(format!(
                 "tick {}: time {} s does not follow {} s",

@@ -54,13 +54,12 @@ impl PageSize {
         pixels_per_point: 1.25,
     };
 
-    /// [`Self::REPORT`], taller when the page's tables need it.
-    pub fn report(model: &DashboardModel, page: &Page) -> Self {
-        let r = Self::REPORT;
-        let needed = (view::page_height(model, page) * r.pixels_per_point).ceil() as u32;
+    /// This size, taller when the page's tables need it.
+    pub fn fit(self, model: &DashboardModel, page: &Page) -> Self {
+        let needed = (view::page_height(model, page) * self.pixels_per_point).ceil() as u32;
         Self {
-            height_px: r.height_px.max(needed),
-            ..r
+            height_px: self.height_px.max(needed),
+            ..self
         }
     }
 }
@@ -386,7 +385,7 @@ pub fn render_report(dir: &Path) -> Result<Vec<RenderedPage>, ReportError> {
     let mut pages = Vec::new();
     for page in model.pages() {
         let start = Instant::now();
-        let image = renderer.render_page(&model, &page, PageSize::report(&model, &page))?;
+        let image = renderer.render_page(&model, &page, PageSize::REPORT.fit(&model, &page))?;
         let path = out_dir.join(format!("{}.png", page.file_stem()));
         image.save_png(&path)?;
         pages.push(RenderedPage {

@@ -470,7 +470,11 @@ fn time_plots(
                 let last = ri + 1 == n_rows;
                 for (ci, p) in row.into_iter().enumerate() {
                     ui.vertical(|ui| {
-                        ui.label(RichText::new(&p.title).strong().size(12.0));
+                        ui.set_width(cell_w);
+                        ui.add(
+                            egui::Label::new(RichText::new(&p.title).strong().size(12.0))
+                                .truncate(),
+                        );
                         let h = if last { cell_h + axis_h } else { cell_h };
                         time_plot(
                             ui,

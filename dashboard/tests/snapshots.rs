@@ -105,7 +105,9 @@ fn small_run_pages_match_their_goldens() {
             experiment: "tracking".into(),
         },
     ] {
-        let img = r.render_page(&model, &page, SIZE).unwrap();
+        let img = r
+            .render_page(&model, &page, SIZE.fit(&model, &page))
+            .unwrap();
         // Independent of the goldens: the page is not blank and shows each
         // flight in its controller's colour (plots and 3D paths).
         let white = share_of(&img, [255, 255, 255], 0);
@@ -148,7 +150,9 @@ fn the_3d_view_shows_the_flown_paths() {
             })
             .collect(),
     };
+    // Flown paths (2.5 pt) and the thinner reference (1.5 pt) each cover a
+    // few tenths of a percent of the region when drawn (≈0.4 % and 0.18 % now).
     for c in [[240, 120, 0], [0, 160, 190], [30, 30, 30]] {
-        assert!(share_of(&left, c, 12) > 0.002, "3D view lacks colour {c:?}");
+        assert!(share_of(&left, c, 12) > 0.001, "3D view lacks colour {c:?}");
     }
 }

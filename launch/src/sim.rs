@@ -48,8 +48,9 @@ pub fn main_with(
     let started = Instant::now();
     let mut run = RunMetrics::new(&scenario.name, "in-process");
     run.started = rfc3339_utc(SystemTime::now());
+    let width = flights.iter().map(|f| f.name.len()).max().unwrap_or(0);
     println!(
-        "{:<44} {:<12} {:>8} {:>8} {:>8} {:>8}  {:>17}  {:>6}",
+        "{:<width$} {:<12} {:>8} {:>8} {:>8} {:>8}  {:>17}  {:>6}",
         "flight",
         "controller",
         "rmse x",
@@ -61,7 +62,7 @@ pub fn main_with(
     );
     for plan in &flights {
         let result = fly(&scenario, plan, attitude)?;
-        print_row(&result);
+        print_row(&result, width);
         if let Some(dir) = out {
             write_telemetry(&dir.join(telemetry_file(&result.flight)), &result.telemetry)?;
         }
@@ -82,7 +83,7 @@ pub fn main_with(
     Ok(())
 }
 
-fn print_row(r: &FlightResult) {
+fn print_row(r: &FlightResult, width: usize) {
     let status = match &r.divergence {
         Some(d) => format!("  DIVERGED: {d}"),
         None => String::new(),
@@ -92,7 +93,7 @@ fn print_row(r: &FlightResult) {
             let max = m.max_err_m.x.max(m.max_err_m.y).max(m.max_err_m.z);
             let sat = m.torque_sat_frac;
             println!(
-                "{:<44} {:<12} {:>7.4}m {:>7.4}m {:>7.4}m {:>7.3}m  {:>4.0}%/{:>3.0}%/{:>3.0}%  {:>6.2}{status}",
+                "{:<width$} {:<12} {:>7.4}m {:>7.4}m {:>7.4}m {:>7.3}m  {:>4.0}%/{:>3.0}%/{:>3.0}%  {:>6.2}{status}",
                 m.flight,
                 m.controller,
                 m.rmse_m.x,
@@ -108,7 +109,7 @@ fn print_row(r: &FlightResult) {
         FlightMetrics::Attitude(m) => {
             let settle = |s: Option<f64>| s.map_or("never".to_string(), |v| format!("{v:.2}s"));
             println!(
-                "{:<44} {:<12} rmse {:.3}/{:.3}/{:.3} rad, overshoot {:.1}/{:.1}/{:.1} %, settling {}/{}/{}  {:>6.2}{status}",
+                "{:<width$} {:<12} rmse {:.3}/{:.3}/{:.3} rad, overshoot {:.1}/{:.1}/{:.1} %, settling {}/{}/{}  {:>6.2}{status}",
                 m.flight,
                 m.controller,
                 m.rmse_rad.roll,
@@ -137,12 +138,15 @@ fn write_telemetry(path: &Path, rows: &[TelemetryRow]) -> Result<()> {
     Ok(())
 }
 
+/// One telemetry column, read from a row.
+type Column = fn(&TelemetryRow) -> f64;
+
 /// Per-step compute times as the process graph reports per service; all
 /// steps run in this one process.
 fn services(r: &FlightResult) -> FlightServices {
     let pid = std::process::id();
     let ticks = r.telemetry.len() as u64;
-    let columns: [(&str, fn(&TelemetryRow) -> f64); 5] = [
+    let columns: [(&str, Column); 5] = [
         ("trajectory", |t| t.trajectory_us),
         ("position-pid", |t| t.position_pid_us),
         ("attitude-mpc", |t| t.attitude_mpc_us),

@@ -13,7 +13,8 @@ pub const THESIS_TOML: &str = include_str!("../../scenarios/thesis.toml");
 pub fn load(path: Option<&Path>) -> Result<(Scenario, String)> {
     let (src, origin) = match path {
         Some(p) => (
-            std::fs::read_to_string(p).with_context(|| format!("cannot read scenario {}", p.display()))?,
+            std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read scenario {}", p.display()))?,
             p.display().to_string(),
         ),
         None => (THESIS_TOML.to_string(), "embedded thesis.toml".to_string()),
@@ -24,11 +25,18 @@ pub fn load(path: Option<&Path>) -> Result<(Scenario, String)> {
 
 /// `quadmpc check`: validate and summarise.
 pub fn check(path: &Path) -> Result<()> {
+    use std::io::Write;
     let (scenario, _) = load(Some(path))?;
     let flights = scenario.flights();
-    println!("{}: ok — {} flights", path.display(), flights.len());
+    // Written, not printed: `quadmpc check f | head` must not panic on a closed pipe.
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{}: ok — {} flights", path.display(), flights.len())?;
     for f in &flights {
-        println!("  {:>3}  {}  ({:.1} s, ts {} s)", f.index, f.name, f.duration_s, f.mpc.ts_s);
+        writeln!(
+            out,
+            "  {:>3}  {}  ({:.1} s, ts {} s)",
+            f.index, f.name, f.duration_s, f.mpc.ts_s
+        )?;
     }
     Ok(())
 }

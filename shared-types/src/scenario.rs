@@ -108,10 +108,13 @@ pub struct EstimatorSettings {
     pub angular_accel_sigma_rad_s2: f64,
     /// Process noise on linear acceleration, m/s².
     pub accel_sigma_m_s2: f64,
-    /// Estimate a constant output disturbance on the angles (offset-free tracking).
+    /// Estimate a slowly varying angular-acceleration disturbance per axis
+    /// (unmodelled torques), so the attitude estimates stay unbiased. (An
+    /// offset on the measured angles themselves is not observable from an
+    /// angle sensor and a rate gyro: it is indistinguishable from the angle.)
     pub disturbance_state: bool,
-    /// Random-walk rate of the output disturbance, rad per √s.
-    pub disturbance_walk_sigma_rad: f64,
+    /// Random-walk rate of that disturbance, rad/s² per √s.
+    pub disturbance_walk_sigma_rad_s2: f64,
 }
 
 impl Default for EstimatorSettings {
@@ -121,7 +124,7 @@ impl Default for EstimatorSettings {
             angular_accel_sigma_rad_s2: 5.0,
             accel_sigma_m_s2: 2.0,
             disturbance_state: true,
-            disturbance_walk_sigma_rad: 0.01,
+            disturbance_walk_sigma_rad_s2: 0.5,
         }
     }
 }
@@ -827,8 +830,8 @@ impl Scenario {
                 self.estimator.accel_sigma_m_s2,
             ),
             (
-                "estimator.disturbance_walk_sigma_rad",
-                self.estimator.disturbance_walk_sigma_rad,
+                "estimator.disturbance_walk_sigma_rad_s2",
+                self.estimator.disturbance_walk_sigma_rad_s2,
             ),
         ] {
             if !(v.is_finite() && v >= 0.0) {

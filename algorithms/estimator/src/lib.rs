@@ -1,1 +1,278 @@
-//! Kalman filter from noisy sensor readings to the state estimate
+//! State estimation from noisy sensor readings (SPEC §5): a steady-state
+//! Kalman filter, as the thesis's MPC used, or a pass-through of the
+//! measurements.
+//!
+//! **Kalman mode.** The filter is linear and decoupled per axis, with a gain
+//! computed once (the steady-state solution of the Riccati recursion):
+//!
+//! - attitude, per axis: state `[angle, rate, w]`, measurements the angle
+//!   and the Euler rate (body rates mapped through T of eq. 3.2 at the
+//!   measured angles). The known input is the angular acceleration the
+//!   model gives for the applied torques at the estimated rates
+//!   (`AttitudeCoefficients::angular_acceleration`, coupling included), so
+//!   the filter stays linear while its prediction is not. w is a slowly
+//!   varying angular-acceleration disturbance (unmodelled torques, random
+//!   walk `disturbance_walk_sigma_rad_s2` per √s) that keeps the angle and
+//!   rate estimates unbiased when the model is wrong; `disturbance_state =
+//!   false` pins it at 0. It is deliberately not an *output* disturbance
+//!   on the angle: with an angle sensor and a rate gyro, an offset on the
+//!   measured angle cannot be told from the angle itself (the angle is an
+//!   integrator, so the augmented model fails the detectability condition
+//!   rank [I − A, −B_d; C, C_d] = n + n_d of offset-free estimation); an
+//!   input disturbance passes it. `StateEstimate::attitude_disturbance` is
+//!   therefore 0; the estimate of w is [`Estimator::angular_accel_disturbance`].
+//! - position, per axis: state `[position, velocity]`, measurement position,
+//!   input the acceleration of the applied thrust along the estimated
+//!   attitude, minus gravity on z. The estimator knows the ground (z ≥ 0)
+//!   as the plant does.
+//!
+//! Process noise is white acceleration held over a sample
+//! (`angular_accel_sigma_rad_s2`, `accel_sigma_m_s2`); measurement noise is
+//! the sensors' σ, with the flight's angle disturbance σ added in variance
+//! (independent Gaussians) and each floored at 1 µ-unit so a noise-free
+//! sensor still gives a well-posed filter.
+//!
+//! **Truth mode.** Measurements straight through; Euler rates from the body
+//! rates through T; the velocity is the backward difference of the
+//! position corrected by half a sample of the thrust's acceleration,
+//! `v(k) = (p(k) − p(k−1))/Ts + a·Ts/2`, exact while the acceleration is
+//! constant over the sample (zero on the first reading).
+
+use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
+use quadmpc_model::{AttitudeCoefficients, euler_rate_matrix, rotation};
+use shared_types::scenario::{EstimatorMode, EstimatorSettings, SensorSettings};
+use shared_types::{SensorReading, Stamp, StateEstimate, VehicleParams};
+
+/// Smallest measurement σ used (rad, rad/s, m).
+const SIGMA_FLOOR: f64 = 1e-6;
+
+#[derive(Debug, thiserror::Error)]
+pub enum EstimatorError {
+    #[error("invalid estimator setting {0}: {1}")]
+    Settings(&'static str, String),
+    #[error("the steady-state Kalman gain did not converge ({0})")]
+    NoSteadyState(&'static str),
+}
+
+/// A linear Kalman filter with a constant (steady-state) gain:
+/// x⁺ = F x + g·input, then x = x⁺ + K (z − H x⁺).
+#[derive(Debug, Clone)]
+struct SteadyStateFilter<const N: usize, const M: usize> {
+    f: SMatrix<f64, N, N>,
+    g: SVector<f64, N>,
+    h: SMatrix<f64, M, N>,
+    k: SMatrix<f64, N, M>,
+}
+
+impl<const N: usize, const M: usize> SteadyStateFilter<N, M> {
+    fn new(
+        f: SMatrix<f64, N, N>,
+        g: SVector<f64, N>,
+        h: SMatrix<f64, M, N>,
+        q: SMatrix<f64, N, N>,
+        r: SMatrix<f64, M, M>,
+        what: &'static str,
+    ) -> Result<Self, EstimatorError> {
+        // Iterate the Riccati recursion from P = Q: states without process
+        // noise or coupling to the others (a disabled disturbance) stay at 0.
+        let mut p = q;
+        for _ in 0..100_000 {
+            let pred = f * p * f.transpose() + q;
+            let s = h * pred * h.transpose() + r;
+            let s_inv = s.try_inverse().ok_or(EstimatorError::NoSteadyState(what))?;
+            let k = pred * h.transpose() * s_inv;
+            let next = (SMatrix::<f64, N, N>::identity() - k * h) * pred;
+            let change = (next - p).norm();
+            p = next;
+            if change <= 1e-13 * p.norm().max(1e-300) {
+                return Ok(Self { f, g, h, k });
+            }
+        }
+        Err(EstimatorError::NoSteadyState(what))
+    }
+
+    fn step(&self, x: &SVector<f64, N>, input: f64, z: &SVector<f64, M>) -> SVector<f64, N> {
+        let pred = self.f * x + self.g * input;
+        pred + self.k * (z - self.h * pred)
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Previous {
+    /// Filter states (Kalman) or the raw reading (truth).
+    attitude: [Vector3<f64>; 3],
+    position: [Vector2<f64>; 3],
+}
+
+/// Turns sensor readings into state estimates; see the crate documentation.
+#[derive(Debug, Clone)]
+pub struct Estimator {
+    mode: EstimatorMode,
+    ts: f64,
+    coeffs: AttitudeCoefficients,
+    mass: f64,
+    gravity: f64,
+    attitude_filter: SteadyStateFilter<3, 2>,
+    position_filter: SteadyStateFilter<2, 1>,
+    prev: Option<Previous>,
+}
+
+impl Estimator {
+    /// `ts_s` is the interval between readings; `disturbance_sigma_rad` the
+    /// flight's Gaussian output disturbance on the measured angles.
+    pub fn new(
+        settings: &EstimatorSettings,
+        sensors: &SensorSettings,
+        vehicle: &VehicleParams,
+        ts_s: f64,
+        disturbance_sigma_rad: f64,
+    ) -> Result<Self, EstimatorError> {
+        let check = |name: &'static str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(v)
+            } else {
+                Err(EstimatorError::Settings(
+                    name,
+                    format!("must be finite and >= 0, got {v}"),
+                ))
+            }
+        };
+        if !(ts_s.is_finite() && ts_s > 0.0) {
+            return Err(EstimatorError::Settings(
+                "ts_s",
+                format!("must be > 0, got {ts_s}"),
+            ));
+        }
+        let sigma_alpha = check(
+            "angular_accel_sigma_rad_s2",
+            settings.angular_accel_sigma_rad_s2,
+        )?;
+        let sigma_acc = check("accel_sigma_m_s2", settings.accel_sigma_m_s2)?;
+        let sigma_walk = check(
+            "disturbance_walk_sigma_rad_s2",
+            settings.disturbance_walk_sigma_rad_s2,
+        )?;
+        let sigma_angle = check("attitude_sigma_rad", sensors.attitude_sigma_rad)?
+            .hypot(check("disturbance_sigma_rad", disturbance_sigma_rad)?)
+            .max(SIGMA_FLOOR);
+        let sigma_rate =
+            check("body_rate_sigma_rad_s", sensors.body_rate_sigma_rad_s)?.max(SIGMA_FLOOR);
+        let sigma_pos = check("position_sigma_m", sensors.position_sigma_m)?.max(SIGMA_FLOOR);
+
+        let ts = ts_s;
+        let held = Vector2::new(ts * ts / 2.0, ts);
+        let walk = if settings.disturbance_state {
+            sigma_walk * sigma_walk * ts
+        } else {
+            0.0
+        };
+        let g3 = Vector3::new(held[0], held[1], 0.0);
+        let mut q3 = g3 * g3.transpose() * sigma_alpha * sigma_alpha;
+        q3[(2, 2)] = walk;
+        // w acts like the known angular acceleration, held over the sample.
+        let attitude_filter = SteadyStateFilter::new(
+            Matrix3::new(1.0, ts, held[0], 0.0, 1.0, held[1], 0.0, 0.0, 1.0),
+            g3,
+            SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0),
+            q3,
+            Matrix2::new(sigma_angle * sigma_angle, 0.0, 0.0, sigma_rate * sigma_rate),
+            "attitude",
+        )?;
+        let position_filter = SteadyStateFilter::new(
+            Matrix2::new(1.0, ts, 0.0, 1.0),
+            held,
+            SMatrix::<f64, 1, 2>::new(1.0, 0.0),
+            held * held.transpose() * sigma_acc * sigma_acc,
+            SMatrix::<f64, 1, 1>::new(sigma_pos * sigma_pos),
+            "position",
+        )?;
+        Ok(Self {
+            mode: settings.mode,
+            ts,
+            coeffs: AttitudeCoefficients::new(vehicle),
+            mass: vehicle.mass_kg,
+            gravity: vehicle.gravity_m_s2,
+            attitude_filter,
+            position_filter,
+            prev: None,
+        })
+    }
+
+    /// The estimated angular-acceleration disturbance `[roll, pitch, yaw]`,
+    /// rad/s² (0 in truth mode or with `disturbance_state = false`).
+    pub fn angular_accel_disturbance(&self) -> [f64; 3] {
+        match (self.mode, &self.prev) {
+            (EstimatorMode::Kalman, Some(p)) => [0, 1, 2].map(|i| p.attitude[i][2]),
+            _ => [0.0; 3],
+        }
+    }
+
+    /// World-frame acceleration of thrust `u1` at attitude `euler`.
+    fn acceleration(&self, euler: [f64; 3], u1: f64) -> Vector3<f64> {
+        rotation(euler) * Vector3::new(0.0, 0.0, u1 / self.mass)
+            - Vector3::new(0.0, 0.0, self.gravity)
+    }
+
+    pub fn step(&mut self, reading: &SensorReading) -> StateEstimate {
+        let [roll, pitch, _] = reading.attitude;
+        let rates = euler_rate_matrix(roll, pitch) * Vector3::from(reading.body_rates);
+        let mut out = StateEstimate {
+            stamp: Stamp::new(reading.stamp.tick, reading.stamp.sim_time_s),
+            applied: reading.applied,
+            ..Default::default()
+        };
+        let measured = Previous {
+            attitude: [0, 1, 2].map(|i| Vector3::new(reading.attitude[i], rates[i], 0.0)),
+            position: [0, 1, 2].map(|i| Vector2::new(reading.position[i], 0.0)),
+        };
+        let state = match (self.mode, self.prev) {
+            (_, None) => measured,
+            (EstimatorMode::Truth, Some(prev)) => {
+                let mid = [0, 1, 2].map(|i| 0.5 * (prev.attitude[i][0] + reading.attitude[i]));
+                let acc = self.acceleration(mid, reading.applied[0]);
+                let mut s = measured;
+                for i in 0..3 {
+                    let dp = reading.position[i] - prev.position[i][0];
+                    s.position[i][1] = dp / self.ts + 0.5 * acc[i] * self.ts;
+                }
+                on_ground(&mut s.position[2]);
+                s
+            }
+            (EstimatorMode::Kalman, Some(prev)) => self.filter(&prev, &measured, reading),
+        };
+        for i in 0..3 {
+            out.attitude[i] = state.attitude[i][0];
+            out.euler_rates[i] = state.attitude[i][1];
+            out.position[i] = state.position[i][0];
+            out.velocity[i] = state.position[i][1];
+        }
+        self.prev = Some(state);
+        out
+    }
+
+    fn filter(&self, prev: &Previous, measured: &Previous, reading: &SensorReading) -> Previous {
+        let rates = [0, 1, 2].map(|i| prev.attitude[i][1]);
+        let torques = [reading.applied[1], reading.applied[2], reading.applied[3]];
+        let alpha = self.coeffs.angular_acceleration(rates, torques, 0.0);
+        let attitude = [0, 1, 2].map(|i| {
+            let z = Vector2::new(measured.attitude[i][0], measured.attitude[i][1]);
+            self.attitude_filter.step(&prev.attitude[i], alpha[i], &z)
+        });
+        let euler = [0, 1, 2].map(|i| prev.attitude[i][0]);
+        let acc = self.acceleration(euler, reading.applied[0]);
+        let mut position = [0, 1, 2].map(|i| {
+            let z = SVector::<f64, 1>::new(measured.position[i][0]);
+            self.position_filter.step(&prev.position[i], acc[i], &z)
+        });
+        on_ground(&mut position[2]);
+        Previous { attitude, position }
+    }
+}
+
+/// The ground carries the vehicle: `[z, vz]` cannot go below it.
+fn on_ground(z: &mut Vector2<f64>) {
+    if z[0] <= 0.0 {
+        z[0] = 0.0;
+        z[1] = z[1].max(0.0);
+    }
+}

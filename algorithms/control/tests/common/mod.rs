@@ -23,6 +23,9 @@ pub struct Trace {
     pub commanded: Vec<[f64; 4]>,
     pub solve_us: Vec<f64>,
     pub iterations: Vec<u32>,
+    /// What the controller saw at each step.
+    pub estimates: Vec<StateEstimate>,
+    pub commands: Vec<AttitudeCommand>,
 }
 
 const PLANT_STEP_S: f64 = 0.001;
@@ -48,6 +51,8 @@ pub fn fly(
         commanded: Vec::with_capacity(n),
         solve_us: Vec::with_capacity(n),
         iterations: Vec::with_capacity(n),
+        estimates: Vec::with_capacity(n),
+        commands: Vec::with_capacity(n),
     };
     let mut applied = [vehicle.weight_n(), 0.0, 0.0, 0.0];
     for k in 0..n {
@@ -79,6 +84,8 @@ pub fn fly(
         );
         tr.commanded.push(out.u);
         tr.iterations.push(out.iterations);
+        tr.estimates.push(est);
+        tr.commands.push(cmd);
         for j in 0..sub {
             let tj = t + j as f64 * PLANT_STEP_S;
             tr.t.push(tj);

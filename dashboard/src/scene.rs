@@ -195,7 +195,7 @@ pub fn trajectory_scene(paths: &[ScenePath], aspect: f32) -> Scene {
     all.push([0.0; 3]);
     let (lo, hi) = bounds(&all);
     let extent = (0..3).map(|i| hi[i] - lo[i]).fold(0.5_f32, f32::max);
-    let step = nice_step(extent / 6.0);
+    let step = nice_step(f64::from(extent) / 6.0) as f32;
     let gx = [(lo[0] / step).floor() * step, (hi[0] / step).ceil() * step];
     let gy = [(lo[1] / step).floor() * step, (hi[1] / step).ceil() * step];
     let z_top = ((hi[2] / step).ceil() * step).max(step);
@@ -286,8 +286,9 @@ pub fn trajectory_scene(paths: &[ScenePath], aspect: f32) -> Scene {
 
     polyline(&mut segments, &reference, REFERENCE_COLOR, 1.5);
     let arm = 0.07 * extent;
-    for p in paths {
-        polyline(&mut segments, &flown(p.flight), p.color, 2.5);
+    for (i, p) in paths.iter().enumerate() {
+        let width = crate::view::nested_width(i, paths.len(), 2.0);
+        polyline(&mut segments, &flown(p.flight), p.color, width);
         let rows = &p.flight.rows;
         let every = (rows.len() / FRAMES_PER_PATH).max(1);
         for r in rows.iter().skip(every / 2).step_by(every) {
@@ -347,12 +348,12 @@ fn bounds(points: &[P3]) -> (P3, P3) {
 }
 
 /// 1, 2 or 5 times a power of ten, at least `raw`.
-pub fn nice_step(raw: f32) -> f32 {
-    let mag = 10f32.powf(raw.max(1e-6).log10().floor());
+pub fn nice_step(raw: f64) -> f64 {
+    let mag = 10f64.powf(raw.max(1e-300).log10().floor());
     [1.0, 2.0, 5.0, 10.0]
         .into_iter()
         .map(|k| k * mag)
-        .find(|s| *s >= raw)
+        .find(|s| *s >= raw * (1.0 - 1e-9))
         .unwrap_or(10.0 * mag)
 }
 
@@ -465,6 +466,7 @@ mod tests {
         assert_eq!(nice_step(0.7), 1.0);
         assert_eq!(nice_step(1.2), 2.0);
         assert_eq!(nice_step(3.0), 5.0);
-        assert!((nice_step(0.03) - 0.05).abs() < 1e-6);
+        assert!((nice_step(0.03) - 0.05).abs() < 1e-12);
+        assert!((nice_step(2e-7) - 2e-7).abs() < 1e-18);
     }
 }

@@ -66,7 +66,7 @@ pub fn apply_style(ctx: &egui::Context) {
                 f.size = size;
             }
         }
-        style.spacing.item_spacing = vec2(6.0, 3.0);
+        style.spacing.item_spacing = ITEM_SPACING;
     });
 }
 
@@ -201,10 +201,12 @@ fn overview(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut ViewSt
 
 /// Height of a captioned table of `rows` rows (see [`table`]).
 fn table_height(rows: usize) -> f32 {
-    CAPTION_H + HEADER_H + rows as f32 * ROW_H + 4.0
+    let gap = ITEM_SPACING.y;
+    CAPTION_H + gap + HEADER_H + gap + rows as f32 * (ROW_H + gap) + 6.0
 }
 
 const CAPTION_H: f32 = 20.0;
+const ITEM_SPACING: Vec2 = vec2(6.0, 3.0);
 const HEADER_H: f32 = 18.0;
 const ROW_H: f32 = 17.0;
 
@@ -252,7 +254,7 @@ fn title(
             ui.add_space(12.0);
         }
         swatch_dashed(ui, scene::REFERENCE_COLOR);
-        ui.label("reference (dashed in plots; attitude references per controller)");
+        ui.label("reference (dashed)");
         if with_3d {
             ui.add_space(12.0);
             for (c, n) in scene::BODY_AXIS_COLORS.iter().zip(["x", "y", "z"]) {
@@ -527,7 +529,9 @@ fn time_plot(
         .allow_double_click_reset(interactive)
         .y_axis_min_width(44.0)
         .y_grid_spacer(egui_plot::uniform_grid_spacer(steps_125))
-        .y_axis_formatter(|mark, _| mark_label(mark));
+        .y_axis_formatter(|mark, _| mark_label(mark))
+        .x_grid_spacer(egui_plot::uniform_grid_spacer(time_steps))
+        .x_axis_formatter(|mark, _| mark_label(mark));
     if t_label {
         plot = plot.x_axis_label("t [s]");
     }
@@ -554,11 +558,11 @@ fn time_plot(
                 }
             }
         }
-        for f in flights {
+        for (i, f) in flights.iter().enumerate() {
             pui.line(
                 Line::new(f.key.controller.clone(), series(f, p.value))
                     .color(controller_color(&f.key.controller))
-                    .width(1.6),
+                    .width(nested_width(i, flights.len(), 1.2)),
             );
         }
         for &l in &p.limits {
@@ -576,25 +580,43 @@ fn time_plot(
 /// Grid steps of 1, 2 or 5 × 10ⁿ with about five labelled lines (egui_plot's
 /// default steps by 10 and can leave a small signal with a single label).
 fn steps_125(input: egui_plot::GridInput) -> [f64; 3] {
+    grid_steps(input, 5.0)
+}
+
+/// Fewer labelled steps along time: its labels are wider.
+fn time_steps(input: egui_plot::GridInput) -> [f64; 3] {
+    grid_steps(input, 3.0)
+}
+
+fn grid_steps(input: egui_plot::GridInput, labels: f64) -> [f64; 3] {
     let range = (input.bounds.1 - input.bounds.0).abs().max(1e-12);
-    let large = f64::from(scene::nice_step((range / 5.0) as f32));
+    let large = scene::nice_step(range / labels);
     [large / 10.0, large / 2.0, large]
 }
 
+
 /// A grid label with as many decimals as its step needs (0.025 → 3).
 fn mark_label(mark: egui_plot::GridMark) -> String {
-    let decimals = (0..7)
-        .find(|&d| {
-            let k = mark.step_size * 10f64.powi(d);
-            (k - k.round()).abs() < 1e-6 * k.max(1.0)
-        })
-        .unwrap_or(6) as usize;
     let v = if mark.value.abs() < mark.step_size * 1e-6 {
         0.0
     } else {
         mark.value
     };
-    format!("{v:.decimals$}")
+    let decimals = (0..5).find(|&d| {
+        let k = mark.step_size * 10f64.powi(d);
+        (k - k.round()).abs() < 1e-6 * k
+    });
+    match decimals {
+        Some(d) => format!("{v:.0$}", d as usize),
+        None if v == 0.0 => "0".into(),
+        None => format!("{v:.1e}"),
+    }
+}
+
+/// Line width of the i-th of n overlaid flights: the first widest, so that
+/// flights that coincide still show every colour.
+pub fn nested_width(i: usize, n: usize, thinnest: f32) -> f32 {
+    thinnest + 0.9 * (n.saturating_sub(1 + i)) as f32
 }
 
 fn wrap(a: f64) -> f64 {
@@ -771,11 +793,10 @@ fn attitude_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight], with
         "Ts, Np, Nc",
         "overshoot [%] (thesis)",
         "settling 2 % [s] (thesis)",
-        "rise [s]",
         "RMSE [rad]",
         "|∫U dt| U2/U3/U4 [N·m·s] (thesis)",
         "∫|U|dt [N·m·s]",
-        "solve [µs] med/p99/max",
+        "solve [µs] median/p99/max",
         "status",
     ]);
     let rows = flights
@@ -808,7 +829,6 @@ fn attitude_cells(m: &AttitudeMetrics) -> Vec<Cell> {
     };
     let o = m.overshoot_pct;
     let s = m.settling_s;
-    let r = m.rise_s;
     let e = m.effort_signed_abs;
     vec![
         format!("{}, {}, {}", sig(m.ts_s), m.np, m.nc).into(),
@@ -828,7 +848,6 @@ fn attitude_cells(m: &AttitudeMetrics) -> Vec<Cell> {
             transient.map(|t| triple([t.settling_s.roll, t.settling_s.pitch, t.settling_s.yaw])),
         )
         .into(),
-        triple_opt([r.roll, r.pitch, r.yaw]).into(),
         triple([m.rmse_rad.roll, m.rmse_rad.pitch, m.rmse_rad.yaw]).into(),
         beside(
             triple([e.u2, e.u3, e.u4]),
@@ -1065,7 +1084,9 @@ fn tracking_comparison(
                         );
                         for (i, (c, r)) in ranked.iter().enumerate() {
                             if i > 0 {
-                                ui.label(RichText::new("<").size(12.0));
+                                // Equal to the digits shown is a tie, not an order.
+                                let tie = sig(ranked[i - 1].1) == sig(*r);
+                                ui.label(RichText::new(if tie { "≈" } else { "<" }).size(12.0));
                             }
                             ui.label(
                                 RichText::new(format!("{} {}", controller_label(c), sig(*r)))
@@ -1228,6 +1249,8 @@ fn bar_chart(
             .allow_boxed_zoom(interactive)
             .include_y(0.0)
             .y_axis_min_width(44.0)
+            .y_grid_spacer(egui_plot::uniform_grid_spacer(steps_125))
+            .y_axis_formatter(|mark, _| mark_label(mark))
             .x_grid_spacer(move |_| {
                 (0..names.len())
                     .map(|i| egui_plot::GridMark {

@@ -13,7 +13,7 @@ use quadmpc_control::build;
 use shared_types::scenario::{
     FallbackSettings, FblInputLimits, FblWeightUnits, MpcSettings, NmpcMode,
 };
-use shared_types::{ControllerKind, VehicleParams, VehicleState};
+use shared_types::{ControllerKind, VehicleParams, VehicleState, thesis};
 
 struct Variant {
     label: &'static str,
@@ -154,7 +154,37 @@ fn main() {
                     percentile(&iters, 50.0),
                 );
             }
+            if ts == thesis::ATTITUDE_SETTINGS.ts_s {
+                print_thesis_rows(test);
+            }
             println!();
         }
+    }
+}
+
+/// The thesis's Tables 5.1–5.5 in the same columns (its effort is the
+/// signed |∫U dt| only).
+fn print_thesis_rows(test: &str) {
+    for kind in ControllerKind::MPC {
+        let (os, st) = match (test, thesis::step_transient(kind)) {
+            ("step", Some(t)) => (
+                format!(
+                    "{} / {} / {}",
+                    t.overshoot_pct.roll, t.overshoot_pct.pitch, t.overshoot_pct.yaw
+                ),
+                format!(
+                    "{} / {} / {}",
+                    t.settling_s.roll, t.settling_s.pitch, t.settling_s.yaw
+                ),
+            ),
+            _ => (String::new(), String::new()),
+        };
+        let effort = thesis::attitude_effort_signed(test, kind).map_or(String::new(), |e| {
+            format!("{:.3e} / {:.3e} / {:.3e}", e.u2, e.u3, e.u4)
+        });
+        println!(
+            "| thesis {} | {os} | {st} | | | | {effort} | | |",
+            kind.label()
+        );
     }
 }

@@ -102,8 +102,8 @@ struct Problem {
     states: Vec<Vector6<f64>>,
     jac_x: Vec<Matrix6<f64>>,
     jac_u: Vec<Matrix6x3<f64>>,
-    sens: DMatrix<f64>,
-    sens_next: DMatrix<f64>,
+    /// ∂x_i/∂Δu_l, one 6×3 block per move l (fixed size: no allocation).
+    sens: Vec<Matrix6x3<f64>>,
     /// ∂(predicted angles)/∂ΔU, `3Np × 3Nc`.
     sy: DMatrix<f64>,
     qsy: DMatrix<f64>,
@@ -163,8 +163,7 @@ impl Problem {
             states: vec![Vector6::zeros(); np + 1],
             jac_x: vec![Matrix6::zeros(); np],
             jac_u: vec![Matrix6x3::zeros(); np],
-            sens: DMatrix::zeros(6, 3 * nc),
-            sens_next: DMatrix::zeros(6, 3 * nc),
+            sens: vec![Matrix6x3::zeros(); nc],
             sy: DMatrix::zeros(3 * np, 3 * nc),
             qsy: DMatrix::zeros(3 * np, 3 * nc),
             y_aff: DVector::zeros(3 * np),
@@ -228,16 +227,20 @@ impl Problem {
             self.jac_u[i] = ju;
         }
         // S_{i+1} = A_i S_i + B_i E_i, E_i = [I … I 0 …] (moves l ≤ i).
-        self.sens.fill(0.0);
+        self.sens.fill(Matrix6x3::zeros());
         for i in 0..np {
-            self.sens_next.gemm(1.0, &self.jac_x[i], &self.sens, 0.0);
-            for l in 0..nc.min(i + 1) {
-                let mut block = self.sens_next.fixed_view_mut::<6, 3>(0, 3 * l);
-                block += self.jac_u[i];
+            for (l, block) in self.sens.iter_mut().enumerate() {
+                *block = self.jac_x[i] * *block;
+                if l <= i {
+                    *block += self.jac_u[i];
+                }
+                for (k, &row) in ANGLE_ROWS.iter().enumerate() {
+                    for c in 0..3 {
+                        self.sy[(3 * i + k, 3 * l + c)] = block[(row, c)];
+                    }
+                }
             }
-            std::mem::swap(&mut self.sens, &mut self.sens_next);
             for (k, &row) in ANGLE_ROWS.iter().enumerate() {
-                self.sy.row_mut(3 * i + k).copy_from(&self.sens.row(row));
                 self.y_aff[3 * i + k] = self.states[i + 1][row];
             }
         }
@@ -393,5 +396,40 @@ impl AttitudeController for Nmpc {
         self.plan.store(&u_prev, moves.as_slice());
         let u = u_prev + moves.fixed_rows::<3>(0);
         self.limits.output(cmd, &u, status, iterations)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quadmpc_model::rk4_step;
+
+    #[test]
+    fn rk4_jacobians_are_exact() {
+        let c = AttitudeCoefficients::new(&VehicleParams {
+            inertia_kg_m2: [0.02, 0.03, 0.05],
+            ..Default::default()
+        });
+        let x = Vector6::new(0.2, 1.5, -0.3, -2.0, 0.4, 3.0);
+        let u = Vector3::new(0.3, -0.2, 0.05);
+        let h = 0.1;
+        let (xn, a, b) = rk4_with_jacobians(&c, &x, &u, h);
+        let step =
+            |x: &Vector6<f64>, u: &Vector3<f64>| rk4_step(|s| attitude_dynamics(&c, s, u), x, h);
+        assert!(
+            (xn - step(&x, &u)).norm() < 1e-14,
+            "the same RK4 step as the model's"
+        );
+        let d = 1e-6;
+        for j in 0..6 {
+            let e = Vector6::from_fn(|i, _| if i == j { d } else { 0.0 });
+            let col = (step(&(x + e), &u) - step(&(x - e), &u)) / (2.0 * d);
+            assert!((col - a.column(j)).norm() < 1e-8, "∂x⁺/∂x column {j}");
+        }
+        for j in 0..3 {
+            let e = Vector3::from_fn(|i, _| if i == j { d } else { 0.0 });
+            let col = (step(&x, &(u + e)) - step(&x, &(u - e))) / (2.0 * d);
+            assert!((col - b.column(j)).norm() < 1e-8, "∂x⁺/∂u column {j}");
+        }
     }
 }

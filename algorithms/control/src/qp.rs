@@ -379,6 +379,44 @@ mod tests {
     }
 
     #[test]
+    fn a_leading_block_is_the_qp_of_the_smaller_matrices() {
+        // Full: three variables, six rows; its leading block: two and four.
+        let p = DMatrix::from_row_slice(3, 3, &[3.0, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 5.0]);
+        let mut a = DMatrix::zeros(6, 3);
+        a.view_mut((0, 0), (4, 2)).copy_from(&box_qp().1);
+        a[(4, 2)] = 1.0;
+        a[(5, 0)] = 1.0;
+        let (q, b) = ([-5.0, 1.0, 0.0], [0.5, 1.0, 1.0, 1.0, 9.0, 9.0]);
+        let full_p = SparsePattern::upper_nonzeros_of(&p);
+        let full_a = SparsePattern::nonzeros_of(&a);
+        let mut block = Qp::new(
+            &p,
+            full_p.leading_block(2, 2),
+            &q,
+            &a,
+            full_a.leading_block(4, 2),
+            &b,
+        )
+        .unwrap();
+        let small_p = p.view((0, 0), (2, 2)).into_owned();
+        let small_a = a.view((0, 0), (4, 2)).into_owned();
+        let mut small = Qp::new(
+            &small_p,
+            SparsePattern::upper_nonzeros_of(&small_p),
+            &q[..2],
+            &small_a,
+            SparsePattern::nonzeros_of(&small_a),
+            &b[..4],
+        )
+        .unwrap();
+        assert!(block.solve().solved && small.solve().solved);
+        assert_eq!(block.z().len(), 2);
+        for (x, y) in block.z().iter().zip(small.z()) {
+            assert!((x - y).abs() < 1e-9);
+        }
+    }
+
+    #[test]
     fn an_infeasible_qp_is_not_reported_solved() {
         let (p, a) = box_qp();
         let pp = SparsePattern::upper_nonzeros_of(&p);

@@ -8,7 +8,8 @@
 //!
 //! The page's `#status` element tells tests what the app did: `data-state` is
 //! `loading`, `drawn` (a frame showed the page with every 3D view rendered)
-//! or `error`; `data-live-rows` counts live ticks received.
+//! or `error`; `data-live-rows` counts live ticks received; `data-follow`
+//! is `true` while the view follows a live run to its newest tick.
 
 use crate::gpu::SceneRenderer;
 use crate::model::{DashboardModel, FlightKind, Page};
@@ -504,9 +505,12 @@ impl App {
                 ui.separator();
                 let mut t = self.time_s.unwrap_or(end_s).min(end_s);
                 let slider = ui.add(
+                    // No clamping: it would round the value and report a change
+                    // nobody made, leaving follow-live mode on its own.
                     egui::Slider::new(&mut t, 0.0..=end_s)
                         .text("t [s]")
-                        .fixed_decimals(2),
+                        .max_decimals(2)
+                        .clamping(egui::SliderClamping::Never),
                 );
                 if slider.changed() {
                     self.time_s = (t < end_s).then_some(t);
@@ -598,7 +602,7 @@ impl App {
             let rect = slot.rect;
             let response = ui.interact(
                 rect,
-                ui.id().with(("orbit", &key)),
+                ui.scope_id().with(("orbit", &key)),
                 egui::Sense::click_and_drag(),
             );
             let before = self.orbits.get(&key).copied().unwrap_or_default();
@@ -702,6 +706,10 @@ impl App {
                 ("run", run),
                 ("scenes", self.state.scenes.len().to_string()),
                 ("live-rows", self.live_rows.to_string()),
+                (
+                    "follow",
+                    (self.source == Some(Source::Live) && self.follow_live).to_string(),
+                ),
                 ("swap-reply", self.swap_reply.clone()),
             ],
         );
@@ -733,7 +741,9 @@ impl eframe::App for App {
         let had_pending = self.state.scenes.values().any(|s| s.texture.is_none());
         self.render_scenes();
         if had_pending {
-            // The new textures show in the next frame.
+            // Lay the page out again with the new textures, rather than
+            // showing empty 3D views for a frame (a live run changes them often).
+            ui.ctx().request_discard("3D views were rendered");
             ui.ctx().request_repaint();
         }
         self.report_status(!had_pending);

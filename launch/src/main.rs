@@ -35,6 +35,9 @@ enum Command {
     },
     /// Validate a scenario without flying it.
     Check { scenario: PathBuf },
+    /// Re-make the dashboard images (DIR/report/*.png, off-screen) and report.md
+    /// of a finished run directory.
+    Report { dir: PathBuf },
 }
 
 fn main() -> ExitCode {
@@ -53,6 +56,7 @@ fn main() -> ExitCode {
             attitude,
         ),
         Command::Check { scenario } => quadmpc::scenario_file::check(&scenario),
+        Command::Report { dir } => quadmpc::report::main(&dir),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

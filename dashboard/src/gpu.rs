@@ -39,6 +39,7 @@ fn vs_line(
     @location(1) b: vec3<f32>,
     @location(2) color: vec4<f32>,
     @location(3) width_pt: f32,
+    @location(4) layer: f32,
 ) -> VsOut {
     var corner = array<u32, 6>(0u, 1u, 2u, 2u, 1u, 3u);
     let c = corner[vi];
@@ -59,7 +60,11 @@ fn vs_line(
     let base = select(ca, cb, at_b);
     let offset_px = normal * side * half_w + dir * along * half_w;
     let offset = offset_px / half_vp * base.w;
-    return VsOut(vec4<f32>(base.xy + offset, base.zw), color);
+    // Higher layers win the depth test against lower ones at (nearly) the
+    // same depth: 0.5 % of the scene's depth per layer, more than the
+    // centimetres by which flights that coincide differ.
+    let z = base.z - layer * 5e-3 * base.w;
+    return VsOut(vec4<f32>(base.xy + offset, z, base.w), color);
 }
 
 @fragment
@@ -149,9 +154,9 @@ impl SceneRenderer {
         let lines = pipeline(
             "vs_line",
             wgpu::VertexBufferLayout {
-                array_stride: 32,
+                array_stride: 36,
                 step_mode: wgpu::VertexStepMode::Instance,
-                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32],
+                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32, 4 => Float32],
             },
         );
         Self {
@@ -232,12 +237,13 @@ impl SceneRenderer {
                 tri_bytes.extend(t.color.to_array());
             }
         }
-        let mut line_bytes = Vec::with_capacity(scene.segments.len() * 32);
+        let mut line_bytes = Vec::with_capacity(scene.segments.len() * 36);
         for s in &scene.segments {
             line_bytes.extend(f32_bytes(&s.a));
             line_bytes.extend(f32_bytes(&s.b));
             line_bytes.extend(s.color.to_array());
             line_bytes.extend(s.width.to_ne_bytes());
+            line_bytes.extend(s.layer.to_ne_bytes());
         }
         let buffer = |label, contents: &[u8]| {
             (!contents.is_empty()).then(|| {

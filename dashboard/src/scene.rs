@@ -15,6 +15,9 @@ pub struct Segment {
     pub color: Color32,
     /// Width in points (the renderer scales it by pixels per point).
     pub width: f32,
+    /// Drawn in front of lower layers at the same depth: flights that
+    /// coincide stay visible as nested lines (grid and axes: 0).
+    pub layer: f32,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -225,6 +228,7 @@ pub fn trajectory_scene(paths: &[ScenePath], aspect: f32) -> Scene {
             b: [x, gy[1], 0.0],
             color: GRID_COLOR,
             width: 1.0,
+            layer: 0.0,
         });
         labels.push(Label {
             at: [x, gy[0] - 0.15 * step, 0.0],
@@ -238,6 +242,7 @@ pub fn trajectory_scene(paths: &[ScenePath], aspect: f32) -> Scene {
             b: [gx[1], y, 0.0],
             color: GRID_COLOR,
             width: 1.0,
+            layer: 0.0,
         });
         labels.push(Label {
             at: [gx[1] + 0.15 * step, y, 0.0],
@@ -252,6 +257,7 @@ pub fn trajectory_scene(paths: &[ScenePath], aspect: f32) -> Scene {
         b: [z_base[0], z_base[1], z_top],
         color: AXIS_COLOR,
         width: 1.5,
+        layer: 0.0,
     });
     for z in ticks([0.0, z_top], step) {
         let tick = 0.12 * step;
@@ -260,6 +266,7 @@ pub fn trajectory_scene(paths: &[ScenePath], aspect: f32) -> Scene {
             b: [z_base[0] - tick, z_base[1], z],
             color: AXIS_COLOR,
             width: 1.5,
+            layer: 0.0,
         });
         labels.push(Label {
             at: [z_base[0] - 1.5 * tick, z_base[1], z],
@@ -284,11 +291,19 @@ pub fn trajectory_scene(paths: &[ScenePath], aspect: f32) -> Scene {
         anchor: Align2::CENTER_BOTTOM,
     });
 
-    polyline(&mut segments, &reference, REFERENCE_COLOR, 1.5);
+    // The thin reference on top of the flown paths, as in the time plots.
+    polyline(
+        &mut segments,
+        &reference,
+        REFERENCE_COLOR,
+        1.5,
+        (paths.len() + 1) as f32,
+    );
     let arm = 0.07 * extent;
     for (i, p) in paths.iter().enumerate() {
-        let width = crate::view::nested_width(i, paths.len(), 2.0);
-        polyline(&mut segments, &flown(p.flight), p.color, width);
+        let width = crate::view::nested_width(i, paths.len(), 2.0, 1.5);
+        let layer = (i + 1) as f32;
+        polyline(&mut segments, &flown(p.flight), p.color, width, layer);
         let rows = &p.flight.rows;
         let every = (rows.len() / FRAMES_PER_PATH).max(1);
         for r in rows.iter().skip(every / 2).step_by(every) {
@@ -306,6 +321,7 @@ pub fn trajectory_scene(paths: &[ScenePath], aspect: f32) -> Scene {
                     b: add(origin, scale(dir, len)),
                     color: *color,
                     width: 2.0,
+                    layer,
                 });
             }
         }
@@ -326,12 +342,13 @@ pub fn trajectory_scene(paths: &[ScenePath], aspect: f32) -> Scene {
     }
 }
 
-fn polyline(out: &mut Vec<Segment>, points: &[P3], color: Color32, width: f32) {
+fn polyline(out: &mut Vec<Segment>, points: &[P3], color: Color32, width: f32, layer: f32) {
     out.extend(points.windows(2).map(|w| Segment {
         a: w[0],
         b: w[1],
         color,
         width,
+        layer,
     }));
 }
 

@@ -562,7 +562,7 @@ fn time_plot(
             pui.line(
                 Line::new(f.key.controller.clone(), series(f, p.value))
                     .color(controller_color(&f.key.controller))
-                    .width(nested_width(i, flights.len(), 1.2)),
+                    .width(nested_width(i, flights.len(), 1.2, 0.9)),
             );
         }
         for &l in &p.limits {
@@ -594,7 +594,6 @@ fn grid_steps(input: egui_plot::GridInput, labels: f64) -> [f64; 3] {
     [large / 10.0, large / 2.0, large]
 }
 
-
 /// A grid label with as many decimals as its step needs (0.025 → 3).
 fn mark_label(mark: egui_plot::GridMark) -> String {
     let v = if mark.value.abs() < mark.step_size * 1e-6 {
@@ -615,8 +614,8 @@ fn mark_label(mark: egui_plot::GridMark) -> String {
 
 /// Line width of the i-th of n overlaid flights: the first widest, so that
 /// flights that coincide still show every colour.
-pub fn nested_width(i: usize, n: usize, thinnest: f32) -> f32 {
-    thinnest + 0.9 * (n.saturating_sub(1 + i)) as f32
+pub fn nested_width(i: usize, n: usize, thinnest: f32, step: f32) -> f32 {
+    thinnest + step * (n.saturating_sub(1 + i)) as f32
 }
 
 fn wrap(a: f64) -> f64 {

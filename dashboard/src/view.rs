@@ -686,7 +686,13 @@ fn controller_cell(controller: &str) -> Cell {
 
 fn status_cell(diverged: bool, complete: bool, diagnosis: &Option<String>) -> Cell {
     if diverged {
+        // A long diagnosis would widen the whole table; its start says which
+        // service and quantity, report.md has all of it.
         let why = diagnosis.as_deref().unwrap_or("diverged");
+        let why = match why.char_indices().nth(60) {
+            Some((i, _)) => format!("{}…", &why[..i]),
+            None => why.to_string(),
+        };
         Cell(
             format!("DIVERGED: {why}"),
             Some(Color32::from_rgb(200, 20, 20)),

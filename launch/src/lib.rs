@@ -1,5 +1,6 @@
 //! The quadmpc launcher library: everything behind the `quadmpc` command.
 
+pub mod bench;
 pub mod report;
 pub mod report_md;
 pub mod run;

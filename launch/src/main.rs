@@ -5,7 +5,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "quadmpc", version, about = "Model predictive attitude control of a quadcopter, as a process graph")]
+#[command(
+    name = "quadmpc",
+    version,
+    about = "Model predictive attitude control of a quadcopter, as a process graph"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -38,6 +42,17 @@ enum Command {
     /// Re-make the dashboard images (DIR/report/*.png, off-screen) and report.md
     /// of a finished run directory.
     Report { dir: PathBuf },
+    /// Time each controller, the plant step and the IPC hop; print a table
+    /// (`--json`: one `quadmpc.bench/1` object).
+    Bench {
+        /// Scenario whose vehicle and controller settings to time (default: the thesis's).
+        scenario: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+        /// Fewer samples: a quick look, not a measurement to quote.
+        #[arg(long)]
+        quick: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -57,6 +72,11 @@ fn main() -> ExitCode {
         ),
         Command::Check { scenario } => quadmpc::scenario_file::check(&scenario),
         Command::Report { dir } => quadmpc::report::main(&dir),
+        Command::Bench {
+            scenario,
+            json,
+            quick,
+        } => quadmpc::bench::main(scenario.as_deref(), json, quick),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,9 @@
 //! The quadmpc launcher library: everything behind the `quadmpc` command.
 
 pub mod bench;
+pub mod flight;
+pub mod graph;
+pub mod recorder;
 pub mod report;
 pub mod report_md;
 pub mod run;

@@ -1,1 +1,182 @@
-//! The five services of the loop, each a thin iceoryx2 shell over one step
+//! The five services of the loop, each a thin iceoryx2 shell over one
+//! library step, and the plumbing they share (written once, here):
+//!
+//! - [`namespace`]: the iceoryx2 `Config` of a flight's namespace, node
+//!   creation, removal of what a namespace left in shared memory;
+//! - [`topic`]: a topic = publish/subscribe + event service of the same name,
+//!   opened with the settings of `shared_types::services`;
+//! - [`event_loop`]: blocking in a WaitSet on inputs and deadlines, with
+//!   termination handling;
+//! - [`checks`]: what every service checks before using a message;
+//! - [`authority`]: which controller instance the plant applies;
+//! - [`Service`]: start-up of a service process (arguments, flight plan,
+//!   node, status reports, optional real-time priority).
+
+pub mod authority;
+pub mod checks;
+pub mod event_loop;
+pub mod namespace;
+pub mod pass_through;
+pub mod topic;
+
+use anyhow::{Context, Result};
+use iceoryx2::prelude::*;
+use shared_types::scenario::{FlightPlan, Scenario};
+use shared_types::services::{CONTROL, LOOP_BUFFER, STATUS};
+use shared_types::{ControlMessage, LoopControl, ServiceKind, ServiceState, ServiceStatus};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+use topic::{Inbox, Ipc, Outbox};
+
+/// Arguments every service binary takes.
+#[derive(Debug, Clone, clap::Args)]
+pub struct GraphArgs {
+    /// iceoryx2 namespace of the flight (the launcher makes a fresh one per flight).
+    #[arg(long)]
+    pub namespace: String,
+    /// The resolved scenario file the launcher wrote into the run directory.
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// Index of the flight in `Scenario::flights()`.
+    #[arg(long)]
+    pub flight: usize,
+}
+
+/// Reads the scenario and picks the flight.
+pub fn load_flight(path: &std::path::Path, index: usize) -> Result<(Scenario, FlightPlan)> {
+    let src = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read scenario {}", path.display()))?;
+    let scenario = Scenario::parse(&src).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let flights = scenario.flights();
+    let count = flights.len();
+    let plan = flights.into_iter().nth(index).with_context(|| {
+        format!(
+            "flight {index} does not exist: {} has {count} flights (0..{count})",
+            path.display()
+        )
+    })?;
+    Ok((scenario, plan))
+}
+
+/// A running service: its flight, its iceoryx2 node and its status reports.
+pub struct Service {
+    pub kind: ServiceKind,
+    pub scenario: Scenario,
+    pub plan: FlightPlan,
+    pub node: Node<Ipc>,
+    status: Outbox<ServiceStatus>,
+    controller_id: u32,
+    rejected: u64,
+}
+
+impl Service {
+    /// Loads the flight, creates the node and, if the scenario asks for it,
+    /// requests real-time priority.
+    pub fn start(kind: ServiceKind, args: &GraphArgs, controller_id: u32) -> Result<Self> {
+        let (scenario, plan) = load_flight(&args.scenario, args.flight)?;
+        let node_name = match controller_id {
+            0 => kind.name().to_string(),
+            id => format!("{}-{id}", kind.name()),
+        };
+        let node = namespace::node(&args.namespace, &node_name)?;
+        let status = Outbox::open(&node, &STATUS)?;
+        if scenario.graph.realtime_priority
+            && let Err(e) = request_realtime_priority()
+        {
+            eprintln!(
+                "{}: warning: running without real-time priority: {e}",
+                kind.name()
+            );
+        }
+        Ok(Self {
+            kind,
+            scenario,
+            plan,
+            node,
+            status,
+            controller_id,
+            rejected: 0,
+        })
+    }
+
+    /// The launcher's control topic (history 1: a late starter sees the last command).
+    pub fn control(&self) -> Result<Inbox<ControlMessage>> {
+        Inbox::open(&self.node, &CONTROL, LOOP_BUFFER)
+    }
+
+    pub fn report(&self, state: ServiceState, tick: u64, detail: u64) -> Result<()> {
+        self.status.send(ServiceStatus {
+            service: self.kind as u32,
+            state: state as u32,
+            pid: std::process::id(),
+            controller_id: self.controller_id,
+            tick,
+            detail,
+        })
+    }
+
+    /// Counts, logs and reports a rejected message; `detail` carries the
+    /// running count of rejections.
+    pub fn reject(&mut self, why: &checks::Rejection) -> Result<()> {
+        self.rejected += 1;
+        eprintln!("{}: rejected: {why}", self.kind.name());
+        self.report(ServiceState::Rejected, why.tick(), self.rejected)
+    }
+}
+
+/// Control commands from the launcher not seen before, in order.
+pub fn new_controls(
+    inbox: &Inbox<ControlMessage>,
+    last_seq: &mut u64,
+) -> Result<Vec<(LoopControl, ControlMessage)>> {
+    let mut out = Vec::new();
+    while let Some(m) = inbox.receive()? {
+        if m.seq > *last_seq {
+            *last_seq = m.seq;
+            if let Some(c) = LoopControl::from_u32(m.command) {
+                out.push((c, m));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Whether the launcher asked the graph to stop (all a service other than
+/// the plant needs to know).
+pub fn stop_requested(inbox: &Inbox<ControlMessage>, last_seq: &mut u64) -> Result<bool> {
+    Ok(new_controls(inbox, last_seq)?
+        .iter()
+        .any(|(c, _)| *c == LoopControl::Stop))
+}
+
+/// Runs `f` and measures its wall-clock time in ns.
+pub fn timed<R>(f: impl FnOnce() -> R) -> (R, u64) {
+    let start = Instant::now();
+    let r = f();
+    (r, start.elapsed().as_nanos() as u64)
+}
+
+/// SCHED_FIFO at a middle priority; needs CAP_SYS_NICE (or root).
+fn request_realtime_priority() -> std::io::Result<()> {
+    let param = libc::sched_param { sched_priority: 50 };
+    // SAFETY: plain syscall on this process with a valid parameter struct.
+    let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+/// Exit status of a service binary: errors are printed with their causes
+/// so the launcher's log of the service says what went wrong.
+pub fn exit(kind: ServiceKind, result: Result<()>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{}: error: {e:#}", kind.name());
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -251,6 +251,24 @@ pub enum ServiceState {
     Rejected = 3,
     /// The plant detected a state outside the flight envelope.
     Diverged = 4,
+    /// Lock-step: the plant holds the clock before publishing `tick` (after
+    /// [`LoopControl::Hold`]) until the next [`LoopControl::Go`].
+    Held = 5,
+}
+
+impl ServiceState {
+    pub const ALL: [ServiceState; 6] = [
+        Self::Ready,
+        Self::Done,
+        Self::Failed,
+        Self::Rejected,
+        Self::Diverged,
+        Self::Held,
+    ];
+
+    pub fn from_u32(v: u32) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| *s as u32 == v)
+    }
 }
 
 /// Status reports from services to the launcher.
@@ -268,7 +286,10 @@ pub struct ServiceStatus {
     /// Controller instance id for `attitude-mpc`, else 0.
     pub controller_id: u32,
     pub tick: u64,
-    /// Service-specific code, e.g. which quantity diverged (see the plant).
+    /// `Rejected`: rejections so far by this process; `Done` from the plant:
+    /// wall-clock ns from its first to its last tick, holds not counted.
+    /// The words of a failure or divergence go to the service's stderr (the
+    /// launcher keeps a log).
     pub detail: u64,
 }
 
@@ -280,6 +301,19 @@ pub enum LoopControl {
     Go = 1,
     /// Finish now: the plant publishes its last tick, every service exits.
     Stop = 2,
+    /// Lock-step: the plant holds the clock before it publishes tick
+    /// `at_tick` (or its next tick, if that is later) and reports
+    /// `ServiceState::Held`; `Go` resumes. The launcher applies scenario
+    /// events there, so they happen at the same tick on any machine.
+    Hold = 3,
+}
+
+impl LoopControl {
+    pub fn from_u32(v: u32) -> Option<Self> {
+        [Self::Go, Self::Stop, Self::Hold]
+            .into_iter()
+            .find(|c| *c as u32 == v)
+    }
 }
 
 #[repr(C)]
@@ -295,6 +329,8 @@ pub struct ControlMessage {
     /// [`LoopControl`] as `u32`.
     pub command: u32,
     pub _reserved: u32,
+    /// `Hold`: the tick to hold before.
+    pub at_tick: u64,
 }
 
 /// Asks the plant to hand control to another controller instance once that
@@ -314,7 +350,11 @@ pub struct Handover {
 /// current sim time.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("quadmpc::SwapRequest"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::SwapRequest")
+)]
 pub struct SwapRequest {
     /// Increasing per request of one requester.
     pub seq: u64,
@@ -375,6 +415,32 @@ impl Finite for SensorReading {
             .or_else(|| bad("attitude", &self.attitude))
             .or_else(|| bad("body_rates", &self.body_rates))
             .or_else(|| bad("position", &self.position))
+            .or_else(|| bad("applied", &self.applied))
+    }
+}
+
+impl Finite for Tick {
+    fn first_non_finite(&self) -> Option<&'static str> {
+        self.stamp.first_non_finite()
+    }
+}
+
+impl Finite for VehicleState {
+    fn first_non_finite(&self) -> Option<&'static str> {
+        bad("position", &self.position)
+            .or_else(|| bad("velocity", &self.velocity))
+            .or_else(|| bad("attitude", &self.attitude))
+            .or_else(|| bad("euler_rates", &self.euler_rates))
+            .or_else(|| bad("body_rates", &self.body_rates))
+            .or_else(|| bad("rotor_rpm", &self.rotor_rpm))
+    }
+}
+
+impl Finite for TrueState {
+    fn first_non_finite(&self) -> Option<&'static str> {
+        self.stamp
+            .first_non_finite()
+            .or_else(|| self.state.first_non_finite())
             .or_else(|| bad("applied", &self.applied))
     }
 }

@@ -1,0 +1,930 @@
+//! One flight through the process graph.
+//!
+//! Start the five services in a fresh namespace, wait until each reports
+//! Ready, hand control to the first MPC and send Go; then record, apply the
+//! scenario's timed events by sim time, supervise the children (an exit is
+//! noticed on the next supervision pass, every 10 ms), and when the plant
+//! is done send Stop, stop the children and remove the namespace.
+//!
+//! Which MPC instance should fly (`want`) is the launcher's decision; the
+//! plant applies it only after a Handover, once the instance has answered on
+//! time for `graph.handover_on_time_ticks` ticks. The same path serves a
+//! swap (new instance in shadow mode), the restart of a killed MPC, and the
+//! return from the fallback after any other service was restarted.
+
+use crate::graph::{Binaries, Graph, describe_exit};
+use crate::recorder::{Gaps, Recorder};
+use anyhow::{Context, Result, bail};
+use iceoryx2::prelude::Node;
+use indicatif::ProgressBar;
+use quadmpc_services::event_loop::{self, Ending, Next};
+use quadmpc_services::namespace;
+use quadmpc_services::topic::{Inbox, Ipc, Outbox};
+use shared_types::api::{FlightKind, LIVE_FILE, LIVE_SCHEMA, LiveRun};
+use shared_types::outputs::{
+    EventRecord, FlightServices, ServiceMetrics, TelemetryRow, telemetry_file,
+};
+use shared_types::scenario::{Event, FlightPlan, LoopMode, Scenario};
+use shared_types::services::{
+    CONTROL, HANDOVER, LOOP_BUFFER, RECORDER_BUFFER, STATUS, SWAP_REQUEST,
+};
+use shared_types::{
+    ControlMessage, ControllerKind, Handover, LoopControl, ServiceKind, ServiceState,
+    ServiceStatus, SwapRequest,
+};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Longest a service may take from spawn to Ready.
+const READY_TIMEOUT: Duration = Duration::from_secs(30);
+/// Children are reaped, events applied and telemetry written this often.
+const SUPERVISION_PERIOD: Duration = Duration::from_millis(10);
+/// Replacements per service and flight before the flight is given up.
+const MAX_RESTARTS: u32 = 3;
+/// After the plant is done, how long to wait for the rest of its messages.
+const DRAIN_TIMEOUT: Duration = Duration::from_secs(2);
+/// Missed ticks of an event are counted this far either side of it, s.
+const EVENT_WINDOW_S: f64 = 0.5;
+
+pub struct FlightContext<'a> {
+    pub scenario: &'a Scenario,
+    pub plan: &'a FlightPlan,
+    pub scenario_file: &'a Path,
+    pub run_dir: &'a Path,
+    pub namespace: &'a str,
+    pub bins: &'a Binaries,
+    pub progress: &'a ProgressBar,
+    /// `mode` and `started` of the run, for `live.json`.
+    pub mode: &'a str,
+    pub started: &'a str,
+}
+
+/// Everything one flight produced.
+#[derive(Debug)]
+pub struct FlightOutcome {
+    pub rows: Vec<TelemetryRow>,
+    pub services: FlightServices,
+    pub events: Vec<EventRecord>,
+    pub diverged: bool,
+    /// What ended the flight early or went wrong on the way (with where).
+    pub diagnosis: Option<String>,
+    /// Ctrl-C / SIGTERM.
+    pub interrupted: bool,
+    /// The flight could not go on (plant lost, service restarted too often,
+    /// graph stuck); the run ends after it.
+    pub fatal: bool,
+    pub wall_s: f64,
+    pub gaps: Gaps,
+    /// Shared memory of the namespace still present after cleanup.
+    pub leftovers: Vec<PathBuf>,
+}
+
+/// An event whose outcome is not known yet: it is resolved when the plant
+/// applies `target` and the process `needs_ready` has reported Ready.
+#[derive(Debug)]
+struct OpenEvent {
+    record: usize,
+    target: u32,
+    needs_ready: usize,
+    since: Instant,
+}
+
+/// Lock-step event timing: the plant's clock held for an event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Hold {
+    None,
+    /// Asked the plant to hold before this tick.
+    Requested(u64),
+    /// The plant holds before `tick`; `applied` once the events are applied.
+    Held {
+        tick: u64,
+        since: Instant,
+        applied: bool,
+    },
+}
+
+impl Hold {
+    fn requested(&self) -> Option<u64> {
+        match self {
+            Hold::Requested(k) => Some(*k),
+            _ => None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Resume {
+    /// The process reported Ready (or died: then it is a crash to handle).
+    Ready(usize),
+    /// The process has exited and was reaped.
+    Reaped(usize),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Stage {
+    Starting {
+        since: Instant,
+    },
+    Flying,
+    /// The plant is done at `tick`; waiting for the rest of its messages.
+    Draining {
+        since: Instant,
+        tick: u64,
+    },
+    Over,
+}
+
+struct Flight<'a> {
+    ctx: &'a FlightContext<'a>,
+    // Dropped in this order: the ports, then the node, then the graph
+    // (which removes the namespace).
+    recorder: Recorder,
+    control: Outbox<ControlMessage>,
+    handover: Outbox<Handover>,
+    _node: Node<Ipc>,
+    graph: Graph,
+    control_seq: u64,
+    handover_seq: u64,
+    stage: Stage,
+    /// Controller kind of every MPC instance id.
+    names: BTreeMap<u32, ControllerKind>,
+    /// The MPC instance that should fly.
+    want: u32,
+    /// The instance a Handover is outstanding for.
+    handing_over: Option<u32>,
+    /// When the last Handover for each instance was sent.
+    handover_sent: BTreeMap<u32, Instant>,
+    events: Vec<EventRecord>,
+    open: Vec<OpenEvent>,
+    /// Scenario events still to come, latest first.
+    schedule: Vec<Event>,
+    /// Lock-step: where the plant's clock is held for the next event.
+    hold: Hold,
+    /// What must have happened before a held clock may go on.
+    resume_after: Vec<Resume>,
+    restarts: BTreeMap<ServiceKind, u32>,
+    rejected: BTreeMap<u32, u64>,
+    plant_wall_ns: u64,
+    diverged: bool,
+    diagnosis: Option<String>,
+    fatal: bool,
+    /// Newest tick seen and when it changed (stall watchdog, progress).
+    progress: (u64, Instant),
+    shown: Instant,
+}
+
+/// Flies one flight. Errors are problems of the setup (a binary that does
+/// not start, a service that never gets ready); what happens during the
+/// flight is in the outcome.
+pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
+    let started = Instant::now();
+    let plan = ctx.plan;
+    let file = telemetry_file(&plan.name);
+    let stem = Path::new(&file)
+        .file_stem()
+        .expect("file name")
+        .to_string_lossy()
+        .to_string();
+    let graph = Graph::new(
+        ctx.namespace,
+        ctx.bins,
+        ctx.scenario_file,
+        plan.index,
+        &ctx.run_dir.join("logs").join(&stem),
+    )?;
+    // The launcher creates every service before the children open them.
+    let node = namespace::node(ctx.namespace, "launcher")?;
+    let status = Inbox::<ServiceStatus>::open(&node, &STATUS, RECORDER_BUFFER)?;
+    let swaps = Inbox::<SwapRequest>::open(&node, &SWAP_REQUEST, LOOP_BUFFER)?;
+    let mut schedule = plan.events.clone();
+    schedule.sort_by(|a, b| b.at.total_cmp(&a.at));
+    let mut f = Flight {
+        ctx,
+        recorder: Recorder::open(&node, &ctx.run_dir.join(&file))?,
+        control: Outbox::open(&node, &CONTROL)?,
+        handover: Outbox::open(&node, &HANDOVER)?,
+        _node: node,
+        graph,
+        control_seq: 0,
+        handover_seq: 0,
+        stage: Stage::Starting {
+            since: Instant::now(),
+        },
+        names: BTreeMap::new(),
+        want: 0,
+        handing_over: None,
+        handover_sent: BTreeMap::new(),
+        events: Vec::new(),
+        open: Vec::new(),
+        schedule,
+        hold: Hold::None,
+        resume_after: Vec::new(),
+        restarts: BTreeMap::new(),
+        rejected: BTreeMap::new(),
+        plant_wall_ns: 0,
+        diverged: false,
+        diagnosis: None,
+        fatal: false,
+        progress: (0, Instant::now()),
+        shown: Instant::now(),
+    };
+    for kind in ServiceKind::ALL {
+        let i = f.graph.spawn(
+            kind,
+            (kind == ServiceKind::AttitudeMpc).then_some(plan.controller),
+        )?;
+        if let Some((c, id)) = f.graph.procs[i].controller {
+            f.names.insert(id, c);
+            f.want = id;
+        }
+    }
+    ctx.progress.set_length(plan.ticks());
+    ctx.progress.set_position(0);
+    write_live(ctx)?;
+
+    let ending = event_loop::run(&[status.listener(), swaps.listener()], || {
+        f.wake(&status, &swaps)
+    });
+    drop((status, swaps));
+    let interrupted = match ending {
+        Ok(ending) => ending == Ending::Terminated,
+        Err(e) => {
+            f.graph
+                .shutdown(Duration::from_millis(ctx.scenario.graph.stop_grace_ms));
+            return Err(e);
+        }
+    };
+    if interrupted {
+        f.note("interrupted (Ctrl-C / SIGTERM): the flight was stopped".to_string());
+    }
+    f.finish(started, interrupted)
+}
+
+impl Flight<'_> {
+    fn note(&mut self, text: String) {
+        match &mut self.diagnosis {
+            Some(d) => {
+                d.push_str("; ");
+                d.push_str(&text);
+            }
+            None => self.diagnosis = Some(text),
+        }
+    }
+
+    fn send_control(&mut self, command: LoopControl) -> Result<()> {
+        self.send_control_at(command, 0)
+    }
+
+    fn send_control_at(&mut self, command: LoopControl, at_tick: u64) -> Result<()> {
+        self.control_seq += 1;
+        self.control.send(ControlMessage {
+            seq: self.control_seq,
+            command: command as u32,
+            _reserved: 0,
+            at_tick,
+        })
+    }
+
+    fn send_handover(&mut self, to: u32, on_time_ticks: u32) -> Result<()> {
+        self.handover_seq += 1;
+        self.handover.send(Handover {
+            seq: self.handover_seq,
+            to_controller: to,
+            on_time_ticks,
+        })?;
+        self.handing_over = Some(to);
+        self.handover_sent.insert(to, Instant::now());
+        Ok(())
+    }
+
+    fn active(&self) -> Option<u32> {
+        self.recorder.latest.map(|t| t.active_controller)
+    }
+
+    fn tick(&self) -> u64 {
+        self.recorder.latest.map_or(0, |t| t.stamp.tick)
+    }
+
+    fn sim_time(&self) -> f64 {
+        self.recorder.latest.map_or(0.0, |t| t.stamp.sim_time_s)
+    }
+
+    /// One pass: statuses, children, telemetry, events, handover.
+    fn wake(&mut self, status: &Inbox<ServiceStatus>, swaps: &Inbox<SwapRequest>) -> Result<Next> {
+        self.read_statuses(status)?;
+        self.read_swap_requests(swaps)?;
+        self.recorder.drain()?;
+        self.supervise()?;
+        let next_pass = Next::WaitUntil(Instant::now() + SUPERVISION_PERIOD);
+        match self.stage {
+            Stage::Starting { since } => {
+                if self.graph.procs.iter().all(|p| p.ready) {
+                    self.send_handover(self.want, 0)?;
+                    self.go()?;
+                    self.stage = Stage::Flying;
+                    self.progress = (0, Instant::now());
+                } else if since.elapsed() > READY_TIMEOUT {
+                    let waiting: Vec<String> = self
+                        .graph
+                        .procs
+                        .iter()
+                        .filter(|p| !p.ready)
+                        .map(|p| p.label())
+                        .collect();
+                    bail!(
+                        "{} did not report ready within {} s",
+                        waiting.join(", "),
+                        READY_TIMEOUT.as_secs()
+                    );
+                }
+                Ok(next_pass)
+            }
+            Stage::Flying => {
+                self.recorder.emit(&self.names, false)?;
+                self.apply_events()?;
+                self.hand_over()?;
+                self.resolve_events();
+                self.watch_progress();
+                if self.stage == Stage::Over {
+                    self.stop()
+                } else {
+                    Ok(next_pass)
+                }
+            }
+            Stage::Draining { since, tick } => {
+                let got_last = self.tick() >= tick;
+                if got_last || since.elapsed() > DRAIN_TIMEOUT {
+                    if !got_last {
+                        self.note(format!(
+                            "the plant's messages up to tick {tick} did not all arrive"
+                        ));
+                    }
+                    self.resolve_events();
+                    return self.stop();
+                }
+                Ok(next_pass)
+            }
+            Stage::Over => self.stop(),
+        }
+    }
+
+    fn stop(&mut self) -> Result<Next> {
+        self.stage = Stage::Over;
+        self.send_control(LoopControl::Stop)?;
+        Ok(Next::Done)
+    }
+
+    fn read_statuses(&mut self, status: &Inbox<ServiceStatus>) -> Result<()> {
+        while let Some(s) = status.receive()? {
+            let Some(state) = ServiceState::from_u32(s.state) else {
+                continue;
+            };
+            let proc = self.graph.by_pid(s.pid);
+            match state {
+                ServiceState::Ready => {
+                    if let Some(i) = proc {
+                        self.graph.procs[i].ready = true;
+                    }
+                }
+                ServiceState::Rejected => {
+                    let n = self.rejected.entry(s.pid).or_default();
+                    *n = (*n).max(s.detail);
+                }
+                ServiceState::Done | ServiceState::Diverged
+                    if s.service == ServiceKind::Plant as u32 =>
+                {
+                    self.plant_wall_ns = s.detail;
+                    if state == ServiceState::Diverged {
+                        self.diverged = true;
+                        let why = proc
+                            .and_then(|i| self.diagnosis_line(i))
+                            .unwrap_or_else(|| {
+                                format!(
+                                    "plant: tick {}: the vehicle left the flight envelope",
+                                    s.tick
+                                )
+                            });
+                        self.note(why);
+                    }
+                    if matches!(self.stage, Stage::Flying) {
+                        self.stage = Stage::Draining {
+                            since: Instant::now(),
+                            tick: s.tick,
+                        };
+                    }
+                }
+                ServiceState::Held if s.service == ServiceKind::Plant as u32 => {
+                    if matches!(self.hold, Hold::Requested(_)) {
+                        self.hold = Hold::Held {
+                            tick: s.tick,
+                            since: Instant::now(),
+                            applied: false,
+                        };
+                    }
+                }
+                ServiceState::Done
+                | ServiceState::Diverged
+                | ServiceState::Failed
+                | ServiceState::Held => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// The plant's own words on a divergence, from its log.
+    fn diagnosis_line(&self, i: usize) -> Option<String> {
+        let tail = self.graph.log_tail(i, 20);
+        tail.lines()
+            .rev()
+            .find_map(|l| l.strip_prefix("quadmpc-diagnosis: "))
+            .map(str::to_string)
+    }
+
+    /// Reacts to children that exited: expected, recoverable, or the end.
+    fn supervise(&mut self) -> Result<()> {
+        for i in self.graph.reap() {
+            let p = &self.graph.procs[i];
+            if p.retiring {
+                continue;
+            }
+            let (kind, label, pid, controller) = (p.kind, p.describe(), p.pid, p.controller);
+            let how = describe_exit(p.exit.as_ref().expect("reaped"));
+            let tick = self.tick();
+            if matches!(self.stage, Stage::Starting { .. }) {
+                bail!(
+                    "{label} (pid {pid}) {how} before the flight started; its log ends:\n{}",
+                    self.graph.log_tail(i, 8)
+                );
+            }
+            let record = if p.killed_by_event {
+                self.events
+                    .iter()
+                    .rposition(|e| e.kind == "kill" && e.from == label)
+                    .expect("recorded when sent")
+            } else {
+                self.events.push(EventRecord {
+                    flight: self.ctx.plan.name.clone(),
+                    at_s: self.sim_time(),
+                    kind: "crash".into(),
+                    from: label.clone(),
+                    detail: format!("pid {pid} {how} at tick {tick}"),
+                    ..Default::default()
+                });
+                self.events.len() - 1
+            };
+            if self.stage != Stage::Flying {
+                continue;
+            }
+            if kind == ServiceKind::Plant {
+                self.fatal = true;
+                self.note(format!(
+                    "the plant (pid {pid}) {how} at tick {tick}: the flight cannot go on without it"
+                ));
+                self.stage = Stage::Over;
+                return Ok(());
+            }
+            if kind == ServiceKind::AttitudeMpc && controller.is_none_or(|(_, id)| id != self.want)
+            {
+                // An instance on its way out: the wanted one flies on.
+                self.events[record].recovered = true;
+                continue;
+            }
+            let n = self.restarts.entry(kind).or_default();
+            *n += 1;
+            let n = *n;
+            if n > MAX_RESTARTS {
+                self.fatal = true;
+                self.note(format!(
+                    "{} failed {n} times; given up at tick {tick}",
+                    kind.name()
+                ));
+                self.stage = Stage::Over;
+                return Ok(());
+            }
+            let new = self.graph.spawn(kind, controller.map(|c| c.0))?;
+            if let Some((c, id)) = self.graph.procs[new].controller {
+                self.names.insert(id, c);
+                self.want = id;
+            }
+            self.events[record].to = self.graph.procs[new].describe();
+            if self.lock_step() {
+                // Hold the clock until the replacement is ready: the
+                // fallback then flies the same ticks on any machine.
+                self.resume_after.push(Resume::Ready(new));
+                if !matches!(self.hold, Hold::Held { .. }) {
+                    self.send_control_at(LoopControl::Hold, 0)?;
+                    self.hold = Hold::Requested(0);
+                }
+            }
+            self.open.push(OpenEvent {
+                record,
+                target: self.want,
+                needs_ready: new,
+                since: Instant::now(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Live swap requests (`quadmpc serve`'s `/api/swap`) become swap events now.
+    fn read_swap_requests(&mut self, swaps: &Inbox<SwapRequest>) -> Result<()> {
+        while let Some(r) = swaps.receive()? {
+            let kind = ControllerKind::from_u32(r.controller_kind)
+                .filter(|k| ControllerKind::MPC.contains(k));
+            let Some(kind) = kind.filter(|_| self.stage == Stage::Flying) else {
+                eprintln!(
+                    "launcher: ignored swap request {r:?} (not an MPC, or the flight is not flying)"
+                );
+                continue;
+            };
+            let same_rate = self
+                .ctx
+                .plan
+                .settings_for(self.ctx.scenario, kind)
+                .is_some_and(|s| s.ts_s == self.ctx.plan.mpc.ts_s);
+            if !same_rate {
+                eprintln!(
+                    "launcher: ignored swap request to {kind}: it runs at another sample time"
+                );
+                continue;
+            }
+            self.schedule.push(Event {
+                at: self.sim_time(),
+                swap: Some(kind),
+                kill: None,
+            });
+        }
+        Ok(())
+    }
+
+    /// Scenario events. Lock-step: the plant is asked to hold the clock
+    /// before the event's tick, the event is applied while it holds (a new
+    /// MPC started and ready, a killed process reaped), then the clock goes
+    /// on — so events happen at the same tick on any machine. Real-time:
+    /// applied when the sim time has come.
+    fn apply_events(&mut self) -> Result<()> {
+        if !self.lock_step() {
+            while self
+                .schedule
+                .last()
+                .is_some_and(|e| e.at <= self.sim_time())
+            {
+                let e = self.schedule.pop().expect("checked");
+                self.apply(&e)?;
+            }
+            return Ok(());
+        }
+        let ts = self.ctx.plan.mpc.ts_s;
+        match self.hold {
+            // Set before the clock runs (see `go`); a live swap request is
+            // earlier and moves the hold forward.
+            Hold::None | Hold::Requested(_) => self.request_hold()?,
+            Hold::Held {
+                tick,
+                since,
+                applied,
+            } => {
+                if !applied {
+                    while self
+                        .schedule
+                        .last()
+                        .is_some_and(|e| ((e.at / ts).round() as u64) <= tick)
+                    {
+                        let e = self.schedule.pop().expect("checked");
+                        self.apply(&e)?;
+                    }
+                    self.hold = Hold::Held {
+                        tick,
+                        since,
+                        applied: true,
+                    };
+                }
+                let done = |r: &Resume| match *r {
+                    Resume::Ready(i) => self.graph.procs[i].ready || !self.graph.procs[i].alive(),
+                    Resume::Reaped(i) => !self.graph.procs[i].alive(),
+                };
+                if self.resume_after.iter().all(done) {
+                    self.resume_after.clear();
+                    self.hold = Hold::None;
+                    // The handover is registered before the clock moves on.
+                    self.hand_over()?;
+                    self.go()?;
+                } else if since.elapsed() > READY_TIMEOUT {
+                    self.fatal = true;
+                    self.note(format!(
+                        "held at tick {tick} for {} s: the event's process never got ready",
+                        READY_TIMEOUT.as_secs()
+                    ));
+                    self.stage = Stage::Over;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn lock_step(&self) -> bool {
+        self.ctx.scenario.graph.mode == LoopMode::LockStep
+    }
+
+    /// Lock-step: asks the plant to hold before the next event's tick, if
+    /// that is earlier than a hold already asked for.
+    fn request_hold(&mut self) -> Result<()> {
+        if !self.lock_step() {
+            return Ok(());
+        }
+        let next = self
+            .schedule
+            .last()
+            .map(|e| (e.at / self.ctx.plan.mpc.ts_s).round() as u64);
+        if let Some(k) = next.filter(|k| self.hold.requested().is_none_or(|h| *k < h)) {
+            self.send_control_at(LoopControl::Hold, k)?;
+            self.hold = Hold::Requested(k);
+        }
+        Ok(())
+    }
+
+    /// Starts or resumes the clock, with the hold for the next event set first.
+    fn go(&mut self) -> Result<()> {
+        self.request_hold()?;
+        self.send_control(LoopControl::Go)
+    }
+
+    /// Applies one event: a swap starts the new MPC (in shadow mode until
+    /// the handover), a kill sends SIGKILL (the exit is handled as a crash).
+    fn apply(&mut self, e: &Event) -> Result<()> {
+        let at_s = self.sim_time();
+        let flight = self.ctx.plan.name.clone();
+        if let Some(to) = e.swap {
+            let from = self
+                .graph
+                .living(ServiceKind::AttitudeMpc, Some(self.want))
+                .map(|i| self.graph.procs[i].describe());
+            let new = self.graph.spawn(ServiceKind::AttitudeMpc, Some(to))?;
+            let (_, id) = self.graph.procs[new].controller.expect("an MPC");
+            self.names.insert(id, to);
+            self.want = id;
+            self.events.push(EventRecord {
+                flight,
+                at_s,
+                kind: "swap".into(),
+                from: from.unwrap_or_else(|| "fallback-pd".into()),
+                to: self.graph.procs[new].describe(),
+                ..Default::default()
+            });
+            self.open.push(OpenEvent {
+                record: self.events.len() - 1,
+                target: id,
+                needs_ready: new,
+                since: Instant::now(),
+            });
+            self.resume_after.push(Resume::Ready(new));
+        } else if let Some(service) = e.kill.as_deref().and_then(ServiceKind::from_name) {
+            let mpc = (service == ServiceKind::AttitudeMpc).then_some(self.want);
+            let Some(i) = self.graph.living(service, mpc) else {
+                self.note(format!(
+                    "kill {} at {at_s:.2} s: no such process alive",
+                    service.name()
+                ));
+                return Ok(());
+            };
+            let tick = self.tick();
+            let p = &mut self.graph.procs[i];
+            p.killed_by_event = true;
+            self.events.push(EventRecord {
+                flight,
+                at_s,
+                kind: "kill".into(),
+                from: p.describe(),
+                detail: format!("SIGKILL to pid {} at tick {tick}", p.pid),
+                ..Default::default()
+            });
+            self.graph.kill(i);
+            self.resume_after.push(Resume::Reaped(i));
+        }
+        Ok(())
+    }
+
+    /// Asks the plant to apply the wanted MPC once it is ready; retires the
+    /// others once it flies.
+    fn hand_over(&mut self) -> Result<()> {
+        let Some(active) = self.active() else {
+            return Ok(());
+        };
+        if active == self.want {
+            self.handing_over = None;
+            for i in 0..self.graph.procs.len() {
+                let p = &self.graph.procs[i];
+                if p.alive() && !p.retiring && p.controller.is_some_and(|(_, id)| id != self.want) {
+                    self.graph.retire(i);
+                }
+            }
+            return Ok(());
+        }
+        let ready = self
+            .graph
+            .living(ServiceKind::AttitudeMpc, Some(self.want))
+            .is_some_and(|i| self.graph.procs[i].ready);
+        if ready && self.handing_over != Some(self.want) {
+            self.send_handover(self.want, self.ctx.scenario.graph.handover_on_time_ticks)?;
+        }
+        Ok(())
+    }
+
+    fn resolve_events(&mut self) {
+        let active = self.active();
+        for o in std::mem::take(&mut self.open) {
+            if !(self.graph.procs[o.needs_ready].ready && active == Some(o.target)) {
+                self.open.push(o);
+                continue;
+            }
+            let total_ms = o.since.elapsed().as_secs_f64() * 1000.0;
+            let handover_ms = self
+                .handover_sent
+                .get(&o.target)
+                .map(|t| t.elapsed().as_secs_f64() * 1000.0);
+            let name = self.names.get(&o.target).map_or("?", |c| c.name());
+            let e = &mut self.events[o.record];
+            e.recovered = true;
+            e.handover_ms = handover_ms;
+            let sep = if e.detail.is_empty() { "" } else { "; " };
+            e.detail = format!(
+                "{}{sep}{name} #{} flying {total_ms:.0} ms after the event",
+                e.detail, o.target
+            );
+        }
+    }
+
+    /// Progress display and the stall watchdog: with no new tick for a
+    /// long time the graph is stuck, which must end the flight, not hang it.
+    fn watch_progress(&mut self) {
+        let tick = self.tick();
+        if tick != self.progress.0 || matches!(self.hold, Hold::Held { .. }) {
+            self.progress = (tick, Instant::now());
+        }
+        let timeout_s = self.ctx.scenario.graph.tick_timeout_ms / 1000.0;
+        let limit = Duration::from_secs_f64((20.0 * timeout_s).max(10.0));
+        if self.progress.1.elapsed() > limit && !matches!(self.hold, Hold::Held { .. }) {
+            self.fatal = true;
+            let waiting: Vec<String> = self
+                .graph
+                .procs
+                .iter()
+                .filter(|p| p.alive())
+                .map(|p| p.label())
+                .collect();
+            self.note(format!(
+                "no new tick for {:.0} s: the graph is stuck at tick {tick} (alive: {})",
+                limit.as_secs_f64(),
+                waiting.join(", ")
+            ));
+            self.stage = Stage::Over;
+        }
+        if self.shown.elapsed() > Duration::from_millis(100) {
+            self.shown = Instant::now();
+            let flying = self
+                .active()
+                .map_or("-".to_string(), |id| match self.names.get(&id) {
+                    Some(c) => format!("{c} #{id}"),
+                    None => "fallback-pd".to_string(),
+                });
+            self.ctx.progress.set_position(tick);
+            self.ctx
+                .progress
+                .set_message(format!("t = {:.1} s, {flying}", self.sim_time()));
+        }
+    }
+
+    fn finish(mut self, started: Instant, interrupted: bool) -> Result<FlightOutcome> {
+        // Before the namespace goes: a live viewer leaves it on seeing this.
+        let _ = std::fs::remove_file(self.ctx.run_dir.join(LIVE_FILE));
+        if self.stage != Stage::Over {
+            self.stage = Stage::Over;
+            // Best effort: the children are stopped by signal anyway.
+            let _ = self.send_control(LoopControl::Stop);
+        }
+        let forced = self
+            .graph
+            .shutdown(Duration::from_millis(self.ctx.scenario.graph.stop_grace_ms));
+        if !forced.is_empty() && !interrupted {
+            self.note(format!("had to stop {} by signal", forced.join(", ")));
+        }
+        self.recorder.drain()?;
+        self.recorder.emit(&self.names, true)?;
+        self.resolve_events();
+        for o in &self.open {
+            let e = &mut self.events[o.record];
+            let sep = if e.detail.is_empty() { "" } else { "; " };
+            e.detail = format!("{}{sep}not recovered before the flight ended", e.detail);
+        }
+        let rows = std::mem::take(&mut self.recorder.rows);
+        for e in &mut self.events {
+            e.missed_ticks = missed_at(&rows, e.at_s + EVENT_WINDOW_S)
+                .saturating_sub(missed_at(&rows, e.at_s - EVENT_WINDOW_S));
+        }
+        let services = self.services(&rows);
+        let namespace = self.ctx.namespace.to_string();
+        let outcome = FlightOutcome {
+            services,
+            events: std::mem::take(&mut self.events),
+            diverged: self.diverged,
+            diagnosis: self.diagnosis.take(),
+            interrupted,
+            fatal: self.fatal,
+            wall_s: started.elapsed().as_secs_f64(),
+            gaps: self.recorder.gaps.clone(),
+            leftovers: Vec::new(),
+            rows,
+        };
+        drop(self);
+        Ok(FlightOutcome {
+            leftovers: namespace::leftovers(&namespace),
+            ..outcome
+        })
+    }
+
+    /// Per process: pid, messages, compute time, rejections; and the
+    /// throughput of the graph from the plant's own clock.
+    fn services(&self, rows: &[TelemetryRow]) -> FlightServices {
+        let mut services = BTreeMap::new();
+        for p in &self.graph.procs {
+            let timing = self
+                .recorder
+                .timing
+                .get(&p.pid)
+                .cloned()
+                .unwrap_or_default();
+            services.insert(
+                p.label(),
+                ServiceMetrics {
+                    pid: p.pid,
+                    messages: timing.messages,
+                    compute_us: quadmpc_metrics::percentiles(&timing.compute_us),
+                    rejected: self.rejected.get(&p.pid).copied().unwrap_or(0),
+                },
+            );
+        }
+        let (ticks_per_s, ipc_share) = throughput(rows, self.plant_wall_ns);
+        FlightServices {
+            flight: self.ctx.plan.name.clone(),
+            services,
+            ticks_per_s,
+            ipc_share,
+        }
+    }
+}
+
+/// Announces the flight to a live viewer (temporary file, then rename).
+fn write_live(ctx: &FlightContext) -> Result<()> {
+    let live = LiveRun {
+        schema: LIVE_SCHEMA.to_string(),
+        scenario: ctx.scenario.name.clone(),
+        mode: ctx.mode.to_string(),
+        started: ctx.started.to_string(),
+        launcher_pid: std::process::id(),
+        flight: ctx.plan.name.clone(),
+        kind: if ctx.plan.is_attitude_only() {
+            FlightKind::Attitude
+        } else {
+            FlightKind::Tracking
+        },
+        namespace: ctx.namespace.to_string(),
+        ts_s: ctx.plan.mpc.ts_s,
+    };
+    let (tmp, path) = (
+        ctx.run_dir.join("live.json.tmp"),
+        ctx.run_dir.join(LIVE_FILE),
+    );
+    std::fs::write(&tmp, serde_json::to_string_pretty(&live)?)
+        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Cumulative missed ticks at sim time `t` (0 before the first row).
+fn missed_at(rows: &[TelemetryRow], t: f64) -> u64 {
+    rows.iter()
+        .take_while(|r| r.t_s <= t)
+        .last()
+        .map_or(0, |r| r.missed_ticks)
+}
+
+/// Ticks per wall second, and the share of that wall time not spent
+/// computing on a tick's critical path — plant, then trajectory and
+/// estimator in parallel, then position loop, then attitude controller:
+/// what the messages and the waiting between the processes cost.
+pub fn throughput(rows: &[TelemetryRow], plant_wall_ns: u64) -> (f64, f64) {
+    if rows.is_empty() || plant_wall_ns == 0 {
+        return (0.0, 0.0);
+    }
+    let wall_us = plant_wall_ns as f64 / 1000.0;
+    let compute_us: f64 = rows
+        .iter()
+        .map(|r| {
+            r.plant_us + r.trajectory_us.max(r.estimator_us) + r.position_pid_us + r.attitude_mpc_us
+        })
+        .sum();
+    (
+        rows.len() as f64 / (wall_us / 1e6),
+        (1.0 - compute_us / wall_us).clamp(0.0, 1.0),
+    )
+}

@@ -1,0 +1,287 @@
+//! Records a flight from the launcher's own subscribers (buffers of
+//! `RECORDER_BUFFER` samples, so it may fall behind the loop for a while):
+//! one [`TelemetryRow`] per control tick, written to CSV as soon as the
+//! tick is complete, and every service's compute time by process.
+//!
+//! Row k holds the state at tick k and the command applied over the interval
+//! after it (the plant reports that with tick k + 1), as the in-process
+//! runner does. A part that never came (a killed service) is held from the
+//! previous row and counted as a gap.
+
+use anyhow::{Context, Result};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::Node;
+use quadmpc_services::topic::{Inbox, Ipc};
+use shared_types::outputs::TelemetryRow;
+use shared_types::services::{
+    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, RECORDER_BUFFER, SETPOINT, TRUE_STATE,
+};
+use shared_types::{
+    ActuatorCommand, AttitudeCommand, ControllerKind, Setpoint, StateEstimate, TrueState,
+};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::path::Path;
+
+/// A row is written once the plant is this many ticks further, so that
+/// answers still in flight on other topics have arrived.
+const SLACK_TICKS: u64 = 2;
+
+#[derive(Debug, Default, Clone)]
+struct Parts {
+    truth: Option<TrueState>,
+    setpoint: Option<Setpoint>,
+    attitude: Option<AttitudeCommand>,
+    estimate: Option<StateEstimate>,
+    actuators: Vec<ActuatorCommand>,
+}
+
+/// Ticks whose parts were missing, by topic.
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct Gaps {
+    /// Ticks for which no true state arrived (no row can be made).
+    pub lost_ticks: u64,
+    pub setpoint: u64,
+    pub attitude_command: u64,
+    pub estimate: u64,
+}
+
+impl Gaps {
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+impl std::fmt::Display for Gaps {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} ticks lost; held from the previous tick: setpoint {}, attitude command {}, estimate {}",
+            self.lost_ticks, self.setpoint, self.attitude_command, self.estimate
+        )
+    }
+}
+
+/// Compute times (µs) and message count of one publishing process.
+#[derive(Debug, Default, Clone)]
+pub struct ProcessTiming {
+    pub compute_us: Vec<f64>,
+    pub messages: u64,
+}
+
+pub struct Recorder {
+    truth: Inbox<TrueState>,
+    setpoints: Inbox<Setpoint>,
+    attitude: Inbox<AttitudeCommand>,
+    estimates: Inbox<StateEstimate>,
+    actuators: Inbox<ActuatorCommand>,
+    parts: BTreeMap<u64, Parts>,
+    /// `None` for a reader that only follows the flight (`quadmpc serve`).
+    writer: Option<csv::Writer<File>>,
+    pub rows: Vec<TelemetryRow>,
+    next_row: u64,
+    held: Parts,
+    pub gaps: Gaps,
+    /// By publisher pid.
+    pub timing: BTreeMap<u32, ProcessTiming>,
+    pub latest: Option<TrueState>,
+}
+
+/// The part if it came, else the last one that did (counted as a gap).
+fn hold<T: Copy + Default>(held: &mut Option<T>, got: Option<T>, gaps: &mut u64) -> T {
+    match got {
+        Some(v) => *held = Some(v),
+        None => *gaps += 1,
+    }
+    held.unwrap_or_default()
+}
+
+fn us(ns: u64) -> f64 {
+    ns as f64 / 1000.0
+}
+
+impl Recorder {
+    pub fn open(node: &Node<Ipc>, csv_path: &Path) -> Result<Self> {
+        let writer = csv::Writer::from_path(csv_path)
+            .with_context(|| format!("cannot create {}", csv_path.display()))?;
+        Self::with_writer(node, Some(writer))
+    }
+
+    /// Assembles rows into [`Self::rows`] without writing a file.
+    pub fn open_without_file(node: &Node<Ipc>) -> Result<Self> {
+        Self::with_writer(node, None)
+    }
+
+    fn with_writer(node: &Node<Ipc>, writer: Option<csv::Writer<File>>) -> Result<Self> {
+        Ok(Self {
+            truth: Inbox::open(node, &TRUE_STATE, RECORDER_BUFFER)?,
+            setpoints: Inbox::open(node, &SETPOINT, RECORDER_BUFFER)?,
+            attitude: Inbox::open(node, &ATTITUDE_COMMAND, RECORDER_BUFFER)?,
+            estimates: Inbox::open(node, &ESTIMATE, RECORDER_BUFFER)?,
+            actuators: Inbox::open(node, &ACTUATOR_COMMAND, RECORDER_BUFFER)?,
+            parts: BTreeMap::new(),
+            writer,
+            rows: Vec::new(),
+            next_row: 0,
+            held: Parts::default(),
+            gaps: Gaps::default(),
+            timing: BTreeMap::new(),
+            latest: None,
+        })
+    }
+
+    pub fn listeners(&self) -> [&Listener<Ipc>; 1] {
+        [self.truth.listener()]
+    }
+
+    fn count(&mut self, pid: u32, compute_ns: u64) {
+        let t = self.timing.entry(pid).or_default();
+        t.messages += 1;
+        t.compute_us.push(us(compute_ns));
+    }
+
+    /// Takes everything that has arrived. The true state goes first: what
+    /// the plant waited for before publishing it is then already queued on
+    /// the other topics.
+    pub fn drain(&mut self) -> Result<()> {
+        while let Some(m) = self.truth.receive()? {
+            // The plant's first state has no interval behind it to time.
+            if m.stamp.tick > 0 {
+                self.count(m.stamp.pid, m.stamp.compute_ns);
+            }
+            if self.latest.is_none_or(|l| m.stamp.tick >= l.stamp.tick) {
+                self.latest = Some(m);
+            }
+            self.parts.entry(m.stamp.tick).or_default().truth = Some(m);
+        }
+        while let Some(m) = self.setpoints.receive()? {
+            self.count(m.stamp.pid, m.stamp.compute_ns);
+            self.parts.entry(m.stamp.tick).or_default().setpoint = Some(m);
+        }
+        while let Some(m) = self.attitude.receive()? {
+            self.count(m.stamp.pid, m.stamp.compute_ns);
+            self.parts.entry(m.stamp.tick).or_default().attitude = Some(m);
+        }
+        while let Some(m) = self.estimates.receive()? {
+            self.count(m.stamp.pid, m.stamp.compute_ns);
+            self.parts.entry(m.stamp.tick).or_default().estimate = Some(m);
+        }
+        while let Some(m) = self.actuators.receive()? {
+            self.count(m.stamp.pid, m.stamp.compute_ns);
+            self.parts
+                .entry(m.stamp.tick)
+                .or_default()
+                .actuators
+                .push(m);
+        }
+        Ok(())
+    }
+
+    /// Writes every row whose tick is complete: the plant has published
+    /// the next state (with the command applied after tick k) and is
+    /// `SLACK_TICKS` ahead. With `end`, every row that can still be made.
+    pub fn emit(&mut self, names: &BTreeMap<u32, ControllerKind>, end: bool) -> Result<()> {
+        let Some(newest) = self.latest.map(|l| l.stamp.tick) else {
+            return Ok(());
+        };
+        let ahead = if end { 1 } else { SLACK_TICKS };
+        while self.next_row + ahead <= newest {
+            let k = self.next_row;
+            self.next_row += 1;
+            let parts = self.parts.remove(&k).unwrap_or_default();
+            match (parts.truth, self.parts.get(&(k + 1)).and_then(|p| p.truth)) {
+                (Some(truth), Some(after)) => {
+                    let row = self.row(k, &truth, &parts, &after, names);
+                    if let Some(w) = &mut self.writer {
+                        w.serialize(&row).context("cannot write telemetry")?;
+                    }
+                    self.rows.push(row);
+                }
+                _ => self.gaps.lost_ticks += 1,
+            }
+        }
+        // Answers for ticks already written came late and were not applied either.
+        self.parts = self.parts.split_off(&self.next_row);
+        if let Some(w) = &mut self.writer {
+            w.flush().context("cannot write telemetry")?;
+        }
+        Ok(())
+    }
+
+    fn row(
+        &mut self,
+        k: u64,
+        truth: &TrueState,
+        parts: &Parts,
+        after: &TrueState,
+        names: &BTreeMap<u32, ControllerKind>,
+    ) -> TelemetryRow {
+        let (held, gaps) = (&mut self.held, &mut self.gaps);
+        let sp = hold(&mut held.setpoint, parts.setpoint, &mut gaps.setpoint);
+        let cmd = hold(
+            &mut held.attitude,
+            parts.attitude,
+            &mut gaps.attitude_command,
+        );
+        let est = hold(&mut held.estimate, parts.estimate, &mut gaps.estimate);
+        let flew = after.active_controller;
+        let answer = parts.actuators.iter().find(|a| a.controller_id == flew);
+        let s = &truth.state;
+        let u = after.applied;
+        let rotors = after.state.rotor_rpm;
+        // A reader that did not start the processes learns kinds from their answers.
+        let controller = names
+            .get(&flew)
+            .copied()
+            .or_else(|| answer.and_then(|a| ControllerKind::from_u32(a.controller_kind)))
+            .unwrap_or(ControllerKind::FallbackPd);
+        TelemetryRow {
+            tick: k,
+            t_s: truth.stamp.sim_time_s,
+            ref_x_m: sp.position[0],
+            ref_y_m: sp.position[1],
+            ref_z_m: sp.position[2],
+            ref_yaw_rad: sp.yaw,
+            cmd_thrust_n: cmd.thrust,
+            cmd_roll_rad: cmd.roll,
+            cmd_pitch_rad: cmd.pitch,
+            cmd_yaw_rad: cmd.yaw,
+            x_m: s.position[0],
+            y_m: s.position[1],
+            z_m: s.position[2],
+            vx_m_s: s.velocity[0],
+            vy_m_s: s.velocity[1],
+            vz_m_s: s.velocity[2],
+            roll_rad: s.attitude[0],
+            pitch_rad: s.attitude[1],
+            yaw_rad: s.attitude[2],
+            roll_rate_rad_s: s.euler_rates[0],
+            pitch_rate_rad_s: s.euler_rates[1],
+            yaw_rate_rad_s: s.euler_rates[2],
+            est_x_m: est.position[0],
+            est_y_m: est.position[1],
+            est_z_m: est.position[2],
+            est_roll_rad: est.attitude[0],
+            est_pitch_rad: est.attitude[1],
+            est_yaw_rad: est.attitude[2],
+            u1_n: u[0],
+            u2_nm: u[1],
+            u3_nm: u[2],
+            u4_nm: u[3],
+            rotor1_rpm: rotors[0],
+            rotor2_rpm: rotors[1],
+            rotor3_rpm: rotors[2],
+            rotor4_rpm: rotors[3],
+            controller: controller.name().to_string(),
+            controller_id: flew,
+            missed_ticks: after.missed_ticks,
+            solver_iterations: answer.map_or(0, |a| a.iterations),
+            solve_status: answer.map_or(0, |a| a.status),
+            trajectory_us: us(sp.stamp.compute_ns),
+            position_pid_us: us(cmd.stamp.compute_ns),
+            attitude_mpc_us: answer.map_or(0.0, |a| us(a.stamp.compute_ns)),
+            plant_us: us(after.stamp.compute_ns),
+            estimator_us: us(est.stamp.compute_ns),
+        }
+    }
+}

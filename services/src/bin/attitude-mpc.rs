@@ -1,0 +1,120 @@
+//! `attitude-mpc`: one attitude controller instance (LMPC, FBL+LMPC or NMPC,
+//! from quadmpc_control::build) answering each attitude command + state
+//! estimate pair with U1..U4, tagged with its instance id. Several instances
+//! may run at once (shadow mode during a swap); the plant applies only the
+//! active one's commands.
+
+use anyhow::{Result, bail};
+use clap::Parser;
+use quadmpc_services::checks::{InputCheck, Join, Rejection};
+use quadmpc_services::event_loop::{self, Next};
+use quadmpc_services::topic::{Inbox, Outbox};
+use quadmpc_services::{GraphArgs, Service, exit, stop_requested, timed};
+use shared_types::services::{ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, LOOP_BUFFER};
+use shared_types::{
+    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, ServiceKind, ServiceState,
+    StateEstimate,
+};
+use std::process::ExitCode;
+
+const KIND: ServiceKind = ServiceKind::AttitudeMpc;
+
+/// Attitude MPC of the quadmpc process graph.
+#[derive(Parser)]
+#[command(version)]
+struct Args {
+    #[command(flatten)]
+    graph: GraphArgs,
+    /// Which controller to run: lmpc, fbl-lmpc or nmpc.
+    #[arg(long)]
+    controller: ControllerKind,
+    /// Instance id tagged on every command (>= 1; 0 is the plant's fallback).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    id: u32,
+}
+
+fn main() -> ExitCode {
+    exit(KIND, run(&Args::parse()))
+}
+
+fn run(args: &Args) -> Result<()> {
+    if args.controller == ControllerKind::FallbackPd {
+        bail!(
+            "--controller fallback-pd: the fallback runs inside the plant; choose lmpc, fbl-lmpc or nmpc"
+        );
+    }
+    let mut svc = Service::start(KIND, &args.graph, args.id)?;
+    let settings = svc
+        .plan
+        .settings_for(&svc.scenario, args.controller)
+        .ok_or_else(|| anyhow::anyhow!("no settings for controller {}", args.controller))?;
+    let mut controller = quadmpc_control::build(
+        args.controller,
+        &settings,
+        &svc.scenario.controllers.fallback,
+        &svc.scenario.vehicle,
+    )?;
+    let commands = Inbox::<AttitudeCommand>::open(&svc.node, &ATTITUDE_COMMAND, LOOP_BUFFER)?;
+    let estimates = Inbox::<StateEstimate>::open(&svc.node, &ESTIMATE, LOOP_BUFFER)?;
+    let out = Outbox::<ActuatorCommand>::open(&svc.node, &ACTUATOR_COMMAND)?;
+    let control = svc.control()?;
+    svc.report(ServiceState::Ready, 0, 0)?;
+
+    let (mut check_cmd, mut check_est) = (
+        InputCheck::new(ATTITUDE_COMMAND.name),
+        InputCheck::new(ESTIMATE.name),
+    );
+    let mut join = Join::<AttitudeCommand, StateEstimate>::default();
+    let (mut seq, mut last_tick) = (0, 0);
+    event_loop::run(
+        &[
+            commands.listener(),
+            estimates.listener(),
+            control.listener(),
+        ],
+        || {
+            while let Some(c) = commands.receive()? {
+                match check_cmd.check(&c) {
+                    Ok(()) => join.put_a(c),
+                    Err(why) => svc.reject(&why)?,
+                }
+            }
+            while let Some(e) = estimates.receive()? {
+                match check_est.check(&e) {
+                    Ok(()) => join.put_b(e),
+                    Err(why) => svc.reject(&why)?,
+                }
+            }
+            if let Some((cmd, est)) = join.take() {
+                let (y, ns) = timed(|| controller.step(&cmd, &est));
+                let mut stamp = est.stamp;
+                stamp.compute_ns = ns;
+                stamp.pid = std::process::id();
+                let answer = ActuatorCommand {
+                    stamp,
+                    controller_id: args.id,
+                    controller_kind: args.controller as u32,
+                    u: y.u,
+                    status: y.status as u32,
+                    iterations: y.iterations,
+                };
+                // Never publish what the plant would have to reject.
+                match answer.first_non_finite() {
+                    None => out.send(answer)?,
+                    Some(field) => svc.reject(&Rejection::NonFinite {
+                        topic: ACTUATOR_COMMAND.name,
+                        tick: stamp.tick,
+                        field,
+                    })?,
+                }
+                last_tick = stamp.tick;
+            }
+            Ok(if stop_requested(&control, &mut seq)? {
+                Next::Done
+            } else {
+                Next::Wait
+            })
+        },
+    )?;
+    svc.report(ServiceState::Done, last_tick, 0)
+}

@@ -1,0 +1,59 @@
+//! `estimator`: turns each sensor reading into the state estimate the
+//! controllers act on, echoing the applied command (bumpless swaps).
+
+use anyhow::Result;
+use clap::Parser;
+use quadmpc_services::checks::InputCheck;
+use quadmpc_services::event_loop::{self, Next};
+use quadmpc_services::pass_through::PassThrough;
+use quadmpc_services::topic::{Inbox, Outbox};
+use quadmpc_services::{GraphArgs, Service, exit, stop_requested, timed};
+use shared_types::services::{ESTIMATE, LOOP_BUFFER, SENSOR};
+use shared_types::{SensorReading, ServiceKind, ServiceState, StateEstimate};
+use std::process::ExitCode;
+
+const KIND: ServiceKind = ServiceKind::Estimator;
+
+/// State estimator of the quadmpc process graph.
+#[derive(Parser)]
+#[command(version)]
+struct Args {
+    #[command(flatten)]
+    graph: GraphArgs,
+}
+
+fn main() -> ExitCode {
+    exit(KIND, run(&Args::parse()))
+}
+
+fn run(args: &Args) -> Result<()> {
+    let mut svc = Service::start(KIND, &args.graph, 0)?;
+    let ts = svc.plan.mpc.ts_s;
+    let mut estimator = PassThrough::default();
+    let readings = Inbox::<SensorReading>::open(&svc.node, &SENSOR, LOOP_BUFFER)?;
+    let out = Outbox::<StateEstimate>::open(&svc.node, &ESTIMATE)?;
+    let control = svc.control()?;
+    svc.report(ServiceState::Ready, 0, 0)?;
+
+    let mut check = InputCheck::new(SENSOR.name);
+    let (mut seq, mut last_tick) = (0, 0);
+    event_loop::run(&[readings.listener(), control.listener()], || {
+        while let Some(r) = readings.receive()? {
+            if let Err(why) = check.check(&r) {
+                svc.reject(&why)?;
+                continue;
+            }
+            let (mut est, ns) = timed(|| estimator.step(&r, ts));
+            est.stamp.compute_ns = ns;
+            est.stamp.pid = std::process::id();
+            out.send(est)?;
+            last_tick = r.stamp.tick;
+        }
+        Ok(if stop_requested(&control, &mut seq)? {
+            Next::Done
+        } else {
+            Next::Wait
+        })
+    })?;
+    svc.report(ServiceState::Done, last_tick, 0)
+}

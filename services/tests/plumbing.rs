@@ -1,0 +1,114 @@
+//! The shared plumbing in one process: topics deliver within a namespace and
+//! never across namespaces, the event loop wakes on a send and on a
+//! deadline, and removing a namespace leaves nothing in shared memory.
+
+use quadmpc_services::event_loop::{self, Ending, Next};
+use quadmpc_services::namespace;
+use quadmpc_services::topic::{Inbox, Outbox};
+use shared_types::services::{LOOP_BUFFER, TICK};
+use shared_types::{Stamp, Tick};
+use std::time::{Duration, Instant};
+
+/// A namespace for one test, removed when the test ends, passed or not.
+struct Scratch(String);
+
+impl Scratch {
+    fn new(name: &str) -> Self {
+        Self(format!("{name}-{}", std::process::id()))
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = namespace::remove(&self.0);
+    }
+}
+
+#[test]
+fn topics_deliver_within_a_namespace_only() {
+    let (sa, sb) = (Scratch::new("plumb-a"), Scratch::new("plumb-b"));
+    let (a, b) = (&sa.0, &sb.0);
+    {
+        let node_a = namespace::node(a, "test-a").unwrap();
+        let node_b = namespace::node(b, "test-b").unwrap();
+        let out = Outbox::<Tick>::open(&node_a, &TICK).unwrap();
+        let inbox_a = Inbox::<Tick>::open(&node_a, &TICK, LOOP_BUFFER).unwrap();
+        let inbox_b = Inbox::<Tick>::open(&node_b, &TICK, LOOP_BUFFER).unwrap();
+        out.send(Tick {
+            stamp: Stamp::new(42, 0.42),
+            last: 0,
+            _reserved: 0,
+        })
+        .unwrap();
+
+        let mut got = Vec::new();
+        let give_up = Instant::now() + Duration::from_secs(5);
+        let ending = event_loop::run(&[inbox_a.listener()], || {
+            while let Some(t) = inbox_a.receive()? {
+                got.push(t.stamp.tick);
+            }
+            Ok(if got.is_empty() && Instant::now() < give_up {
+                Next::WaitUntil(give_up)
+            } else {
+                Next::Done
+            })
+        })
+        .unwrap();
+        assert_eq!(ending, Ending::Done);
+        assert_eq!(got, [42]);
+        assert!(
+            inbox_b.receive().unwrap().is_none(),
+            "namespace b saw a message of namespace a"
+        );
+        assert!(
+            !namespace::leftovers(&a).is_empty(),
+            "a live namespace has files"
+        );
+    }
+    for ns in [&a, &b] {
+        namespace::remove(ns).unwrap();
+        assert!(
+            namespace::leftovers(ns).is_empty(),
+            "{ns}: {:?}",
+            namespace::leftovers(ns)
+        );
+    }
+}
+
+#[test]
+fn the_loop_wakes_at_its_deadline_without_messages() {
+    let scratch = Scratch::new("plumb-deadline");
+    {
+        let node = namespace::node(&scratch.0, "test").unwrap();
+        let inbox = Inbox::<Tick>::open(&node, &TICK, LOOP_BUFFER).unwrap();
+        let start = Instant::now();
+        let deadline = start + Duration::from_millis(30);
+        let mut calls = 0;
+        event_loop::run(&[inbox.listener()], || {
+            calls += 1;
+            Ok(if Instant::now() < deadline {
+                Next::WaitUntil(deadline)
+            } else {
+                Next::Done
+            })
+        })
+        .unwrap();
+        assert!(start.elapsed() >= Duration::from_millis(30));
+        // Once at the start, once at the deadline: it blocked, it did not spin.
+        assert!(calls <= 3, "woke {calls} times");
+    }
+}
+
+#[test]
+fn the_longest_namespace_still_opens_listeners() {
+    // Event listeners are Unix sockets under the namespace's root: the
+    // length limit of a namespace is what keeps their paths legal.
+    let id = std::process::id().to_string();
+    let scratch = Scratch(format!(
+        "{id}{}",
+        "x".repeat(namespace::MAX_NAMESPACE_LEN - id.len())
+    ));
+    let node = namespace::node(&scratch.0, "test").unwrap();
+    Inbox::<Tick>::open(&node, &TICK, LOOP_BUFFER).unwrap();
+    assert!(namespace::node(&format!("{}x", scratch.0), "test").is_err());
+}

@@ -1,0 +1,259 @@
+//! The real process graph, launched by `quadmpc run`: five services over
+//! iceoryx2, lock-step, each test in its own temp directory and namespaces.
+
+use quadmpc_tests::{Run, leftovers_of, max_error_from};
+use shared_types::ServiceKind;
+use shared_types::scenario::Scenario;
+use std::time::Duration;
+
+/// Generous wall-clock bound of a test run (the machine is shared).
+const LIMIT: Duration = Duration::from_secs(600);
+
+/// Circle (take-off at 1 s, path from 2 s), 5 s of sim time, truth estimator.
+fn circle(controllers: &str, events: &str) -> String {
+    format!(
+        r#"
+name = "graph-test"
+[estimator]
+mode = "truth"
+[reference]
+duration_s = 5.0
+[graph]
+tick_timeout_ms = 100.0
+handover_on_time_ticks = 10
+
+[[experiments]]
+name = "circle"
+kind = "tracking"
+trajectories = ["circle"]
+controllers = [{controllers}]
+events = [{events}]
+"#
+    )
+}
+
+#[test]
+fn a_short_circle_flies_through_five_processes_with_each_controller() {
+    let src = circle(r#""lmpc", "fbl-lmpc", "nmpc""#, "");
+    let scenario = Scenario::parse(&src).unwrap();
+    let done = Run::start(&src).wait(LIMIT);
+    done.expect_success();
+    let m = done.metrics();
+    assert!(m.complete);
+    assert_eq!(m.mode, "lock-step");
+    assert_eq!(m.tracking.len(), 3);
+    for ((t, s), plan) in m.tracking.iter().zip(&m.services).zip(scenario.flights()) {
+        assert!(t.complete && !t.diverged, "{}: {:?}", t.flight, t.diagnosis);
+        assert_eq!(t.ticks, plan.ticks(), "{}", t.flight);
+        assert_eq!(t.missed_ticks, 0, "{}", t.flight);
+        let rows = done.telemetry(&t.flight);
+        assert_eq!(rows.len() as u64, plan.ticks());
+        assert!(
+            rows.iter()
+                .all(|r| r.controller == plan.controller.name() && r.controller_id == 1)
+        );
+        // Airborne after take-off, and on the path.
+        assert!(
+            rows.iter().filter(|r| r.t_s > 2.0).all(|r| r.z_m > 1.0),
+            "{}",
+            t.flight
+        );
+        assert!(
+            max_error_from(&rows, 3.0) < 1.0,
+            "{}: {}",
+            t.flight,
+            max_error_from(&rows, 3.0)
+        );
+        // Every service is its own process, timed on its own.
+        assert_eq!(s.services.len(), 5, "{:?}", s.services.keys());
+        let mut pids: Vec<u32> = s.services.values().map(|v| v.pid).collect();
+        pids.dedup();
+        assert_eq!(pids.len(), 5);
+        for kind in ServiceKind::ALL {
+            let v = &s.services[kind.name()];
+            assert!(
+                v.messages >= plan.ticks(),
+                "{}: {} messages",
+                kind.name(),
+                v.messages
+            );
+            assert!(v.compute_us.median > 0.0 && v.compute_us.p99 >= v.compute_us.median);
+            assert_eq!(v.rejected, 0);
+        }
+        assert!(s.ticks_per_s > 0.0 && (0.0..=1.0).contains(&s.ipc_share));
+
+        // Lock-step is deterministic and runs the same steps as the
+        // in-process loop: the same flight, number for number.
+        let local = quadmpc_sim::fly(&scenario, &plan, None).unwrap();
+        assert_eq!(local.telemetry.len(), rows.len());
+        for (a, b) in rows.iter().zip(&local.telemetry) {
+            let same = |x: f64, y: f64| (x - y).abs() <= 1e-9 * (1.0 + y.abs());
+            assert!(
+                same(a.x_m, b.x_m)
+                    && same(a.y_m, b.y_m)
+                    && same(a.z_m, b.z_m)
+                    && same(a.u2_nm, b.u2_nm)
+                    && same(a.u4_nm, b.u4_nm),
+                "{} tick {}: graph {a:?}\nin-process {b:?}",
+                t.flight,
+                a.tick
+            );
+        }
+    }
+    assert!(done.leftovers().is_empty(), "{:?}", done.leftovers());
+}
+
+#[test]
+fn a_swap_in_flight_misses_no_tick_and_is_bumpless() {
+    let src = circle(r#""lmpc""#, r#"{ at = 2.5, swap = "nmpc" }"#);
+    let done = Run::start(&src).wait(LIMIT);
+    done.expect_success();
+    let m = done.metrics();
+    let t = &m.tracking[0];
+    assert!(t.complete && !t.diverged, "{:?}", t.diagnosis);
+    assert_eq!(t.missed_ticks, 0);
+    let e = &m.events[0];
+    assert_eq!(
+        (e.kind.as_str(), e.recovered, e.missed_ticks),
+        ("swap", true, 0),
+        "{e:?}"
+    );
+    assert!(e.handover_ms.is_some_and(|h| h > 0.0), "{e:?}");
+    assert_eq!(
+        (e.from.as_str(), e.to.as_str()),
+        ("attitude-mpc (lmpc #1)", "attitude-mpc (nmpc #2)")
+    );
+
+    let rows = done.telemetry(&t.flight);
+    // The clock holds at the event's tick 250 until the new instance is
+    // ready; it shadows ticks 250..=258 and its 10th on-time answer (tick
+    // 259) is the first one applied.
+    let first = rows
+        .iter()
+        .position(|r| r.controller_id == 2)
+        .expect("nmpc flew");
+    assert_eq!(rows[first].tick, 259, "switch tick");
+    assert!(rows[first..].iter().all(|r| r.controller == "nmpc"));
+    assert!(rows[..first].iter().all(|r| r.controller == "lmpc"));
+    // Bumpless: the torque step at the switch is no larger than the
+    // largest step of the second before it.
+    let step = |i: usize| {
+        let (a, b) = (&rows[i - 1], &rows[i]);
+        (a.u2_nm - b.u2_nm)
+            .abs()
+            .max((a.u3_nm - b.u3_nm).abs())
+            .max((a.u4_nm - b.u4_nm).abs())
+    };
+    let before = (first - 100..first).map(step).fold(0.0, f64::max);
+    assert!(
+        step(first) <= before.max(1e-3),
+        "switch step {} vs {before}",
+        step(first)
+    );
+    // No transient beyond the normal tracking error.
+    let normal = max_error_from(&rows[..first], 2.5);
+    let after = max_error_from(&rows[first..], 0.0);
+    assert!(
+        after <= 1.5 * normal + 0.02,
+        "after the swap {after} m, before {normal} m"
+    );
+    // The old process was stopped.
+    assert!(m.services[0].services.contains_key("attitude-mpc:nmpc#2"));
+    assert!(done.leftovers().is_empty());
+}
+
+#[test]
+fn a_killed_mpc_is_replaced_and_the_fallback_flies_meanwhile() {
+    let src = circle(r#""lmpc""#, r#"{ at = 2.0, kill = "attitude-mpc" }"#);
+    let done = Run::start(&src).wait(LIMIT);
+    done.expect_success();
+    let m = done.metrics();
+    let t = &m.tracking[0];
+    assert!(t.complete && !t.diverged, "{:?}", t.diagnosis);
+    let e = &m.events[0];
+    assert_eq!((e.kind.as_str(), e.recovered), ("kill", true), "{e:?}");
+    assert_eq!(
+        (e.from.as_str(), e.to.as_str()),
+        ("attitude-mpc (lmpc #1)", "attitude-mpc (lmpc #2)")
+    );
+    // The dead instance's tick is missed once; the fallback flies the next ones.
+    assert_eq!(t.missed_ticks, 1, "{e:?}");
+    assert_eq!(e.missed_ticks, 1);
+
+    let rows = done.telemetry(&t.flight);
+    let killed = rows
+        .iter()
+        .position(|r| r.controller == "fallback-pd")
+        .expect("the fallback flew");
+    assert_eq!(rows[killed].tick, 200, "the fallback flies the killed tick");
+    let back = rows
+        .iter()
+        .position(|r| r.controller_id == 2)
+        .expect("the new MPC flew");
+    assert!(
+        rows[killed..back]
+            .iter()
+            .all(|r| r.controller == "fallback-pd")
+    );
+    assert!(
+        rows[back..]
+            .iter()
+            .all(|r| r.controller == "lmpc" && r.controller_id == 2)
+    );
+    // The flight did not crash: airborne, error bounded.
+    assert!(rows.iter().filter(|r| r.t_s > 2.0).all(|r| r.z_m > 1.0));
+    assert!(
+        max_error_from(&rows, 2.0) < 1.0,
+        "{}",
+        max_error_from(&rows, 2.0)
+    );
+    assert!(done.leftovers().is_empty());
+}
+
+#[test]
+fn shared_memory_of_a_killed_run_does_not_break_the_next_run() {
+    // A long flight, killed hard mid-air: launcher and services alike, so
+    // nobody can clean up.
+    let long = circle(r#""lmpc""#, "").replace("duration_s = 5.0", "duration_s = 40.0");
+    let first = Run::start(&long);
+    first.wait_for(LIMIT, |dir| dir.join("live.json").is_file());
+    std::thread::sleep(Duration::from_millis(300));
+    // Stopped first, so it neither restarts the services nor lets them
+    // exit cleanly on its death.
+    first.signal(libc::SIGSTOP);
+    let services = children_of(first.pid);
+    assert_eq!(services.len(), 5, "services of the first run: {services:?}");
+    for pid in &services {
+        // SAFETY: kill(2) with a pid we just read from /proc.
+        unsafe { libc::kill(*pid as libc::pid_t, libc::SIGKILL) };
+    }
+    first.signal(libc::SIGKILL);
+    let first_pid = first.pid;
+    std::thread::sleep(Duration::from_millis(100));
+    let garbage = leftovers_of(first_pid);
+    assert!(
+        !garbage.is_empty(),
+        "the killed run left nothing: the test tests nothing"
+    );
+
+    let done = Run::start(&circle(r#""lmpc""#, "")).wait(LIMIT);
+    done.expect_success();
+    assert!(done.metrics().complete);
+    assert!(
+        leftovers_of(first_pid).is_empty(),
+        "the next run swept the killed run's shared memory"
+    );
+    assert!(done.stdout().contains("removed"), "{}", done.stdout());
+    assert!(done.leftovers().is_empty());
+    drop(first);
+}
+
+/// Pids of the direct children of `parent` (from /proc).
+fn children_of(parent: u32) -> Vec<u32> {
+    let path = format!("/proc/{parent}/task/{parent}/children");
+    std::fs::read_to_string(path)
+        .unwrap_or_default()
+        .split_whitespace()
+        .filter_map(|p| p.parse().ok())
+        .collect()
+}

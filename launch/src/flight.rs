@@ -739,9 +739,12 @@ impl Flight<'_> {
                 continue;
             }
             let total_ms = o.since.elapsed().as_secs_f64() * 1000.0;
+            // Only a handover the event caused (a restarted estimator may
+            // leave the MPC flying without one).
             let handover_ms = self
                 .handover_sent
                 .get(&o.target)
+                .filter(|t| **t >= o.since)
                 .map(|t| t.elapsed().as_secs_f64() * 1000.0);
             let name = self.names.get(&o.target).map_or("?", |c| c.name());
             let e = &mut self.events[o.record];

@@ -17,7 +17,7 @@ use shared_types::services::{
     ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, RECORDER_BUFFER, SETPOINT, TRUE_STATE,
 };
 use shared_types::{
-    ActuatorCommand, AttitudeCommand, ControllerKind, Setpoint, StateEstimate, TrueState,
+    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, Setpoint, StateEstimate, TrueState,
 };
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -44,6 +44,8 @@ pub struct Gaps {
     pub setpoint: u64,
     pub attitude_command: u64,
     pub estimate: u64,
+    /// Messages dropped because they held a non-finite number.
+    pub rejected: u64,
 }
 
 impl Gaps {
@@ -56,8 +58,8 @@ impl std::fmt::Display for Gaps {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} ticks lost; held from the previous tick: setpoint {}, attitude command {}, estimate {}",
-            self.lost_ticks, self.setpoint, self.attitude_command, self.estimate
+            "{} ticks lost; held from the previous tick: setpoint {}, attitude command {}, estimate {}; {} non-finite messages dropped",
+            self.lost_ticks, self.setpoint, self.attitude_command, self.estimate, self.rejected
         )
     }
 }
@@ -145,6 +147,9 @@ impl Recorder {
     /// the other topics.
     pub fn drain(&mut self) -> Result<()> {
         while let Some(m) = self.truth.receive()? {
+            if !self.fit(&m) {
+                continue;
+            }
             // The plant's first state has no interval behind it to time.
             if m.stamp.tick > 0 {
                 self.count(m.stamp.pid, m.stamp.compute_ns);
@@ -155,26 +160,43 @@ impl Recorder {
             self.parts.entry(m.stamp.tick).or_default().truth = Some(m);
         }
         while let Some(m) = self.setpoints.receive()? {
-            self.count(m.stamp.pid, m.stamp.compute_ns);
-            self.parts.entry(m.stamp.tick).or_default().setpoint = Some(m);
+            if self.fit(&m) {
+                self.count(m.stamp.pid, m.stamp.compute_ns);
+                self.parts.entry(m.stamp.tick).or_default().setpoint = Some(m);
+            }
         }
         while let Some(m) = self.attitude.receive()? {
-            self.count(m.stamp.pid, m.stamp.compute_ns);
-            self.parts.entry(m.stamp.tick).or_default().attitude = Some(m);
+            if self.fit(&m) {
+                self.count(m.stamp.pid, m.stamp.compute_ns);
+                self.parts.entry(m.stamp.tick).or_default().attitude = Some(m);
+            }
         }
         while let Some(m) = self.estimates.receive()? {
-            self.count(m.stamp.pid, m.stamp.compute_ns);
-            self.parts.entry(m.stamp.tick).or_default().estimate = Some(m);
+            if self.fit(&m) {
+                self.count(m.stamp.pid, m.stamp.compute_ns);
+                self.parts.entry(m.stamp.tick).or_default().estimate = Some(m);
+            }
         }
         while let Some(m) = self.actuators.receive()? {
-            self.count(m.stamp.pid, m.stamp.compute_ns);
-            self.parts
-                .entry(m.stamp.tick)
-                .or_default()
-                .actuators
-                .push(m);
+            // Id 0 is the plant's own fallback, which publishes no commands.
+            if self.fit(&m) && m.controller_id != 0 {
+                self.count(m.stamp.pid, m.stamp.compute_ns);
+                self.parts
+                    .entry(m.stamp.tick)
+                    .or_default()
+                    .actuators
+                    .push(m);
+            }
         }
         Ok(())
+    }
+
+    /// The recorder checks what it receives like every service: a message
+    /// with a non-finite number is dropped (and counted), never recorded.
+    fn fit(&mut self, m: &impl Finite) -> bool {
+        let ok = m.first_non_finite().is_none();
+        self.gaps.rejected += u64::from(!ok);
+        ok
     }
 
     /// Writes every row whose tick is complete: the plant has published

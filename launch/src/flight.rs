@@ -468,7 +468,10 @@ impl Flight<'_> {
                     at_s: self.sim_time(),
                     kind: "crash".into(),
                     from: label.clone(),
-                    detail: format!("pid {pid} {how} at tick {tick}"),
+                    detail: match self.graph.log_tail(i, 1) {
+                        last if last.is_empty() => format!("pid {pid} {how} at tick {tick}"),
+                        last => format!("pid {pid} {how} at tick {tick}; its log ends: {last}"),
+                    },
                     ..Default::default()
                 });
                 self.events.len() - 1

@@ -169,7 +169,8 @@ fn bad_messages_are_counted_and_never_applied() {
     let run = Run::start(&scenario(60.0, &circle_with("inject", "")));
     // In the air: every service has subscribed.
     run.wait_for(LIMIT, |dir| {
-        std::fs::metadata(dir.join("telemetry/inject_circle_lmpc.csv")).is_ok_and(|m| m.len() > 1000)
+        std::fs::metadata(dir.join("telemetry/inject_circle_lmpc.csv"))
+            .is_ok_and(|m| m.len() > 1000)
     });
     let live: LiveRun =
         serde_json::from_str(&std::fs::read_to_string(run.run_dir().join("live.json")).unwrap())
@@ -245,5 +246,38 @@ fn bad_messages_are_counted_and_never_applied() {
             .iter()
             .all(|v| v.is_finite())
     }));
+    assert!(done.leftovers().is_empty());
+}
+
+#[test]
+fn a_diverging_flight_is_diagnosed_and_its_telemetry_kept() {
+    // One-step horizon at 10 Hz on the figure-eight: the pitch runs away.
+    let src = scenario(
+        6.0,
+        r#"
+[[experiments]]
+name = "unstable"
+kind = "tracking"
+trajectories = ["figure-eight"]
+controllers = ["lmpc"]
+horizon = { ts_s = 0.1, np = 1, nc = 1 }
+"#,
+    );
+    let done = Run::start(&src).wait(LIMIT);
+    // A diverged flight is a result, not a failure of the run.
+    done.expect_success();
+    let m = done.metrics();
+    assert!(m.complete);
+    let t = &m.tracking[0];
+    assert!(t.diverged);
+    let why = t.diagnosis.as_deref().unwrap_or_default();
+    // Which service, which tick, which quantity.
+    assert!(
+        why.contains("plant") && why.contains("tick 31") && why.contains("pitch"),
+        "{why}"
+    );
+    let rows = done.telemetry(&t.flight);
+    assert_eq!(rows.len(), 31, "rows up to the divergence");
+    assert!(rows.last().unwrap().pitch_rad.abs() < std::f64::consts::FRAC_PI_2);
     assert!(done.leftovers().is_empty());
 }

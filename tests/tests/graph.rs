@@ -257,3 +257,44 @@ fn children_of(parent: u32) -> Vec<u32> {
         .filter_map(|p| p.parse().ok())
         .collect()
 }
+
+#[test]
+fn a_live_swap_request_swaps_the_mpc() {
+    // What `quadmpc serve`'s /api/swap sends while a run flies.
+    let run = Run::start(&circle(r#""lmpc""#, "").replace("duration_s = 5.0", "duration_s = 60.0"));
+    run.wait_for(LIMIT, |dir| {
+        std::fs::metadata(dir.join("telemetry/circle_circle_lmpc.csv"))
+            .is_ok_and(|m| m.len() > 1000)
+    });
+    let live: shared_types::api::LiveRun =
+        serde_json::from_str(&std::fs::read_to_string(run.run_dir().join("live.json")).unwrap())
+            .unwrap();
+    {
+        use quadmpc_services::{namespace, topic::Outbox};
+        let node = namespace::node(&live.namespace, "swap-client").unwrap();
+        let out =
+            Outbox::<shared_types::SwapRequest>::open(&node, &shared_types::services::SWAP_REQUEST)
+                .unwrap();
+        let kind = shared_types::ControllerKind::FblLmpc as u32;
+        let reached = out
+            .send_counted(shared_types::SwapRequest {
+                seq: 1,
+                controller_kind: kind,
+                _reserved: 0,
+            })
+            .unwrap();
+        assert_eq!(reached, 1, "the launcher listens for swap requests");
+    }
+    let done = run.wait(LIMIT);
+    done.expect_success();
+    let m = done.metrics();
+    let e = &m.events[0];
+    assert_eq!(
+        (e.kind.as_str(), e.to.as_str(), e.recovered, e.missed_ticks),
+        ("swap", "attitude-mpc (fbl-lmpc #2)", true, 0),
+        "{e:?}"
+    );
+    let rows = done.telemetry(&m.tracking[0].flight);
+    assert_eq!(rows.last().unwrap().controller, "fbl-lmpc");
+    assert_eq!(m.tracking[0].missed_ticks, 0);
+}

@@ -8,4 +8,5 @@ pub mod report;
 pub mod report_md;
 pub mod run;
 pub mod scenario_file;
+pub mod serve;
 pub mod sim;

@@ -42,6 +42,20 @@ enum Command {
     /// Re-make the dashboard images (DIR/report/*.png, off-screen) and report.md
     /// of a finished run directory.
     Report { dir: PathBuf },
+    /// Serve the browser dashboard for the runs under DIR (or one run
+    /// directory) and the live run.
+    Serve {
+        #[arg(default_value = "runs")]
+        dir: PathBuf,
+        #[arg(long, default_value_t = 8080)]
+        port: u16,
+        /// Address to listen on; anything but loopback exposes the swap button to the network.
+        #[arg(long, default_value = "127.0.0.1")]
+        bind: std::net::IpAddr,
+        /// The built page (default: `QUADMPC_WEB_DIR`, else dashboard/web/dist of this source tree).
+        #[arg(long)]
+        web: Option<PathBuf>,
+    },
     /// Time each controller, the plant step and the IPC hop; print a table
     /// (`--json`: one `quadmpc.bench/1` object).
     Bench {
@@ -72,6 +86,7 @@ fn main() -> ExitCode {
         ),
         Command::Check { scenario } => quadmpc::scenario_file::check(&scenario),
         Command::Report { dir } => quadmpc::report::main(&dir),
+        Command::Serve { dir, port, bind, web } => quadmpc::serve::main(&dir, bind, port, web.as_deref()),
         Command::Bench {
             scenario,
             json,

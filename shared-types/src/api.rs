@@ -73,7 +73,9 @@ pub fn valid_run_id(id: &str) -> bool {
     !id.is_empty()
         && id.len() <= 128
         && !id.starts_with('.')
-        && id.chars().all(|c| c.is_ascii_alphanumeric() || "-_.=+:".contains(c))
+        && id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.=+:".contains(c))
 }
 
 /// `GET` path (relative to the page) of a run's metrics.json.
@@ -91,7 +93,9 @@ pub fn telemetry_url(run: &str, flight: &str) -> String {
 /// Stem of a flight's telemetry file, `telemetry/<stem>.csv`.
 pub fn telemetry_stem(flight: &str) -> String {
     let file = crate::outputs::telemetry_file(flight);
-    file.trim_start_matches("telemetry/").trim_end_matches(".csv").to_string()
+    file.trim_start_matches("telemetry/")
+        .trim_end_matches(".csv")
+        .to_string()
 }
 
 /// One text frame of `/ws/live`.
@@ -99,10 +103,21 @@ pub fn telemetry_stem(flight: &str) -> String {
 #[serde(tag = "type", rename_all = "kebab-case")]
 pub enum LiveMessage {
     /// A flight started (also sent first to every new client).
-    Flight { run: String, scenario: String, mode: String, started: String, flight: String, kind: FlightKind },
+    Flight {
+        run: String,
+        scenario: String,
+        mode: String,
+        started: String,
+        flight: String,
+        kind: FlightKind,
+    },
     /// Ticks of the current flight, in order. `dropped` counts ticks this
     /// client lost since the previous frame (the server never holds up the loop).
-    Rows { flight: String, rows: Vec<TelemetryRow>, dropped: u64 },
+    Rows {
+        flight: String,
+        rows: Vec<TelemetryRow>,
+        dropped: u64,
+    },
     /// The live run ended (or the launcher is gone).
     Ended { run: String },
 }
@@ -121,18 +136,40 @@ mod tests {
 
     #[test]
     fn run_ids_cannot_leave_the_served_directory() {
-        for ok in ["20260101-120000", "thesis_run.2", "a=b+c", "2026-01-01T12:00:00Z"] {
+        for ok in [
+            "20260101-120000",
+            "thesis_run.2",
+            "a=b+c",
+            "2026-01-01T12:00:00Z",
+        ] {
             assert!(valid_run_id(ok), "{ok}");
         }
-        for bad in ["", ".", "..", "../x", "a/b", "a\\b", ".hidden", "a b", "a%2F", &"x".repeat(129)] {
+        for bad in [
+            "",
+            ".",
+            "..",
+            "../x",
+            "a/b",
+            "a\\b",
+            ".hidden",
+            "a b",
+            "a%2F",
+            &"x".repeat(129),
+        ] {
             assert!(!valid_run_id(bad), "{bad}");
         }
     }
 
     #[test]
     fn telemetry_urls_use_the_file_stem() {
-        assert_eq!(telemetry_stem("tracking/circle/nmpc"), "tracking_circle_nmpc");
-        assert_eq!(telemetry_url("r1", "tracking/circle/nmpc"), "api/runs/r1/telemetry/tracking_circle_nmpc");
+        assert_eq!(
+            telemetry_stem("tracking/circle/nmpc"),
+            "tracking_circle_nmpc"
+        );
+        assert_eq!(
+            telemetry_url("r1", "tracking/circle/nmpc"),
+            "api/runs/r1/telemetry/tracking_circle_nmpc"
+        );
     }
 
     #[test]

@@ -1,0 +1,374 @@
+//! The live run, seen by the server: a reader thread joins the live flight's
+//! iceoryx2 namespace as one more process of the graph, a subscriber only.
+//! It reads the loop's topics with the launcher's own [`Recorder`] (buffers of
+//! `RECORDER_BUFFER` samples, safe overflow: if the server falls behind, its
+//! oldest samples are overwritten — the loop never waits for it) and
+//! broadcasts the rows to the WebSocket clients. It also carries swap
+//! requests to the launcher (iceoryx2 ports cannot leave their thread).
+
+use super::ApiError;
+use super::runs::{RunDir, RunsDir, live_record};
+use crate::recorder::Recorder;
+use anyhow::Result;
+use iceoryx2::prelude::{CallbackProgression, SignalHandlingMode, WaitSetBuilder};
+use iceoryx2::waitset::WaitSetRunResult;
+use quadmpc_services::event_loop::{self, Ending, Next};
+use quadmpc_services::namespace;
+use quadmpc_services::topic::{Inbox, Ipc, Outbox};
+use shared_types::api::{LiveMessage, LiveRun};
+use shared_types::outputs::TelemetryRow;
+use shared_types::services::{RECORDER_BUFFER, SWAP_REQUEST, TICK};
+use shared_types::{ControllerKind, SwapRequest, Tick};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tokio::sync::{Notify, broadcast, oneshot};
+
+/// How often the reader looks for a live run: a lock-step flight does
+/// thousands of ticks a second, so do not miss much of its start.
+const POLL: Duration = Duration::from_millis(20);
+/// How often it re-reads `live.json` while following a flight.
+const FOLLOW_POLL: Duration = Duration::from_millis(100);
+/// The launcher withdraws `live.json` between flights: a run has ended only
+/// when no next flight appears within this.
+const NEXT_FLIGHT_GRACE: Duration = Duration::from_secs(3);
+/// Rows are sent to clients in batches at most this old.
+const BATCH_AGE: Duration = Duration::from_millis(50);
+/// Batches a client may fall behind before it loses some.
+const CLIENT_BACKLOG: usize = 256;
+/// The server's node name in a flight's namespace.
+const NODE_NAME: &str = "dashboard-server";
+
+struct SwapJob {
+    kind: ControllerKind,
+    reply: oneshot::Sender<Result<String, ApiError>>,
+}
+
+/// What the WebSocket handlers share with the reader thread.
+pub struct LiveHub {
+    events: broadcast::Sender<Arc<LiveMessage>>,
+    /// The flight streaming now — its `Flight` message and its rows so far —
+    /// so that a client joining mid-flight sees all of it.
+    current: Mutex<Vec<Arc<LiveMessage>>>,
+    swaps: mpsc::Sender<SwapJob>,
+}
+
+impl LiveHub {
+    /// The current flight so far, and the messages that follow it.
+    pub fn subscribe(&self) -> (Vec<Arc<LiveMessage>>, broadcast::Receiver<Arc<LiveMessage>>) {
+        // Under the lock `publish` holds: nothing falls between the two.
+        let current = self.current.lock().expect("not poisoned");
+        (current.clone(), self.events.subscribe())
+    }
+
+    /// Asks the live run's launcher to swap to `kind`.
+    pub async fn swap(&self, kind: ControllerKind) -> Result<String, ApiError> {
+        let (reply, answer) = oneshot::channel();
+        self.swaps
+            .send(SwapJob { kind, reply })
+            .map_err(|_| ApiError::Unavailable("the server's live reader has stopped".into()))?;
+        match tokio::time::timeout(Duration::from_secs(5), answer).await {
+            Ok(Ok(result)) => result,
+            _ => Err(ApiError::Unavailable(
+                "the server's live reader did not answer".into(),
+            )),
+        }
+    }
+
+    fn publish(&self, message: LiveMessage) {
+        let message = Arc::new(message);
+        let mut current = self.current.lock().expect("not poisoned");
+        match *message {
+            LiveMessage::Flight { .. } => *current = vec![message.clone()],
+            LiveMessage::Rows { .. } => current.push(message.clone()),
+            LiveMessage::Ended { .. } => current.clear(),
+        }
+        // No receivers is fine: nobody is watching.
+        let _ = self.events.send(message);
+    }
+}
+
+/// The reader thread; stops when `stop` is set or on SIGINT/SIGTERM (which
+/// iceoryx2 reports while it waits), then notifies `ended`.
+pub struct LiveReader {
+    pub hub: Arc<LiveHub>,
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl LiveReader {
+    pub fn spawn(runs: RunsDir, ended: Arc<Notify>) -> Self {
+        let (events, _) = broadcast::channel(CLIENT_BACKLOG);
+        let (swaps, jobs) = mpsc::channel();
+        let hub = Arc::new(LiveHub {
+            events,
+            current: Mutex::new(Vec::new()),
+            swaps,
+        });
+        let stop = Arc::new(AtomicBool::new(false));
+        let thread = {
+            let (hub, stop) = (hub.clone(), stop.clone());
+            std::thread::Builder::new()
+                .name("live-reader".into())
+                .spawn(move || {
+                    read_live_runs(&runs, &hub, &jobs, &stop);
+                    ended.notify_one();
+                })
+                .expect("can spawn a thread")
+        };
+        Self {
+            hub,
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for LiveReader {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn read_live_runs(
+    runs: &RunsDir,
+    hub: &LiveHub,
+    jobs: &mpsc::Receiver<SwapJob>,
+    stop: &AtomicBool,
+) {
+    loop {
+        let mut live = None;
+        let found = idle(
+            jobs,
+            stop,
+            None,
+            "no live run: start one with `quadmpc run`",
+            || {
+                live = runs.live();
+                live.is_some()
+            },
+        );
+        let (Idle::Found, Some((run, record))) = (found, live) else {
+            return;
+        };
+        match follow(&run, &record, hub, jobs, stop) {
+            Ok(Followed::Terminated) => return,
+            Ok(Followed::FlightOver) => {}
+            Err(e) => {
+                eprintln!(
+                    "serve: cannot follow flight {} of live run {}: {e:#}",
+                    record.flight, run.id
+                );
+                // Wait for the next flight rather than retrying this one in a loop.
+                let changed = || live_record(&run.path).is_none_or(|l| l != record);
+                if idle(
+                    jobs,
+                    stop,
+                    None,
+                    "the server cannot follow the live flight (see its log)",
+                    changed,
+                ) != Idle::Found
+                {
+                    return;
+                }
+            }
+        }
+        match idle(
+            jobs,
+            stop,
+            Some(NEXT_FLIGHT_GRACE),
+            "the live run is between flights: try again",
+            || live_record(&run.path).is_some(),
+        ) {
+            Idle::Found => {}
+            Idle::TimedOut => hub.publish(LiveMessage::Ended {
+                run: run.id.clone(),
+            }),
+            Idle::Stopped => return,
+        }
+    }
+}
+
+#[derive(Debug, PartialEq)]
+enum Idle {
+    Found,
+    TimedOut,
+    /// Asked to stop, or SIGINT/SIGTERM.
+    Stopped,
+}
+
+/// Waits (checking every `POLL`) until `found` says yes, `timeout` passes or
+/// the server stops, answering swap requests meanwhile with `no_swap`. It
+/// waits in an iceoryx2 WaitSet: once iceoryx2 is in the process it owns
+/// SIGINT/SIGTERM, and reports them only there.
+fn idle(
+    jobs: &mpsc::Receiver<SwapJob>,
+    stop: &AtomicBool,
+    timeout: Option<Duration>,
+    no_swap: &str,
+    mut found: impl FnMut() -> bool,
+) -> Idle {
+    let waitset = match WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<Ipc>()
+    {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!("serve: the live reader cannot wait: cannot create a WaitSet: {e:?}");
+            return Idle::Stopped;
+        }
+    };
+    // A WaitSet needs an attachment to wait on: the poll interval.
+    let _interval = match waitset.attach_interval(POLL) {
+        Ok(g) => g,
+        Err(e) => {
+            eprintln!("serve: the live reader cannot wait: {e:?}");
+            return Idle::Stopped;
+        }
+    };
+    let end = timeout.map(|t| Instant::now() + t);
+    loop {
+        while let Ok(job) = jobs.try_recv() {
+            let _ = job.reply.send(Err(ApiError::Conflict(no_swap.to_string())));
+        }
+        if stop.load(Ordering::Relaxed) {
+            return Idle::Stopped;
+        }
+        if found() {
+            return Idle::Found;
+        }
+        if end.is_some_and(|e| Instant::now() >= e) {
+            return Idle::TimedOut;
+        }
+        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL) {
+            Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => {
+                return Idle::Stopped;
+            }
+            Ok(_) => {}
+            Err(e) => {
+                eprintln!("serve: the live reader cannot wait: {e:?}");
+                return Idle::Stopped;
+            }
+        }
+    }
+}
+
+enum Followed {
+    FlightOver,
+    Terminated,
+}
+
+/// Streams one flight until it is over (its last tick, or `live.json` moved on).
+fn follow(
+    run: &RunDir,
+    record: &LiveRun,
+    hub: &LiveHub,
+    jobs: &mpsc::Receiver<SwapJob>,
+    stop: &AtomicBool,
+) -> Result<Followed> {
+    let node = namespace::node(&record.namespace, NODE_NAME)?;
+    let mut recorder = Recorder::open_without_file(&node)?;
+    let ticks: Inbox<Tick> = Inbox::open(&node, &TICK, RECORDER_BUFFER)?;
+    let swap_requests: Outbox<SwapRequest> = Outbox::open(&node, &SWAP_REQUEST)?;
+    hub.publish(LiveMessage::Flight {
+        run: run.id.clone(),
+        scenario: record.scenario.clone(),
+        mode: record.mode.clone(),
+        started: record.started.clone(),
+        flight: record.flight.clone(),
+        kind: record.kind,
+    });
+    // The reader learns controller kinds from the commands themselves.
+    let names = BTreeMap::new();
+    let mut batch: Vec<TelemetryRow> = Vec::new();
+    let mut batch_since = Instant::now();
+    let mut next_poll = Instant::now() + FOLLOW_POLL;
+    let mut swap_seq = 0;
+    let mut over = false;
+    // Rows from before every subscription existed lack parts: start after the first tick seen.
+    let mut first_tick: Option<u64> = None;
+    let flush = |batch: &mut Vec<TelemetryRow>, since: &mut Instant| {
+        if !batch.is_empty() {
+            hub.publish(LiveMessage::Rows {
+                flight: record.flight.clone(),
+                rows: std::mem::take(batch),
+                dropped: 0,
+            });
+        }
+        *since = Instant::now();
+    };
+    // The plant publishes a tick with every true state: waking on ticks is enough.
+    let ending = event_loop::run(&[ticks.listener()], || {
+        recorder.drain()?;
+        while let Some(t) = ticks.receive()? {
+            first_tick.get_or_insert(t.stamp.tick);
+            over |= t.last != 0;
+        }
+        recorder.emit(&names, over)?;
+        recorder
+            .rows
+            .retain(|r| first_tick.is_some_and(|f| r.tick > f));
+        batch.append(&mut recorder.rows);
+        while let Ok(job) = jobs.try_recv() {
+            let _ = job.reply.send(request_swap(
+                &swap_requests,
+                &mut swap_seq,
+                job.kind,
+                run,
+                record,
+            ));
+        }
+        let now = Instant::now();
+        if now >= next_poll {
+            next_poll = now + FOLLOW_POLL;
+            over |= live_record(&run.path)
+                .is_none_or(|l| l.flight != record.flight || l.namespace != record.namespace);
+        }
+        if over || stop.load(Ordering::Relaxed) {
+            flush(&mut batch, &mut batch_since);
+            return Ok(Next::Done);
+        }
+        if now.duration_since(batch_since) >= BATCH_AGE {
+            flush(&mut batch, &mut batch_since);
+        }
+        Ok(Next::WaitUntil((batch_since + BATCH_AGE).min(next_poll)))
+    })?;
+    Ok(match ending {
+        Ending::Terminated => Followed::Terminated,
+        Ending::Done => Followed::FlightOver,
+    })
+}
+
+fn request_swap(
+    out: &Outbox<SwapRequest>,
+    seq: &mut u64,
+    kind: ControllerKind,
+    run: &RunDir,
+    record: &LiveRun,
+) -> Result<String, ApiError> {
+    *seq += 1;
+    let reached = out
+        .send_counted(SwapRequest {
+            seq: *seq,
+            controller_kind: kind as u32,
+            _reserved: 0,
+        })
+        .map_err(|e| ApiError::Internal(format!("cannot send the swap request: {e:#}")))?;
+    if reached == 0 {
+        return Err(ApiError::Unavailable(format!(
+            "the launcher of run '{}' does not listen for swap requests",
+            run.id
+        )));
+    }
+    Ok(format!(
+        "asked run '{}' to swap flight {} to {}",
+        run.id,
+        record.flight,
+        kind.label()
+    ))
+}

@@ -1,0 +1,312 @@
+//! The browser dashboard in headless Chromium, driven through chromedriver
+//! (WebDriver over plain HTTP): the page served by `quadmpc serve` loads the
+//! wasm build, draws a finished run (asserted on the page's status element
+//! and on the controllers' colours in a screenshot) and follows a live flight.
+//!
+//! Needs the wasm build (`scripts/build-web.sh`) and `apt-get install -y
+//! chromium chromium-driver`; without them the test says why and passes,
+//! unless `QUADMPC_REQUIRE_BROWSER=1` (CI sets it) makes that a failure.
+
+mod common;
+
+use base64::Engine;
+use common::*;
+use quadmpc_dashboard::view::controller_color;
+use serde_json::{Value, json};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
+/// SwiftShader on a shared 2-core machine: compiling the wasm and the first frames take a while.
+const PAGE_TIMEOUT: Duration = Duration::from_secs(240);
+
+/// Why the browser test cannot run here, if it cannot.
+fn missing() -> Option<String> {
+    let web = quadmpc::serve::Config::default_web_dir();
+    if !web.join("quadmpc_dashboard_bg.wasm").is_file() || !web.join("index.html").is_file() {
+        return Some(format!(
+            "the wasm build is missing in {} (run scripts/build-web.sh)",
+            web.display()
+        ));
+    }
+    for tool in [CHROMIUM, CHROMEDRIVER] {
+        if !std::path::Path::new(tool).exists() {
+            return Some(format!(
+                "{tool} is missing (apt-get install -y chromium chromium-driver)"
+            ));
+        }
+    }
+    None
+}
+
+#[derive(Debug)]
+struct Status {
+    state: String,
+    text: String,
+    live_rows: u64,
+    follow: bool,
+}
+
+struct Driver {
+    child: Child,
+    addr: SocketAddr,
+    session: String,
+}
+
+impl Driver {
+    fn start() -> Self {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let child = Command::new(CHROMEDRIVER)
+            .arg(format!("--port={port}"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("chromedriver starts");
+        let addr: SocketAddr = ([127, 0, 0, 1], port).into();
+        let mut driver = Self {
+            child,
+            addr,
+            session: String::new(),
+        };
+        wait_for(Duration::from_secs(30), || {
+            std::net::TcpStream::connect(addr).ok()?;
+            (call(addr, "GET", "/status", None)["value"]["ready"] == json!(true)).then_some(())
+        })
+        .expect("chromedriver became ready");
+        let caps = json!({"capabilities": {"alwaysMatch": {
+            "browserName": "chrome",
+            "goog:chromeOptions": {
+                "binary": CHROMIUM,
+                "args": ["--headless", "--no-sandbox", "--window-size=1280,800", "--disable-dev-shm-usage"],
+            },
+        }}});
+        let reply = call(addr, "POST", "/session", Some(caps));
+        driver.session = reply["value"]["sessionId"]
+            .as_str()
+            .unwrap_or_else(|| panic!("no session: {reply}"))
+            .to_string();
+        driver
+    }
+
+    fn command(&self, method: &str, path: &str, body: Option<Value>) -> Value {
+        let reply = call(
+            self.addr,
+            method,
+            &format!("/session/{}{path}", self.session),
+            body,
+        );
+        if reply["value"].get("error").is_some() {
+            panic!("WebDriver {method} {path}: {reply}");
+        }
+        reply["value"].clone()
+    }
+
+    fn open(&self, url: &str) {
+        self.command("POST", "/url", Some(json!({ "url": url })));
+    }
+
+    /// What the page's `#status` element says.
+    fn status(&self) -> Status {
+        let v = self.command(
+            "POST",
+            "/execute/sync",
+            Some(json!({"script": "const s = document.getElementById('status'); return [s.dataset.state || '', s.textContent, s.dataset.liveRows || '0', s.dataset.follow || ''];", "args": []})),
+        );
+        let text = |i: usize| v[i].as_str().unwrap_or_default().to_string();
+        Status {
+            state: text(0),
+            text: text(1),
+            live_rows: text(2).parse().unwrap_or(0),
+            follow: text(3) == "true",
+        }
+    }
+
+    /// Waits until the status satisfies `ok`; fails with what the page said.
+    fn wait(&self, what: &str, ok: impl Fn(&Status) -> bool) -> Status {
+        let start = Instant::now();
+        loop {
+            let s = self.status();
+            assert_ne!(
+                s.state, "error",
+                "the page reports an error while {what}: {}",
+                s.text
+            );
+            if ok(&s) {
+                eprintln!(
+                    "{what}: after {:.1} s ({})",
+                    start.elapsed().as_secs_f64(),
+                    s.text
+                );
+                return s;
+            }
+            assert!(start.elapsed() < PAGE_TIMEOUT, "timed out {what}: {s:?}");
+            std::thread::sleep(Duration::from_millis(250));
+        }
+    }
+
+    /// The window as PNG; also written to `$QUADMPC_BROWSER_SHOTS/<name>.png` if that is set.
+    fn screenshot(&self, name: &str) -> png::Reader<std::io::Cursor<Vec<u8>>> {
+        let b64 = self.command("GET", "/screenshot", None);
+        let bytes = base64::engine::general_purpose::STANDARD
+            .decode(b64.as_str().unwrap())
+            .unwrap();
+        if let Some(dir) = std::env::var_os("QUADMPC_BROWSER_SHOTS") {
+            let path = PathBuf::from(dir).join(format!("{name}.png"));
+            std::fs::write(&path, &bytes).unwrap();
+            eprintln!("screenshot: {}", path.display());
+        }
+        png::Decoder::new(std::io::Cursor::new(bytes))
+            .read_info()
+            .unwrap()
+    }
+}
+
+impl Drop for Driver {
+    fn drop(&mut self) {
+        if !self.session.is_empty() {
+            let _ = call(
+                self.addr,
+                "DELETE",
+                &format!("/session/{}", self.session),
+                None,
+            );
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn call(addr: SocketAddr, method: &str, path: &str, body: Option<Value>) -> Value {
+    let body = body.map(|b| b.to_string());
+    let reply = http(addr, method, path, body.as_deref());
+    serde_json::from_slice(&reply.body)
+        .unwrap_or_else(|e| panic!("WebDriver {method} {path}: {e}: {}", reply.text()))
+}
+
+struct Shot {
+    width: usize,
+    height: usize,
+    channels: usize,
+    pixels: Vec<u8>,
+}
+
+impl Shot {
+    fn take(driver: &Driver, name: &str) -> Self {
+        let mut reader = driver.screenshot(name);
+        let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut pixels).unwrap();
+        pixels.truncate(info.buffer_size());
+        Self {
+            width: info.width as usize,
+            height: info.height as usize,
+            channels: info.color_type.samples(),
+            pixels,
+        }
+    }
+
+    /// Pixels within a small distance of `color` in the part `x`, `y` (fractions of the size).
+    fn count(&self, color: [u8; 3], x: [f64; 2], y: [f64; 2]) -> usize {
+        let (x0, x1) = (
+            (x[0] * self.width as f64) as usize,
+            (x[1] * self.width as f64) as usize,
+        );
+        let (y0, y1) = (
+            (y[0] * self.height as f64) as usize,
+            (y[1] * self.height as f64) as usize,
+        );
+        (y0..y1)
+            .flat_map(|row| (x0..x1).map(move |col| (row, col)))
+            .filter(|(row, col)| {
+                let p = &self.pixels[(row * self.width + col) * self.channels..][..3];
+                (0..3).all(|i| (i32::from(p[i]) - i32::from(color[i])).abs() <= 12)
+            })
+            .count()
+    }
+}
+
+fn rgb(controller: &str) -> [u8; 3] {
+    let c = controller_color(controller).to_array();
+    [c[0], c[1], c[2]]
+}
+
+/// Where the overview page puts its 3D view: the left third, below the title.
+const SCENE_X: [f64; 2] = [0.0, 0.33];
+const SCENE_Y: [f64; 2] = [0.15, 0.75];
+const ALL: [f64; 2] = [0.0, 1.0];
+
+#[test]
+fn the_page_draws_a_finished_run_and_follows_a_live_one() {
+    if let Some(why) = missing() {
+        if std::env::var_os("QUADMPC_REQUIRE_BROWSER").is_some_and(|v| v == "1") {
+            panic!("QUADMPC_REQUIRE_BROWSER=1 but {why}");
+        }
+        eprintln!("skipped: {why}");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let runs: PathBuf = tmp.path().join("runs");
+    write_run(&runs, "r1");
+    let server = TestServer::start(&runs, &quadmpc::serve::Config::default_web_dir());
+    let driver = Driver::start();
+
+    // A finished run: the overview page of the circle, 3D view and plots.
+    driver.open(&format!("http://{}/?run=r1", server.addr));
+    driver.wait("drawing run r1", |s| s.state == "drawn");
+    std::thread::sleep(Duration::from_millis(500));
+    let shot = Shot::take(&driver, "finished-run");
+    assert!(
+        shot.width >= 1000 && shot.height >= 600,
+        "{}x{}",
+        shot.width,
+        shot.height
+    );
+    for controller in ["lmpc", "nmpc"] {
+        let n = shot.count(rgb(controller), ALL, ALL);
+        assert!(
+            n > 300,
+            "only {n} pixels of {controller}'s colour: its path and plots were not drawn"
+        );
+    }
+    let in_scene = shot.count(rgb("nmpc"), SCENE_X, SCENE_Y);
+    assert!(
+        in_scene > 100,
+        "only {in_scene} pixels of the NMPC path in the 3D view"
+    );
+    let white = shot.count([255, 255, 255], ALL, ALL);
+    let total = shot.width * shot.height;
+    assert!(
+        white < total * 97 / 100,
+        "the page is almost blank ({white} of {total} pixels white)"
+    );
+
+    // A live flight: the page picks it up, follows it and draws its path as it grows.
+    let run_dir = runs.join("live1");
+    std::fs::create_dir_all(&run_dir).unwrap();
+    let ns = fresh_namespace("web");
+    let _flight = FakeFlight::start(&ns, Duration::from_millis(10), false);
+    write_live_record(&run_dir, &ns, "tracking/circle/nmpc");
+    driver.open(&format!("http://{}/?live", server.addr));
+    let s = driver.wait("following the live run", |s| {
+        s.state == "drawn" && s.live_rows >= 100 && s.text.contains("live1")
+    });
+    assert!(s.follow, "the page left follow-live mode by itself: {s:?}");
+    let later = driver.wait("receiving more ticks", |t| t.live_rows >= s.live_rows + 100);
+    assert!(later.follow, "{later:?}");
+    std::thread::sleep(Duration::from_millis(300));
+    let shot = Shot::take(&driver, "live-run");
+    let in_scene = shot.count(rgb("nmpc"), SCENE_X, SCENE_Y);
+    assert!(
+        in_scene > 100,
+        "only {in_scene} pixels of the live NMPC path in the 3D view"
+    );
+    // The run ends: the page is told, and the server has left the flight's namespace.
+    std::fs::remove_file(run_dir.join(shared_types::api::LIVE_FILE)).unwrap();
+    driver.wait("seeing the live run end", |s| s.text.contains("ended"));
+}

@@ -260,8 +260,11 @@ fn children_of(parent: u32) -> Vec<u32> {
 
 #[test]
 fn a_live_swap_request_swaps_the_mpc() {
-    // What `quadmpc serve`'s /api/swap sends while a run flies.
-    let run = Run::start(&circle(r#""lmpc""#, "").replace("duration_s = 5.0", "duration_s = 60.0"));
+    // What `quadmpc serve`'s /api/swap sends while a run flies. Lock-step
+    // flies far faster than real time: the flight must outlast the request
+    // and the handover (a process start plus N on-time ticks) on a loaded machine.
+    let run =
+        Run::start(&circle(r#""lmpc""#, "").replace("duration_s = 5.0", "duration_s = 600.0"));
     run.wait_for(LIMIT, |dir| {
         std::fs::metadata(dir.join("telemetry/circle_circle_lmpc.csv"))
             .is_ok_and(|m| m.len() > 1000)

@@ -356,20 +356,30 @@ pub fn print_table(r: &BenchReport) {
         "plant RK4 step (1 ms): median {:.0} ns, p99 {:.0} ns",
         r.plant_rk4_step_ns.median, r.plant_rk4_step_ns.p99
     );
-    println!(
-        "IPC hop (publish → event → receive, two processes): median {:.1} µs, p99 {:.1} µs, max {:.1} µs",
-        r.ipc_hop_us.median, r.ipc_hop_us.p99, r.ipc_hop_us.max
-    );
+    // The process-graph rows are not measured by this version: say so
+    // rather than print zeros that read like results.
+    if r.ipc_hop_us.max > 0.0 {
+        println!(
+            "IPC hop (publish → event → receive, two processes): median {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+            r.ipc_hop_us.median, r.ipc_hop_us.p99, r.ipc_hop_us.max
+        );
+    } else {
+        println!(
+            "IPC hop: not measured by `quadmpc bench` yet (a process-graph run's metrics.json has ticks/s and the IPC share per flight)"
+        );
+    }
     let f = &r.flight;
-    println!(
-        "lock-step flight {} with {}: {:.1} s simulated in {:.2} s wall ({:.1}× real time), IPC share {:.1} %",
-        f.trajectory,
-        f.controller,
-        f.sim_s,
-        f.wall_s,
-        f.realtime_factor,
-        100.0 * f.ipc_share
-    );
+    if f.wall_s > 0.0 {
+        println!(
+            "lock-step flight {} with {}: {:.1} s simulated in {:.2} s wall ({:.1}× real time), IPC share {:.1} %",
+            f.trajectory,
+            f.controller,
+            f.sim_s,
+            f.wall_s,
+            f.realtime_factor,
+            100.0 * f.ipc_share
+        );
+    }
     for (svc, kib) in &r.services_rss_kib {
         println!("  {svc:<13} peak RSS {kib} KiB");
     }

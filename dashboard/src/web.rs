@@ -9,7 +9,8 @@
 //! The page's `#status` element tells tests what the app did: `data-state` is
 //! `loading`, `drawn` (a frame showed the page with every 3D view rendered)
 //! or `error`; `data-live-rows` counts live ticks received; `data-follow`
-//! is `true` while the view follows a live run to its newest tick.
+//! is `true` while the view follows a live run to its newest tick;
+//! `data-time` is the time of the last tick the page shows.
 
 use crate::gpu::SceneRenderer;
 use crate::model::{DashboardModel, FlightKind, Page};
@@ -25,8 +26,8 @@ use wasm_bindgen::prelude::*;
 use wasm_bindgen_futures::{JsFuture, spawn_local};
 
 /// Starts the dashboard on the canvas with id `canvas_id`. The page's query
-/// picks what to show first: `?run=ID`, `?live`, or nothing (the live run if
-/// there is one, else the newest run).
+/// picks what to show first: `?run=ID` (with `&t=SECONDS`: cut at that time),
+/// `?live`, or nothing (the live run if there is one, else the last run by id).
 #[wasm_bindgen]
 pub async fn start(canvas_id: String) -> Result<(), JsValue> {
     let document = web_sys::window()
@@ -248,6 +249,9 @@ impl App {
             app.connect_live();
         } else if let Some(Source::Run(id)) = app.source.clone() {
             app.load_run(id);
+            app.time_s = query_value(&query, "t")
+                .and_then(|t| t.parse().ok())
+                .filter(|t: &f64| t.is_finite());
         }
         set_status("loading", &app.message, &[]);
         Ok(app)
@@ -711,8 +715,20 @@ impl App {
                     (self.source == Some(Source::Live) && self.follow_live).to_string(),
                 ),
                 ("swap-reply", self.swap_reply.clone()),
+                (
+                    "time",
+                    self.shown_until()
+                        .map_or(String::new(), |t| format!("{t:.3}")),
+                ),
             ],
         );
+    }
+
+    /// Time of the last tick the page shows, s.
+    fn shown_until(&self) -> Option<f64> {
+        let model = self.shown()?;
+        let pages = model.pages();
+        Some(page_end_s(model, pages.get(self.page)?))
     }
 }
 

@@ -272,13 +272,19 @@ fn live_rows_stream_from_the_graph_and_clients_may_leave_mid_stream() {
 
     // One client vanishes without a close frame, another says goodbye properly.
     drop(first);
+    // A client that joins mid-flight gets the flight from its first row on.
     let mut second = connect(&server);
     read_until(&mut second, |m| {
         matches!(m, LiveMessage::Flight { .. }).then_some(())
     });
-    read_until(&mut second, |m| {
-        matches!(m, LiveMessage::Rows { .. }).then_some(())
+    let first_tick = read_until(&mut second, |m| match m {
+        LiveMessage::Rows { rows, .. } => rows.first().map(|r| r.tick),
+        _ => None,
     });
+    assert_eq!(
+        first_tick, rows.1[0].tick,
+        "the late client starts where the flight's stream started"
+    );
     second.close(None).unwrap();
     let _ = second.flush();
     drop(second);

@@ -48,6 +48,8 @@ struct Status {
     text: String,
     live_rows: u64,
     follow: bool,
+    /// Time of the last tick shown, s.
+    time: f64,
 }
 
 struct Driver {
@@ -108,6 +110,22 @@ impl Driver {
         reply["value"].clone()
     }
 
+    /// A left-button drag from `from` to `to` (CSS pixels of the window).
+    fn drag(&self, from: [i64; 2], to: [i64; 2]) {
+        let actions = json!({"actions": [{
+            "type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"},
+            "actions": [
+                {"type": "pointerMove", "x": from[0], "y": from[1], "duration": 0},
+                {"type": "pointerDown", "button": 0},
+                {"type": "pointerMove", "x": (from[0] + to[0]) / 2, "y": (from[1] + to[1]) / 2, "duration": 150},
+                {"type": "pointerMove", "x": to[0], "y": to[1], "duration": 150},
+                {"type": "pointerUp", "button": 0},
+            ],
+        }]});
+        self.command("POST", "/actions", Some(actions));
+        self.command("DELETE", "/actions", None);
+    }
+
     fn open(&self, url: &str) {
         self.command("POST", "/url", Some(json!({ "url": url })));
     }
@@ -117,7 +135,7 @@ impl Driver {
         let v = self.command(
             "POST",
             "/execute/sync",
-            Some(json!({"script": "const s = document.getElementById('status'); return [s.dataset.state || '', s.textContent, s.dataset.liveRows || '0', s.dataset.follow || ''];", "args": []})),
+            Some(json!({"script": "const s = document.getElementById('status'); return [s.dataset.state || '', s.textContent, s.dataset.liveRows || '0', s.dataset.follow || '', s.dataset.time || ''];", "args": []})),
         );
         let text = |i: usize| v[i].as_str().unwrap_or_default().to_string();
         Status {
@@ -125,6 +143,7 @@ impl Driver {
             text: text(1),
             live_rows: text(2).parse().unwrap_or(0),
             follow: text(3) == "true",
+            time: text(4).parse().unwrap_or(f64::NAN),
         }
     }
 
@@ -211,8 +230,15 @@ impl Shot {
         }
     }
 
-    /// Pixels within a small distance of `color` in the part `x`, `y` (fractions of the size).
-    fn count(&self, color: [u8; 3], x: [f64; 2], y: [f64; 2]) -> usize {
+    /// Pixels of the part `x`, `y` (fractions of the size) that differ from `other`.
+    fn differing(&self, other: &Shot, x: [f64; 2], y: [f64; 2]) -> usize {
+        self.region(x, y)
+            .filter(|&i| self.pixels[i..i + 3] != other.pixels[i..i + 3])
+            .count()
+    }
+
+    /// Byte offsets of the pixels of the part `x`, `y`.
+    fn region(&self, x: [f64; 2], y: [f64; 2]) -> impl Iterator<Item = usize> + '_ {
         let (x0, x1) = (
             (x[0] * self.width as f64) as usize,
             (x[1] * self.width as f64) as usize,
@@ -222,10 +248,14 @@ impl Shot {
             (y[1] * self.height as f64) as usize,
         );
         (y0..y1)
-            .flat_map(|row| (x0..x1).map(move |col| (row, col)))
-            .filter(|(row, col)| {
-                let p = &self.pixels[(row * self.width + col) * self.channels..][..3];
-                (0..3).all(|i| (i32::from(p[i]) - i32::from(color[i])).abs() <= 12)
+            .flat_map(move |row| (x0..x1).map(move |col| (row * self.width + col) * self.channels))
+    }
+
+    /// Pixels within a small distance of `color` in the part `x`, `y` (fractions of the size).
+    fn count(&self, color: [u8; 3], x: [f64; 2], y: [f64; 2]) -> usize {
+        self.region(x, y)
+            .filter(|&i| {
+                (0..3).all(|c| (i32::from(self.pixels[i + c]) - i32::from(color[c])).abs() <= 12)
             })
             .count()
     }
@@ -284,6 +314,42 @@ fn the_page_draws_a_finished_run_and_follows_a_live_one() {
     assert!(
         white < total * 97 / 100,
         "the page is almost blank ({white} of {total} pixels white)"
+    );
+
+    // Dragging in the 3D view turns its camera; the time plots stay as they are.
+    let (w, h) = (shot.width as f64, shot.height as f64);
+    let at = |fx: f64, fy: f64| [(fx * w) as i64, (fy * h) as i64];
+    driver.drag(at(0.12, 0.45), at(0.24, 0.40));
+    driver.wait("redrawing the turned 3D view", |s| s.state == "drawn");
+    std::thread::sleep(Duration::from_millis(500));
+    let turned = Shot::take(&driver, "finished-run-turned");
+    let scene_px = ((SCENE_X[1] - SCENE_X[0]) * w * (SCENE_Y[1] - SCENE_Y[0]) * h) as usize;
+    let changed = turned.differing(&shot, SCENE_X, SCENE_Y);
+    assert!(
+        changed > scene_px / 50,
+        "the drag changed only {changed} of {scene_px} pixels of the 3D view"
+    );
+    let plots = turned.differing(&shot, [0.40, 1.0], [0.15, 0.60]);
+    assert!(
+        plots < 50,
+        "the drag changed {plots} pixels of the time plots"
+    );
+
+    // `t=` cuts the run at a time: a shorter path in the 3D view.
+    driver.open(&format!("http://{}/?run=r1&t=2.5", server.addr));
+    driver.wait("drawing run r1 at 2.5 s", |s| s.state == "drawn");
+    std::thread::sleep(Duration::from_millis(500));
+    let at_cut = driver.status();
+    assert!(
+        (2.4..=2.5).contains(&at_cut.time),
+        "the page shows up to {} s, not 2.5 s",
+        at_cut.time
+    );
+    let cut = Shot::take(&driver, "finished-run-at-2.5s");
+    let changed = cut.differing(&shot, SCENE_X, SCENE_Y);
+    assert!(
+        changed > scene_px / 50,
+        "the cut changed only {changed} of {scene_px} pixels of the 3D view"
     );
 
     // A live flight: the page picks it up, follows it and draws its path as it grows.

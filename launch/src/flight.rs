@@ -804,6 +804,8 @@ impl Flight<'_> {
     fn finish(mut self, started: Instant, interrupted: bool) -> Result<FlightOutcome> {
         // Before the namespace goes: a live viewer leaves it on seeing this.
         let _ = std::fs::remove_file(self.ctx.run_dir.join(LIVE_FILE));
+        // While the publishers live: their samples go with them.
+        self.recorder.drain()?;
         if self.stage != Stage::Over {
             self.stage = Stage::Over;
             // Best effort: the children are stopped by signal anyway.
@@ -815,7 +817,6 @@ impl Flight<'_> {
         if !forced.is_empty() && !interrupted {
             self.note(format!("had to stop {} by signal", forced.join(", ")));
         }
-        self.recorder.drain()?;
         self.recorder.emit(&self.names, true)?;
         self.resolve_events();
         for o in &self.open {

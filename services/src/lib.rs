@@ -16,7 +16,6 @@ pub mod authority;
 pub mod checks;
 pub mod event_loop;
 pub mod namespace;
-pub mod pass_through;
 pub mod topic;
 
 use anyhow::{Context, Result};

@@ -52,7 +52,9 @@ fn open_event(
         .with_context(|| format!("cannot open topic '{}' (event)", topic.name))
 }
 
-/// Sending end of a topic.
+/// Sending end of a topic. A receiver gets a sample only while its
+/// publisher is alive: a process keeps its outboxes open until what it sent
+/// has been read (the plant stays until the launcher's Stop for this reason).
 pub struct Outbox<T: Message> {
     publisher: Publisher<Ipc, T, ()>,
     notifier: Notifier<Ipc>,

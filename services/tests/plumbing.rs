@@ -61,7 +61,7 @@ fn topics_deliver_within_a_namespace_only() {
             "namespace b saw a message of namespace a"
         );
         assert!(
-            !namespace::leftovers(&a).is_empty(),
+            !namespace::leftovers(a).is_empty(),
             "a live namespace has files"
         );
     }

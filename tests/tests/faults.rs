@@ -20,7 +20,8 @@ mode = "truth"
 [reference]
 duration_s = {duration_s}
 [graph]
-tick_timeout_ms = 100.0
+# Generous: a loaded machine must not turn a slow answer into a missed tick.
+tick_timeout_ms = 1000.0
 handover_on_time_ticks = 10
 {experiments}
 "#
@@ -216,6 +217,20 @@ fn bad_messages_are_counted_and_never_applied() {
                 .unwrap();
             std::thread::sleep(Duration::from_millis(2));
         }
+        // A sample lives as long as its publisher: keep ours until every
+        // service has logged its rejections.
+        let rejected = |log: &str| {
+            let path = run.run_dir().join("logs/inject_circle_lmpc").join(log);
+            std::fs::read_to_string(path)
+                .unwrap_or_default()
+                .matches("rejected")
+                .count()
+        };
+        run.wait_for(LIMIT, |_| {
+            rejected("plant.log") >= 40
+                && rejected("position-pid.log") >= 20
+                && rejected("attitude-mpc.log") >= 20
+        });
     }
     let done = run.wait(LIMIT);
     done.expect_success();

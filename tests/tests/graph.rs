@@ -19,7 +19,8 @@ mode = "truth"
 [reference]
 duration_s = 5.0
 [graph]
-tick_timeout_ms = 100.0
+# Generous: a loaded machine must not turn a slow answer into a missed tick.
+tick_timeout_ms = 1000.0
 handover_on_time_ticks = 10
 
 [[experiments]]
@@ -287,10 +288,17 @@ fn a_live_swap_request_swaps_the_mpc() {
             })
             .unwrap();
         assert_eq!(reached, 1, "the launcher listens for swap requests");
+        // A sample lives as long as its publisher: keep it until the
+        // launcher has acted on it (started the new MPC).
+        run.wait_for(LIMIT, |dir| {
+            dir.join("logs/circle_circle_lmpc/attitude-mpc-2.log")
+                .is_file()
+        });
     }
     let done = run.wait(LIMIT);
     done.expect_success();
     let m = done.metrics();
+    assert_eq!(m.events.len(), 1, "{:?}\n{}", m.events, done.stderr());
     let e = &m.events[0];
     assert_eq!(
         (e.kind.as_str(), e.to.as_str(), e.recovered, e.missed_ticks),

@@ -1,11 +1,12 @@
 //! `estimator`: turns each sensor reading into the state estimate the
-//! controllers act on, echoing the applied command (bumpless swaps).
+//! controllers act on (quadmpc_estimator: steady-state Kalman filter or
+//! truth pass-through), echoing the applied command (bumpless swaps).
 
 use anyhow::Result;
 use clap::Parser;
+use quadmpc_estimator::Estimator;
 use quadmpc_services::checks::InputCheck;
 use quadmpc_services::event_loop::{self, Next};
-use quadmpc_services::pass_through::PassThrough;
 use quadmpc_services::topic::{Inbox, Outbox};
 use quadmpc_services::{GraphArgs, Service, exit, stop_requested, timed};
 use shared_types::services::{ESTIMATE, LOOP_BUFFER, SENSOR};
@@ -28,8 +29,14 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<()> {
     let mut svc = Service::start(KIND, &args.graph, 0)?;
-    let ts = svc.plan.mpc.ts_s;
-    let mut estimator = PassThrough::default();
+    let sc = &svc.scenario;
+    let mut estimator = Estimator::new(
+        &sc.estimator,
+        &sc.sensors,
+        &sc.vehicle,
+        svc.plan.mpc.ts_s,
+        svc.plan.disturbance_sigma_rad,
+    )?;
     let readings = Inbox::<SensorReading>::open(&svc.node, &SENSOR, LOOP_BUFFER)?;
     let out = Outbox::<StateEstimate>::open(&svc.node, &ESTIMATE)?;
     let control = svc.control()?;
@@ -43,7 +50,7 @@ fn run(args: &Args) -> Result<()> {
                 svc.reject(&why)?;
                 continue;
             }
-            let (mut est, ns) = timed(|| estimator.step(&r, ts));
+            let (mut est, ns) = timed(|| estimator.step(&r));
             est.stamp.compute_ns = ns;
             est.stamp.pid = std::process::id();
             out.send(est)?;

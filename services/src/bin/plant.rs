@@ -17,14 +17,14 @@
 use anyhow::{Result, bail};
 use clap::Parser;
 use quadmpc_control::AttitudeController;
+use quadmpc_estimator::Estimator;
 use quadmpc_model::{Plant, Sensors, check_envelope};
 use quadmpc_services::authority::{Authority, FALLBACK_ID};
 use quadmpc_services::checks::{InputCheck, Rejection};
 use quadmpc_services::event_loop::{self, Next};
-use quadmpc_services::pass_through::PassThrough;
 use quadmpc_services::topic::{Inbox, Outbox};
 use quadmpc_services::{GraphArgs, Service, exit, new_controls, timed};
-use shared_types::scenario::LoopMode;
+use shared_types::scenario::{EstimatorMode, EstimatorSettings, LoopMode};
 use shared_types::services::{
     ACTUATOR_COMMAND, ATTITUDE_COMMAND, HANDOVER, LOOP_BUFFER, SENSOR, TICK, TRUE_STATE,
 };
@@ -69,8 +69,9 @@ struct Loop {
     plant: Plant,
     sensors: Sensors,
     fallback: Box<dyn AttitudeController>,
-    /// What the fallback sees: the plant's own sensor readings.
-    estimator: PassThrough,
+    /// What the fallback sees: the plant's own sensor readings, passed
+    /// through (truth mode), independent of the estimator service.
+    estimator: Estimator,
     estimate: StateEstimate,
     authority: Authority,
     /// First tick whose answer the pending instance is waited for.
@@ -135,7 +136,16 @@ fn run(args: &Args) -> Result<()> {
             scenario.sensors.seed,
         ),
         fallback,
-        estimator: PassThrough::default(),
+        estimator: Estimator::new(
+            &EstimatorSettings {
+                mode: EstimatorMode::Truth,
+                ..scenario.estimator.clone()
+            },
+            &scenario.sensors,
+            &scenario.vehicle,
+            plan.mpc.ts_s,
+            plan.disturbance_sigma_rad,
+        )?,
         estimate: StateEstimate::default(),
         authority: Authority::new(),
         pending_from: 0,
@@ -429,7 +439,7 @@ impl Loop {
         let (mut reading, ns) = timed(|| self.sensors.measure(k, t, &state, self.applied));
         reading.stamp.compute_ns = ns;
         self.reading = reading;
-        self.estimate = self.estimator.step(&reading, self.ts);
+        self.estimate = self.estimator.step(&reading);
         sensor_out.send(reading)?;
         let last = k >= self.ticks || self.diverged;
         tick_out.send(Tick {

@@ -12,11 +12,12 @@
 
 use quadmpc_control::position::PositionController;
 use quadmpc_control::{AttitudeController, ControlError, build};
-use quadmpc_model::{Plant, Sensors, check_envelope, euler_rate_matrix};
+use quadmpc_estimator::{Estimator, EstimatorError};
+use quadmpc_model::{Plant, Sensors, check_envelope};
 use quadmpc_trajectory::{Reference, TrajectoryError};
+use shared_types::ControllerKind;
 use shared_types::outputs::{AttitudeMetrics, TelemetryRow, TrackingMetrics};
 use shared_types::scenario::{FlightPlan, Scenario};
-use shared_types::{ControllerKind, SensorReading, StateEstimate};
 use std::time::Instant;
 
 #[derive(Debug, thiserror::Error)]
@@ -30,6 +31,11 @@ pub enum SimError {
     Control {
         flight: String,
         source: ControlError,
+    },
+    #[error("flight {flight}: {source}")]
+    Estimator {
+        flight: String,
+        source: EstimatorError,
     },
     #[error("flight {flight}: {message}")]
     Plan { flight: String, message: String },
@@ -141,8 +147,18 @@ pub fn fly(
     );
     let ticks = plan.ticks();
     let mut telemetry = Vec::with_capacity(ticks as usize);
+    let mut estimator = Estimator::new(
+        &scenario.estimator,
+        &scenario.sensors,
+        vehicle,
+        ts,
+        plan.disturbance_sigma_rad,
+    )
+    .map_err(|source| SimError::Estimator {
+        flight: flight.clone(),
+        source,
+    })?;
     let mut applied = [0.0; 4];
-    let mut last_reading: Option<SensorReading> = None;
     let mut divergence = None;
 
     for tick in 0..ticks {
@@ -156,9 +172,8 @@ pub fn fly(
         let reading = sensors.measure(tick, t, &truth, applied);
 
         let clock = Instant::now();
-        let est = estimate_from_sensors(&reading, last_reading.as_ref(), ts);
+        let est = estimator.step(&reading);
         let estimator_us = micros(clock);
-        last_reading = Some(reading);
 
         let clock = Instant::now();
         let sp = reference.setpoint(tick, t);
@@ -266,63 +281,6 @@ pub fn fly(
     })
 }
 
-/// Stand-in for the estimator until `quadmpc-estimator` exists: the
-/// measurements passed through, Euler rates from the body rates via T
-/// (η̇ = T ω), velocity by backward difference of the measured position.
-fn estimate_from_sensors(
-    r: &SensorReading,
-    last: Option<&SensorReading>,
-    ts: f64,
-) -> StateEstimate {
-    let [roll, pitch, _] = r.attitude;
-    let rates = euler_rate_matrix(roll, pitch) * nalgebra::Vector3::from(r.body_rates);
-    let velocity = match last {
-        Some(l) => std::array::from_fn(|i| (r.position[i] - l.position[i]) / ts),
-        None => [0.0; 3],
-    };
-    StateEstimate {
-        stamp: r.stamp,
-        position: r.position,
-        velocity,
-        attitude: r.attitude,
-        euler_rates: rates.into(),
-        attitude_disturbance: [0.0; 3],
-        applied: r.applied,
-    }
-}
-
 fn micros(since: Instant) -> f64 {
     since.elapsed().as_secs_f64() * 1e6
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use shared_types::Stamp;
-
-    #[test]
-    fn stand_in_estimate_maps_body_rates_to_euler_rates_and_differences_position() {
-        let (roll, pitch) = (0.3f64, 0.2f64);
-        let reading = |tick: u64, x: f64| SensorReading {
-            stamp: Stamp::new(tick, tick as f64 * 0.01),
-            attitude: [roll, pitch, 1.0],
-            body_rates: [0.0, 0.0, 1.0],
-            position: [x, 0.0, 2.0],
-            applied: [15.0, 0.1, 0.0, 0.0],
-        };
-        let first = estimate_from_sensors(&reading(0, 1.0), None, 0.01);
-        assert_eq!(first.velocity, [0.0; 3]);
-        // η̇ = T ω with ω = (0, 0, 1): (cφ tan θ, −sφ, cφ / cθ).
-        let expected = [
-            roll.cos() * pitch.tan(),
-            -roll.sin(),
-            roll.cos() / pitch.cos(),
-        ];
-        for (got, want) in first.euler_rates.iter().zip(expected) {
-            assert!((got - want).abs() < 1e-12, "{:?}", first.euler_rates);
-        }
-        let next = estimate_from_sensors(&reading(1, 1.02), Some(&reading(0, 1.0)), 0.01);
-        assert!((next.velocity[0] - 2.0).abs() < 1e-9);
-        assert_eq!(next.applied, [15.0, 0.1, 0.0, 0.0]);
-    }
 }

@@ -112,8 +112,8 @@ pub struct Estimator {
     coeffs: AttitudeCoefficients,
     mass: f64,
     gravity: f64,
-    attitude_filter: SteadyStateFilter<3, 2>,
-    position_filter: SteadyStateFilter<2, 1>,
+    /// Attitude and position filters; truth mode has none.
+    filters: Option<(SteadyStateFilter<3, 2>, SteadyStateFilter<2, 1>)>,
     prev: Option<Previous>,
 }
 
@@ -169,31 +169,41 @@ impl Estimator {
         let g3 = Vector3::new(held[0], held[1], 0.0);
         let mut q3 = g3 * g3.transpose() * sigma_alpha * sigma_alpha;
         q3[(2, 2)] = walk;
+        // Truth mode never uses the filters: building them could only fail.
+        let kalman = settings.mode == EstimatorMode::Kalman;
         // w acts like the known angular acceleration, held over the sample.
-        let attitude_filter = SteadyStateFilter::new(
-            Matrix3::new(1.0, ts, held[0], 0.0, 1.0, held[1], 0.0, 0.0, 1.0),
-            g3,
-            SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0),
-            q3,
-            Matrix2::new(sigma_angle * sigma_angle, 0.0, 0.0, sigma_rate * sigma_rate),
-            "attitude",
-        )?;
-        let position_filter = SteadyStateFilter::new(
-            Matrix2::new(1.0, ts, 0.0, 1.0),
-            held,
-            SMatrix::<f64, 1, 2>::new(1.0, 0.0),
-            held * held.transpose() * sigma_acc * sigma_acc,
-            SMatrix::<f64, 1, 1>::new(sigma_pos * sigma_pos),
-            "position",
-        )?;
+        let attitude_filter = || {
+            SteadyStateFilter::new(
+                Matrix3::new(1.0, ts, held[0], 0.0, 1.0, held[1], 0.0, 0.0, 1.0),
+                g3,
+                SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0),
+                q3,
+                Matrix2::new(sigma_angle * sigma_angle, 0.0, 0.0, sigma_rate * sigma_rate),
+                "attitude",
+            )
+        };
+        let position_filter = || {
+            SteadyStateFilter::new(
+                Matrix2::new(1.0, ts, 0.0, 1.0),
+                held,
+                SMatrix::<f64, 1, 2>::new(1.0, 0.0),
+                held * held.transpose() * sigma_acc * sigma_acc,
+                SMatrix::<f64, 1, 1>::new(sigma_pos * sigma_pos),
+                "position",
+            )
+        };
+        let filters = if kalman {
+            Some((attitude_filter()?, position_filter()?))
+        } else {
+            None
+        };
         Ok(Self {
             mode: settings.mode,
             ts,
             coeffs: AttitudeCoefficients::new(vehicle),
             mass: vehicle.mass_kg,
             gravity: vehicle.gravity_m_s2,
-            attitude_filter,
-            position_filter,
+            filters,
             prev: None,
         })
     }
@@ -251,18 +261,22 @@ impl Estimator {
     }
 
     fn filter(&self, prev: &Previous, measured: &Previous, reading: &SensorReading) -> Previous {
+        let (attitude_filter, position_filter) = self
+            .filters
+            .as_ref()
+            .expect("Kalman mode builds its filters");
         let rates = [0, 1, 2].map(|i| prev.attitude[i][1]);
         let torques = [reading.applied[1], reading.applied[2], reading.applied[3]];
         let alpha = self.coeffs.angular_acceleration(rates, torques, 0.0);
         let attitude = [0, 1, 2].map(|i| {
             let z = Vector2::new(measured.attitude[i][0], measured.attitude[i][1]);
-            self.attitude_filter.step(&prev.attitude[i], alpha[i], &z)
+            attitude_filter.step(&prev.attitude[i], alpha[i], &z)
         });
         let euler = [0, 1, 2].map(|i| prev.attitude[i][0]);
         let acc = self.acceleration(euler, reading.applied[0]);
         let mut position = [0, 1, 2].map(|i| {
             let z = SVector::<f64, 1>::new(measured.position[i][0]);
-            self.position_filter.step(&prev.position[i], acc[i], &z)
+            position_filter.step(&prev.position[i], acc[i], &z)
         });
         on_ground(&mut position[2]);
         Previous { attitude, position }

@@ -401,6 +401,19 @@ pub fn report(scenario: &Scenario, effort: Effort) -> Result<BenchReport> {
     })
 }
 
+/// `quadmpc bench`.
+pub fn main(scenario: Option<&std::path::Path>, json: bool, quick: bool) -> Result<()> {
+    let (scenario, _) = crate::scenario_file::load(scenario)?;
+    let effort = if quick { Effort::QUICK } else { Effort::FULL };
+    let report = report(&scenario, effort)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_table(&report);
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -413,17 +426,4 @@ mod tests {
             .collect();
         assert!((slope(&pts) - 1.5).abs() < 1e-12);
     }
-}
-
-/// `quadmpc bench`.
-pub fn main(scenario: Option<&std::path::Path>, json: bool, quick: bool) -> Result<()> {
-    let (scenario, _) = crate::scenario_file::load(scenario)?;
-    let effort = if quick { Effort::QUICK } else { Effort::FULL };
-    let report = report(&scenario, effort)?;
-    if json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
-        print_table(&report);
-    }
-    Ok(())
 }

@@ -574,7 +574,7 @@ impl Flight<'_> {
                 .is_some_and(|e| e.at <= self.sim_time())
             {
                 let e = self.schedule.pop().expect("checked");
-                self.apply(&e)?;
+                self.apply(&e, self.sim_time())?;
             }
             return Ok(());
         }
@@ -595,7 +595,8 @@ impl Flight<'_> {
                         .is_some_and(|e| ((e.at / ts).round() as u64) <= tick)
                     {
                         let e = self.schedule.pop().expect("checked");
-                        self.apply(&e)?;
+                        // The clock stands before `tick`: that is when it happens.
+                        self.apply(&e, tick as f64 * ts)?;
                     }
                     self.hold = Hold::Held {
                         tick,
@@ -655,8 +656,7 @@ impl Flight<'_> {
 
     /// Applies one event: a swap starts the new MPC (in shadow mode until
     /// the handover), a kill sends SIGKILL (the exit is handled as a crash).
-    fn apply(&mut self, e: &Event) -> Result<()> {
-        let at_s = self.sim_time();
+    fn apply(&mut self, e: &Event, at_s: f64) -> Result<()> {
         let flight = self.ctx.plan.name.clone();
         if let Some(to) = e.swap {
             let from = self
@@ -691,7 +691,7 @@ impl Flight<'_> {
                 ));
                 return Ok(());
             };
-            let tick = self.tick();
+            let tick = (at_s / self.ctx.plan.mpc.ts_s).round() as u64;
             let p = &mut self.graph.procs[i];
             p.killed_by_event = true;
             self.events.push(EventRecord {

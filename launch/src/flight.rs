@@ -250,6 +250,7 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
     let interrupted = match ending {
         Ok(ending) => ending == Ending::Terminated,
         Err(e) => {
+            let _ = std::fs::remove_file(ctx.run_dir.join(LIVE_FILE));
             f.graph
                 .shutdown(Duration::from_millis(ctx.scenario.graph.stop_grace_ms));
             return Err(e);

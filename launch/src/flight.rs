@@ -34,6 +34,7 @@ use shared_types::{
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// Longest a service may take from spawn to Ready.
@@ -58,6 +59,9 @@ pub struct FlightContext<'a> {
     /// `mode` and `started` of the run, for `live.json`.
     pub mode: &'a str,
     pub started: &'a str,
+    /// Set when the run ends early (another flight failed or was
+    /// interrupted): this flight stops as if interrupted.
+    pub cancel: &'a AtomicBool,
 }
 
 /// Everything one flight produced.
@@ -69,8 +73,10 @@ pub struct FlightOutcome {
     pub diverged: bool,
     /// What ended the flight early or went wrong on the way (with where).
     pub diagnosis: Option<String>,
-    /// Ctrl-C / SIGTERM.
+    /// Ctrl-C / SIGTERM, or stopped because another flight ended the run.
     pub interrupted: bool,
+    /// Stopped because another flight ended the run.
+    pub cancelled: bool,
     /// The flight could not go on (plant lost, service restarted too often,
     /// graph stuck); the run ends after it.
     pub fatal: bool,
@@ -247,19 +253,26 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
         f.wake(&status, &swaps)
     });
     drop((status, swaps));
-    let interrupted = match ending {
-        Ok(ending) => ending == Ending::Terminated,
+    let (interrupted, cancelled) = match ending {
+        Ok(Ending::Terminated) => {
+            // Flights in parallel: the signal reached only this one's wait.
+            ctx.cancel.store(true, Ordering::Relaxed);
+            f.note("interrupted (Ctrl-C / SIGTERM): the flight was stopped".to_string());
+            (true, false)
+        }
+        Ok(Ending::Done) if ctx.cancel.load(Ordering::Relaxed) && f.stage != Stage::Over => {
+            f.note("stopped: another flight ended the run".to_string());
+            (true, true)
+        }
+        Ok(Ending::Done) => (false, false),
         Err(e) => {
-            let _ = std::fs::remove_file(ctx.run_dir.join(LIVE_FILE));
+            remove_live(ctx);
             f.graph
                 .shutdown(Duration::from_millis(ctx.scenario.graph.stop_grace_ms));
             return Err(e);
         }
     };
-    if interrupted {
-        f.note("interrupted (Ctrl-C / SIGTERM): the flight was stopped".to_string());
-    }
-    f.finish(started, interrupted)
+    f.finish(started, interrupted, cancelled)
 }
 
 impl Flight<'_> {
@@ -313,6 +326,9 @@ impl Flight<'_> {
 
     /// One pass: statuses, children, telemetry, events, handover.
     fn wake(&mut self, status: &Inbox<ServiceStatus>, swaps: &Inbox<SwapRequest>) -> Result<Next> {
+        if self.ctx.cancel.load(Ordering::Relaxed) {
+            return Ok(Next::Done);
+        }
         self.read_statuses(status)?;
         self.read_swap_requests(swaps)?;
         self.recorder.drain()?;
@@ -802,9 +818,14 @@ impl Flight<'_> {
         }
     }
 
-    fn finish(mut self, started: Instant, interrupted: bool) -> Result<FlightOutcome> {
+    fn finish(
+        mut self,
+        started: Instant,
+        interrupted: bool,
+        cancelled: bool,
+    ) -> Result<FlightOutcome> {
         // Before the namespace goes: a live viewer leaves it on seeing this.
-        let _ = std::fs::remove_file(self.ctx.run_dir.join(LIVE_FILE));
+        remove_live(self.ctx);
         // While the publishers live: their samples go with them.
         self.recorder.drain()?;
         if self.stage != Stage::Over {
@@ -838,6 +859,7 @@ impl Flight<'_> {
             diverged: self.diverged,
             diagnosis: self.diagnosis.take(),
             interrupted,
+            cancelled,
             fatal: self.fatal,
             wall_s: started.elapsed().as_secs_f64(),
             gaps: self.recorder.gaps.clone(),
@@ -906,6 +928,18 @@ fn write_live(ctx: &FlightContext) -> Result<()> {
     std::fs::write(&tmp, serde_json::to_string_pretty(&live)?)
         .with_context(|| format!("cannot write {}", tmp.display()))?;
     std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Removes `live.json` if it still names this flight (with flights in
+/// parallel, the newest flight owns it).
+fn remove_live(ctx: &FlightContext) {
+    let path = ctx.run_dir.join(LIVE_FILE);
+    let live: Option<LiveRun> = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    if live.is_some_and(|l| l.namespace == ctx.namespace) {
+        let _ = std::fs::remove_file(path);
+    }
 }
 
 /// Cumulative missed ticks at sim time `t` (0 before the first row).

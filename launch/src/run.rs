@@ -13,11 +13,12 @@ use crate::flight::{self, FlightContext, FlightOutcome};
 use crate::graph::{self, Binaries};
 use crate::scenario_file;
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use shared_types::outputs::{RunMetrics, rfc3339_utc};
 use shared_types::scenario::{FlightPlan, LoopMode, Scenario};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicUsize, Ordering};
 use std::time::{Instant, SystemTime};
 
 /// Runs started by this process, for unique namespaces.
@@ -78,7 +79,8 @@ fn create_run_dir(out: Option<&Path>) -> Result<PathBuf> {
 
 /// Flies every flight and writes the run directory. Returns the metrics of
 /// a complete run; an interrupted or failed run is an error (its metrics
-/// are on disk, marked incomplete).
+/// are on disk, marked incomplete). `graph.parallel_flights` flights fly at
+/// once, each in its own namespace; the first failure stops the others.
 pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> Result<RunMetrics> {
     let scenario_file = dir.join("scenario.toml");
     std::fs::write(&scenario_file, src)
@@ -87,49 +89,82 @@ pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> R
         LoopMode::LockStep => "lock-step",
         LoopMode::RealTime => "real-time",
     };
-    let mut metrics = RunMetrics::new(&scenario.name, mode);
-    metrics.started = rfc3339_utc(SystemTime::now());
-    write_metrics(dir, &metrics)?;
+    let mut base = RunMetrics::new(&scenario.name, mode);
+    base.started = rfc3339_utc(SystemTime::now());
+    write_metrics(dir, &base)?;
     let started = Instant::now();
     let run = RUNS.fetch_add(1, Ordering::Relaxed);
     let flights = scenario.flights();
-    let mut failure = None;
-    for plan in &flights {
-        let namespace = graph::flight_namespace(run, plan.index);
-        let progress = progress_bar(plan, flights.len());
-        let ctx = FlightContext {
-            scenario,
-            plan,
-            scenario_file: &scenario_file,
-            run_dir: dir,
-            namespace: &namespace,
-            bins,
-            progress: &progress,
-            mode,
-            started: &metrics.started,
-        };
-        let outcome = flight::fly(&ctx);
-        let outcome = match outcome {
-            Ok(o) => o,
-            Err(e) => {
-                progress.abandon_with_message("failed");
-                failure = Some(format!("flight {}: {e:#}", plan.name));
-                break;
-            }
-        };
-        progress.finish_with_message(summary_line(&outcome));
-        let stop = outcome.interrupted || outcome.fatal;
-        if let Some(why) = stop.then(|| outcome.diagnosis.clone().unwrap_or_default()) {
-            failure = Some(format!("flight {}: {why}", plan.name));
+    let workers = (scenario.graph.parallel_flights.max(1) as usize).min(flights.len());
+    let bars = MultiProgress::new();
+    // In flight order, whatever order they finish in.
+    let outcomes: Mutex<Vec<Option<FlightOutcome>>> =
+        Mutex::new(flights.iter().map(|_| None).collect());
+    let failure: Mutex<Option<String>> = Mutex::new(None);
+    let fail = |why: String| {
+        failure.lock().expect("not poisoned").get_or_insert(why);
+    };
+    let next = AtomicUsize::new(0);
+    let cancel = AtomicBool::new(false);
+    std::thread::scope(|threads| {
+        for _ in 0..workers {
+            threads.spawn(|| {
+                while !cancel.load(Ordering::Relaxed) {
+                    let Some(plan) = flights.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                        break;
+                    };
+                    let namespace = graph::flight_namespace(run, plan.index);
+                    let progress = bars.add(progress_bar(plan, flights.len()));
+                    let ctx = FlightContext {
+                        scenario,
+                        plan,
+                        scenario_file: &scenario_file,
+                        run_dir: dir,
+                        namespace: &namespace,
+                        bins,
+                        progress: &progress,
+                        mode,
+                        started: &base.started,
+                        cancel: &cancel,
+                    };
+                    let outcome = match flight::fly(&ctx) {
+                        Ok(o) => o,
+                        Err(e) => {
+                            progress.abandon_with_message("failed");
+                            fail(format!("flight {}: {e:#}", plan.name));
+                            cancel.store(true, Ordering::Relaxed);
+                            break;
+                        }
+                    };
+                    progress.finish_with_message(summary_line(&outcome));
+                    if (outcome.interrupted && !outcome.cancelled) || outcome.fatal {
+                        fail(format!(
+                            "flight {}: {}",
+                            plan.name,
+                            outcome.diagnosis.clone().unwrap_or_default()
+                        ));
+                        cancel.store(true, Ordering::Relaxed);
+                    }
+                    let mut all = outcomes.lock().expect("not poisoned");
+                    all[plan.index] = Some(outcome);
+                    let mut metrics = assemble(&base, scenario, &flights, &all);
+                    metrics.wall_s = started.elapsed().as_secs_f64();
+                    if let Err(e) = write_metrics(dir, &metrics) {
+                        fail(format!("{e:#}"));
+                        cancel.store(true, Ordering::Relaxed);
+                    }
+                }
+            });
         }
-        record(&mut metrics, scenario, plan, outcome);
-        metrics.wall_s = started.elapsed().as_secs_f64();
-        write_metrics(dir, &metrics)?;
-        if stop {
-            break;
-        }
-    }
+    });
+    let mut metrics = assemble(
+        &base,
+        scenario,
+        &flights,
+        &outcomes.into_inner().expect("not poisoned"),
+    );
     metrics.wall_s = started.elapsed().as_secs_f64();
+    let failure = failure.into_inner().expect("not poisoned");
     metrics.complete = failure.is_none();
     write_metrics(dir, &metrics)?;
     match failure {
@@ -141,8 +176,24 @@ pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> R
     }
 }
 
+/// The run's metrics from the flights flown so far, in flight order.
+fn assemble(
+    base: &RunMetrics,
+    scenario: &Scenario,
+    flights: &[FlightPlan],
+    outcomes: &[Option<FlightOutcome>],
+) -> RunMetrics {
+    let mut metrics = base.clone();
+    for (plan, o) in flights.iter().zip(outcomes) {
+        if let Some(o) = o {
+            record(&mut metrics, scenario, plan, o);
+        }
+    }
+    metrics
+}
+
 /// Adds one flight's results to the run's metrics.
-fn record(metrics: &mut RunMetrics, scenario: &Scenario, plan: &FlightPlan, o: FlightOutcome) {
+fn record(metrics: &mut RunMetrics, scenario: &Scenario, plan: &FlightPlan, o: &FlightOutcome) {
     let mut diagnosis = o.diagnosis.clone();
     let mut add = |text: String| {
         diagnosis = Some(match diagnosis.take() {
@@ -177,8 +228,8 @@ fn record(metrics: &mut RunMetrics, scenario: &Scenario, plan: &FlightPlan, o: F
         m.complete = finished;
         metrics.tracking.push(m);
     }
-    metrics.services.push(o.services);
-    metrics.events.extend(o.events);
+    metrics.services.push(o.services.clone());
+    metrics.events.extend(o.events.iter().cloned());
 }
 
 fn write_metrics(dir: &Path, metrics: &RunMetrics) -> Result<()> {

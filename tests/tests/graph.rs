@@ -35,7 +35,9 @@ events = [{events}]
 
 #[test]
 fn a_short_circle_flies_through_five_processes_with_each_controller() {
-    let src = circle(r#""lmpc", "fbl-lmpc", "nmpc""#, "");
+    // The three flights at once, each its own graph in its own namespace.
+    let src = circle(r#""lmpc", "fbl-lmpc", "nmpc""#, "")
+        .replace("[graph]", "[graph]\nparallel_flights = 3");
     let scenario = Scenario::parse(&src).unwrap();
     let done = Run::start(&src).wait(LIMIT);
     done.expect_success();
@@ -249,13 +251,19 @@ fn shared_memory_of_a_killed_run_does_not_break_the_next_run() {
     drop(first);
 }
 
-/// Pids of the direct children of `parent` (from /proc).
+/// Pids of the direct children of `parent`, spawned from any of its threads (from /proc).
 fn children_of(parent: u32) -> Vec<u32> {
-    let path = format!("/proc/{parent}/task/{parent}/children");
-    std::fs::read_to_string(path)
-        .unwrap_or_default()
-        .split_whitespace()
-        .filter_map(|p| p.parse().ok())
+    std::fs::read_dir(format!("/proc/{parent}/task"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .flat_map(|task| {
+            std::fs::read_to_string(task.path().join("children"))
+                .unwrap_or_default()
+                .split_whitespace()
+                .filter_map(|p| p.parse().ok())
+                .collect::<Vec<u32>>()
+        })
         .collect()
 }
 

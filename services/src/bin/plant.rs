@@ -7,6 +7,9 @@
 //! - Lock-step (default): the next tick follows as soon as the answer is
 //!   there; a wall-clock wait of `graph.tick_timeout_ms` without it is a
 //!   missed tick and the plant's own fallback controller flies from then on.
+//!   The launcher may hold the clock before a tick (`LoopControl::Hold`)
+//!   while it applies a scenario event, so events land on the same tick on
+//!   any machine.
 //! - Real-time: ticks are paced by the wall clock; an answer that is not
 //!   there by the next tick is a missed tick and the last command is held;
 //!   after `tick_timeout_ms` of silence the fallback flies.
@@ -389,7 +392,8 @@ impl Loop {
     }
 
     /// The fallback on the plant's own sensor reading and the last attitude
-    /// command; with no attitude command yet it holds the current attitude.
+    /// command; with no attitude command yet it levels the vehicle at hover
+    /// thrust, holding its yaw.
     fn fly_fallback(&mut self) -> [f64; 4] {
         let cmd = self.attitude_cmd.unwrap_or(AttitudeCommand {
             stamp: self.reading.stamp,

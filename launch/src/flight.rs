@@ -522,6 +522,19 @@ impl Flight<'_> {
                 self.stage = Stage::Over;
                 return Ok(());
             }
+            // The dead process's node: its ports still hold places on the
+            // services (publishers, subscribers) the replacement needs.
+            match namespace::cleanup_dead_nodes(self.ctx.namespace) {
+                Ok(0) => {}
+                Ok(n) => push_detail(
+                    &mut self.events[record],
+                    format!("{n} dead iceoryx2 node(s) cleaned up"),
+                ),
+                Err(e) => push_detail(
+                    &mut self.events[record],
+                    format!("dead-node cleanup failed: {e:#}"),
+                ),
+            }
             let new = self.graph.spawn(kind, controller.map(|c| c.0))?;
             if let Some((c, id)) = self.graph.procs[new].controller {
                 self.names.insert(id, c);
@@ -770,10 +783,12 @@ impl Flight<'_> {
             let e = &mut self.events[o.record];
             e.recovered = true;
             e.handover_ms = handover_ms;
-            let sep = if e.detail.is_empty() { "" } else { "; " };
-            e.detail = format!(
-                "{}{sep}{name} #{} flying {total_ms:.0} ms after the event",
-                e.detail, o.target
+            push_detail(
+                e,
+                format!(
+                    "{name} #{} flying {total_ms:.0} ms after the event",
+                    o.target
+                ),
             );
         }
     }
@@ -843,8 +858,7 @@ impl Flight<'_> {
         self.resolve_events();
         for o in &self.open {
             let e = &mut self.events[o.record];
-            let sep = if e.detail.is_empty() { "" } else { "; " };
-            e.detail = format!("{}{sep}not recovered before the flight ended", e.detail);
+            push_detail(e, "not recovered before the flight ended".to_string());
         }
         let rows = std::mem::take(&mut self.recorder.rows);
         for e in &mut self.events {
@@ -902,6 +916,13 @@ impl Flight<'_> {
             ipc_share,
         }
     }
+}
+
+fn push_detail(e: &mut EventRecord, text: String) {
+    if !e.detail.is_empty() {
+        e.detail.push_str("; ");
+    }
+    e.detail.push_str(&text);
 }
 
 /// Announces the flight to a live viewer (temporary file, then rename).

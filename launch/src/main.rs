@@ -86,7 +86,12 @@ fn main() -> ExitCode {
         ),
         Command::Check { scenario } => quadmpc::scenario_file::check(&scenario),
         Command::Report { dir } => quadmpc::report::main(&dir),
-        Command::Serve { dir, port, bind, web } => quadmpc::serve::main(&dir, bind, port, web.as_deref()),
+        Command::Serve {
+            dir,
+            port,
+            bind,
+            web,
+        } => quadmpc::serve::main(&dir, bind, port, web.as_deref()),
         Command::Bench {
             scenario,
             json,

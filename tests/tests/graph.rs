@@ -179,6 +179,11 @@ fn a_killed_mpc_is_replaced_and_the_fallback_flies_meanwhile() {
         (e.from.as_str(), e.to.as_str()),
         ("attitude-mpc (lmpc #1)", "attitude-mpc (lmpc #2)")
     );
+    // The dead process's iceoryx2 node was found and cleaned before the restart.
+    assert!(
+        e.detail.contains("1 dead iceoryx2 node(s) cleaned up"),
+        "{e:?}"
+    );
     // The dead instance's tick is missed once; the fallback flies the next ones.
     assert_eq!(t.missed_ticks, 1, "{e:?}");
     assert_eq!(e.missed_ticks, 1);

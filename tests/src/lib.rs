@@ -90,15 +90,27 @@ pub struct Run {
 impl Run {
     /// Starts `quadmpc run` on the scenario text.
     pub fn start(scenario: &str) -> Self {
+        Self::launch(Some(scenario))
+    }
+
+    /// Starts `quadmpc run` with no scenario: the embedded default job.
+    pub fn start_default() -> Self {
+        Self::launch(None)
+    }
+
+    fn launch(scenario: Option<&str>) -> Self {
         let dir = tempfile::tempdir().expect("temp dir");
-        let file = dir.path().join("input.toml");
-        std::fs::write(&file, scenario).expect("write scenario");
+        let mut command = Command::new(bin_dir().join("quadmpc"));
+        command.arg("run");
+        if let Some(text) = scenario {
+            let file = dir.path().join("input.toml");
+            std::fs::write(&file, text).expect("write scenario");
+            command.arg(file);
+        }
         // Files, not pipes: nobody reads a pipe while the run goes on.
         let out = std::fs::File::create(dir.path().join("stdout.txt")).expect("stdout file");
         let err = std::fs::File::create(dir.path().join("stderr.txt")).expect("stderr file");
-        let child = Command::new(bin_dir().join("quadmpc"))
-            .arg("run")
-            .arg(&file)
+        let child = command
             .arg("--out")
             .arg(dir.path().join("run"))
             .stdout(out)

@@ -282,7 +282,7 @@ fn the_numbers_in_report_md_are_those_of_metrics_json() {
     };
 
     for t in &m.tracking {
-        let rows = rows_of(&format!("{}", t.trajectory), "");
+        let rows = rows_of(&t.trajectory, "");
         let found: Vec<&Vec<String>> = rows
             .iter()
             .filter(|r| {

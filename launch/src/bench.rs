@@ -1,64 +1,28 @@
 //! `quadmpc bench`: how fast each part is, on its own — one solve of each
 //! controller (cold and warm), the FBL mapping, one plant step, horizon
-//! scaling; the process-graph parts (IPC hop, whole flight, resident memory)
-//! come from the process graph. Medians and p99, never single runs.
+//! scaling — and the process graph: one IPC hop between two processes, and
+//! the circle flown in lock-step through the five service processes by the
+//! launcher's own flight code (ticks/s, IPC share, each service's compute
+//! and resident memory). Medians and p99, never single runs; the targets
+//! of issue #8 are printed beside the values, never asserted.
 
-use anyhow::Result;
+use crate::flight::{self, FlightContext};
+use crate::graph::Binaries;
+use anyhow::{Context, Result, bail};
 use quadmpc_control::AttitudeController;
 use quadmpc_metrics::percentiles;
 use quadmpc_model::{AttitudeCoefficients, Plant};
-use serde::Serialize;
-use shared_types::outputs::{BENCH_SCHEMA, Percentiles};
-use shared_types::scenario::{MpcSettings, NmpcMode, PlantModel, Scenario};
+use shared_types::outputs::{
+    BENCH_SCHEMA, BenchFlight, BenchReport, BenchScaling, BenchService, BenchSolve, BenchTarget,
+    Percentiles, rfc3339_utc,
+};
+use shared_types::scenario::{MpcSettings, NmpcMode, PlantModel, ReferenceTiming, Scenario};
 use shared_types::{AttitudeCommand, ControllerKind, StateEstimate, VehicleParams};
 use std::collections::BTreeMap;
-use std::time::Instant;
-
-#[derive(Debug, Clone, Serialize)]
-pub struct SolveRow {
-    pub controller: String,
-    pub ts_s: f64,
-    pub np: u32,
-    pub nc: u32,
-    /// "qp" (LMPC, FBL+LMPC), "rti" or "converged" (NMPC).
-    pub mode: String,
-    pub warm: bool,
-    pub solve_us: Percentiles,
-    pub iterations_median: f64,
-    pub samples: usize,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct ScalingRow {
-    pub controller: String,
-    pub mode: String,
-    pub np: u32,
-    pub solve_us: Percentiles,
-}
-
-#[derive(Debug, Clone, Serialize, Default)]
-pub struct FlightRow {
-    pub trajectory: String,
-    pub controller: String,
-    pub sim_s: f64,
-    pub wall_s: f64,
-    pub realtime_factor: f64,
-    pub ipc_share: f64,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct BenchReport {
-    pub schema: &'static str,
-    pub solves: Vec<SolveRow>,
-    pub horizon_scaling: Vec<ScalingRow>,
-    /// Fitted exponent k of solve time ∝ Np^k per controller/mode.
-    pub horizon_order: BTreeMap<String, f64>,
-    pub fbl_mapping_ns: Percentiles,
-    pub plant_rk4_step_ns: Percentiles,
-    pub ipc_hop_us: Percentiles,
-    pub flight: FlightRow,
-    pub services_rss_kib: BTreeMap<String, u64>,
-}
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::sync::atomic::AtomicBool;
+use std::time::{Instant, SystemTime};
 
 /// How many samples each measurement takes.
 #[derive(Debug, Clone, Copy)]
@@ -66,6 +30,7 @@ pub struct Effort {
     pub solve_steps: usize,
     pub cold_samples: usize,
     pub micro_iterations: usize,
+    pub ipc_round_trips: usize,
 }
 
 impl Effort {
@@ -73,11 +38,13 @@ impl Effort {
         solve_steps: 2000,
         cold_samples: 200,
         micro_iterations: 20_000,
+        ipc_round_trips: 20_000,
     };
     pub const QUICK: Effort = Effort {
         solve_steps: 200,
         cold_samples: 20,
         micro_iterations: 2000,
+        ipc_round_trips: 2000,
     };
 }
 
@@ -179,7 +146,7 @@ fn build(case: &Case, scenario: &Scenario) -> Result<Box<dyn AttitudeController>
     )?)
 }
 
-pub fn solves(scenario: &Scenario, effort: Effort) -> Result<Vec<SolveRow>> {
+pub fn solves(scenario: &Scenario, effort: Effort) -> Result<Vec<BenchSolve>> {
     let mut rows = Vec::new();
     for case in cases(scenario) {
         let mut ctrl = build(&case, scenario)?;
@@ -189,7 +156,7 @@ pub fn solves(scenario: &Scenario, effort: Effort) -> Result<Vec<SolveRow>> {
             &scenario.vehicle,
             effort.solve_steps,
         );
-        let row = |warm: bool, times: &[f64], iterations: &[f64]| SolveRow {
+        let row = |warm: bool, times: &[f64], iterations: &[f64]| BenchSolve {
             controller: case.kind.name().to_string(),
             ts_s: case.settings.ts_s,
             np: case.settings.np,
@@ -226,7 +193,7 @@ pub fn solves(scenario: &Scenario, effort: Effort) -> Result<Vec<SolveRow>> {
 pub fn horizon_scaling(
     scenario: &Scenario,
     effort: Effort,
-) -> Result<(Vec<ScalingRow>, BTreeMap<String, f64>)> {
+) -> Result<(Vec<BenchScaling>, BTreeMap<String, f64>)> {
     let mut rows = Vec::new();
     let mut order = BTreeMap::new();
     for (kind, mode, label) in [
@@ -259,7 +226,7 @@ pub fn horizon_scaling(
             );
             let p = percentiles(&times);
             points.push((f64::from(np).ln(), p.median.ln()));
-            rows.push(ScalingRow {
+            rows.push(BenchScaling {
                 controller: kind.name().to_string(),
                 mode: label.to_string(),
                 np,
@@ -314,10 +281,230 @@ pub fn plant_step(vehicle: &VehicleParams, effort: Effort) -> Percentiles {
     })
 }
 
+/// The circle of `scenarios/circle.toml`, flown by the bench: its first
+/// experiment, LMPC only, for the SPEC's full 43 s, in lock-step.
+const CIRCLE_TOML: &str = include_str!("../../scenarios/circle.toml");
+
+/// The bench's flight: `scenarios/circle.toml` cut to LMPC and the full
+/// reference length. Returns the scenario text, parsed scenario and what changed.
+fn circle_scenario() -> Result<(String, Scenario, String)> {
+    let mut doc: toml_edit::DocumentMut = CIRCLE_TOML
+        .parse()
+        .context("scenarios/circle.toml is not TOML")?;
+    let duration = ReferenceTiming::default().duration_s;
+    doc["reference"]["duration_s"] = toml_edit::value(duration);
+    doc["graph"]["mode"] = toml_edit::value("lock-step");
+    doc["graph"]["parallel_flights"] = toml_edit::value(1);
+    let experiments = doc["experiments"]
+        .as_array_of_tables_mut()
+        .context("scenarios/circle.toml has no [[experiments]]")?;
+    experiments.retain(|e| e.get("kind").and_then(|k| k.as_str()) == Some("tracking"));
+    while experiments.len() > 1 {
+        experiments.remove(1);
+    }
+    let first = experiments
+        .get_mut(0)
+        .context("scenarios/circle.toml has no tracking experiment")?;
+    first["controllers"] = toml_edit::value(toml_edit::Array::from_iter(["lmpc"]));
+    let text = doc.to_string();
+    let scenario = Scenario::parse(&text)
+        .map_err(|e| anyhow::anyhow!("bench flight from scenarios/circle.toml: {e}"))?;
+    let source = format!(
+        "scenarios/circle.toml, first tracking experiment, lmpc only, reference.duration_s = {duration}, lock-step"
+    );
+    Ok((text, scenario, source))
+}
+
+/// Flies the circle through the five service processes with the
+/// launcher's flight code, in a namespace of this process that is removed
+/// afterwards (and swept by a later run if this process is killed).
+pub fn graph_flight(bins: &Binaries) -> Result<BenchFlight> {
+    let (text, scenario, source) = circle_scenario()?;
+    let flights = scenario.flights();
+    let [plan] = flights.as_slice() else {
+        bail!(
+            "the bench flight should be one flight, got {}",
+            flights.len()
+        );
+    };
+    let dir = std::env::temp_dir().join(format!("quadmpc-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let result = fly_in(&dir, &text, &scenario, plan, bins, source);
+    let _ = std::fs::remove_dir_all(&dir);
+    result
+}
+
+fn fly_in(
+    dir: &Path,
+    text: &str,
+    scenario: &Scenario,
+    plan: &shared_types::scenario::FlightPlan,
+    bins: &Binaries,
+    source: String,
+) -> Result<BenchFlight> {
+    std::fs::create_dir_all(dir.join("telemetry"))?;
+    let scenario_file = dir.join("scenario.toml");
+    std::fs::write(&scenario_file, text)
+        .with_context(|| format!("cannot write {}", scenario_file.display()))?;
+    let namespace = format!("q{}rbench", std::process::id());
+    let progress = indicatif::ProgressBar::hidden();
+    let cancel = AtomicBool::new(false);
+    let ctx = FlightContext {
+        scenario,
+        plan,
+        scenario_file: &scenario_file,
+        run_dir: dir,
+        namespace: &namespace,
+        bins,
+        progress: &progress,
+        mode: "lock-step",
+        started: &rfc3339_utc(SystemTime::now()),
+        cancel: &cancel,
+    };
+    let o = flight::fly(&ctx)?;
+    if o.interrupted || o.fatal || o.diverged || o.rows.len() as u64 != plan.ticks() {
+        bail!(
+            "the bench flight did not fly through ({} of {} ticks){}",
+            o.rows.len(),
+            plan.ticks(),
+            o.diagnosis
+                .as_deref()
+                .map_or(String::new(), |d| format!(": {d}"))
+        );
+    }
+    if !o.leftovers.is_empty() {
+        bail!(
+            "the bench flight left shared memory behind: {:?}",
+            o.leftovers
+        );
+    }
+    let ticks = o.rows.len() as u64;
+    let wall_s = ticks as f64 / o.services.ticks_per_s;
+    let tick_us = wall_s * 1e6 / ticks as f64;
+    let critical_compute_us =
+        o.rows.iter().map(flight::critical_path_us).sum::<f64>() / ticks as f64;
+    let services = o
+        .services
+        .services
+        .iter()
+        .map(|(label, m)| {
+            let mem = o.memory.get(label).copied().unwrap_or_default();
+            (
+                label.clone(),
+                BenchService {
+                    compute_us: m.compute_us,
+                    peak_rss_kib: mem.peak_kib,
+                    rss_kib: mem.now_kib,
+                },
+            )
+        })
+        .collect();
+    Ok(BenchFlight {
+        source,
+        flight: plan.name.clone(),
+        ticks,
+        sim_s: plan.duration_s,
+        wall_s,
+        total_wall_s: o.wall_s,
+        ticks_per_s: o.services.ticks_per_s,
+        realtime_factor: plan.duration_s / wall_s,
+        tick_us,
+        critical_compute_us,
+        ipc_share: (tick_us - critical_compute_us) / tick_us,
+        services,
+    })
+}
+
+/// The hidden subcommand the bench starts as the echo side of the IPC hop.
+pub const ECHO_SUBCOMMAND: &str = "ipc-echo";
+
+/// One IPC hop, the echo side being this executable's [`ECHO_SUBCOMMAND`].
+pub fn ipc_hop(round_trips: usize) -> Result<Vec<f64>> {
+    let exe = std::env::current_exe().context("cannot find the quadmpc executable")?;
+    let namespace = format!("q{}rhop", std::process::id());
+    quadmpc_services::hop::measure(&namespace, round_trips, |ns| {
+        Command::new(&exe)
+            .args([ECHO_SUBCOMMAND, "--namespace", ns])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .spawn()
+            .with_context(|| format!("cannot start {} {ECHO_SUBCOMMAND}", exe.display()))
+    })
+}
+
+/// 1-minute load average (0 where `/proc/loadavg` is missing).
+fn load_average() -> f64 {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|t| t.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0.0)
+}
+
+/// Issue #8's targets beside the measured values.
+fn targets(r: &BenchReport) -> Vec<BenchTarget> {
+    let mut out = Vec::new();
+    let mut add = |what: String, target: String, measured: String, met: bool| {
+        out.push(BenchTarget {
+            what,
+            target,
+            measured,
+            met,
+        })
+    };
+    let solve = |controller: &str, mode: &str| {
+        r.solves
+            .iter()
+            .find(|s| s.warm && s.controller == controller && s.mode == mode && s.ts_s < 0.1 - 1e-9)
+    };
+    if let Some(s) = solve("lmpc", "qp") {
+        add(
+            format!("LMPC solve p99 (Np {}, Ts {} s)", s.np, s.ts_s),
+            "≤ 50 µs".into(),
+            format!("{:.1} µs", s.solve_us.p99),
+            s.solve_us.p99 <= 50.0,
+        );
+    }
+    if let Some(s) = solve("nmpc", "rti") {
+        add(
+            format!("NMPC RTI p99 (Np {}, Ts {} s)", s.np, s.ts_s),
+            "≤ 500 µs".into(),
+            format!("{:.1} µs", s.solve_us.p99),
+            s.solve_us.p99 <= 500.0,
+        );
+    }
+    if let Some(s) = solve("nmpc", "converged") {
+        add(
+            format!("NMPC converged median (Np {}, Ts {} s)", s.np, s.ts_s),
+            "≤ 2000 µs".into(),
+            format!("{:.1} µs", s.solve_us.median),
+            s.solve_us.median <= 2000.0,
+        );
+    }
+    if let Some(f) = &r.flight {
+        add(
+            format!("lock-step circle, {:.0} s, lmpc, wall", f.sim_s),
+            "≤ 2 s (≥ 20× real time)".into(),
+            format!("{:.2} s ({:.1}×)", f.wall_s, f.realtime_factor),
+            f.wall_s <= 2.0,
+        );
+        add(
+            "IPC share of a tick".into(),
+            "≤ 10 %".into(),
+            format!("{:.1} %", 100.0 * f.ipc_share),
+            f.ipc_share <= 0.10,
+        );
+    }
+    out
+}
+
 /// Prints the report as a table.
 pub fn print_table(r: &BenchReport) {
     println!(
-        "one solve per controller (µs; warm = closed loop with warm start, cold = fresh controller)"
+        "load average (1 min) {:.2} before, {:.2} after",
+        r.load_average[0], r.load_average[1]
+    );
+    println!(
+        "\none solve per controller (µs; warm = closed loop with warm start, cold = fresh controller)"
     );
     println!(
         "{:<10} {:>6} {:>4} {:>4} {:>10} {:>5} {:>10} {:>10} {:>10} {:>6}",
@@ -356,56 +543,85 @@ pub fn print_table(r: &BenchReport) {
         "plant RK4 step (1 ms): median {:.0} ns, p99 {:.0} ns",
         r.plant_rk4_step_ns.median, r.plant_rk4_step_ns.p99
     );
-    // The process-graph rows are not measured by this version: say so
-    // rather than print zeros that read like results.
-    if r.ipc_hop_us.max > 0.0 {
+    if let Some(h) = &r.ipc_hop_us {
         println!(
-            "IPC hop (publish → event → receive, two processes): median {:.1} µs, p99 {:.1} µs, max {:.1} µs",
-            r.ipc_hop_us.median, r.ipc_hop_us.p99, r.ipc_hop_us.max
-        );
-    } else {
-        println!(
-            "IPC hop: not measured by `quadmpc bench` yet (a process-graph run's metrics.json has ticks/s and the IPC share per flight)"
+            "IPC hop (publish → event → receive between two processes, half a round trip, {} trips): median {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+            r.ipc_hop_samples, h.median, h.p99, h.max
         );
     }
-    let f = &r.flight;
-    if f.wall_s > 0.0 {
+    if let Some(f) = &r.flight {
+        println!("\nprocess graph: {} ({})", f.flight, f.source);
         println!(
-            "lock-step flight {} with {}: {:.1} s simulated in {:.2} s wall ({:.1}× real time), IPC share {:.1} %",
-            f.trajectory,
-            f.controller,
-            f.sim_s,
-            f.wall_s,
-            f.realtime_factor,
+            "  {} ticks, {:.1} s simulated in {:.2} s wall ({:.0} ticks/s, {:.1}× real time; {:.2} s with start-up and shutdown)",
+            f.ticks, f.sim_s, f.wall_s, f.ticks_per_s, f.realtime_factor, f.total_wall_s
+        );
+        println!(
+            "  per tick (mean): round trip {:.1} µs, compute on the critical path {:.1} µs, IPC share {:.1} %",
+            f.tick_us,
+            f.critical_compute_us,
             100.0 * f.ipc_share
         );
+        println!(
+            "  {:<13} {:>12} {:>12} {:>14} {:>10}",
+            "service", "compute med", "compute p99", "peak RSS KiB", "RSS KiB"
+        );
+        for (svc, s) in &f.services {
+            println!(
+                "  {svc:<13} {:>10.1}µs {:>10.1}µs {:>14} {:>10}",
+                s.compute_us.median, s.compute_us.p99, s.peak_rss_kib, s.rss_kib
+            );
+        }
     }
-    for (svc, kib) in &r.services_rss_kib {
-        println!("  {svc:<13} peak RSS {kib} KiB");
+    if let Some(e) = &r.process_graph_error {
+        println!("\nprocess graph: not measured: {e}");
+    }
+    println!("\ntargets (issue #8; a shared machine: read with the load average)");
+    for t in &r.targets {
+        println!(
+            "  {:<44} {:>24}  measured {:>16}  {}",
+            t.what,
+            t.target,
+            t.measured,
+            if t.met { "met" } else { "NOT MET" }
+        );
     }
 }
 
-pub fn report(scenario: &Scenario, effort: Effort) -> Result<BenchReport> {
+/// Every measurement; `graph` adds the IPC hop and the process-graph flight.
+pub fn report(scenario: &Scenario, effort: Effort, graph: bool) -> Result<BenchReport> {
+    let load_before = load_average();
     let solves = solves(scenario, effort)?;
     let (horizon_scaling, horizon_order) = horizon_scaling(scenario, effort)?;
-    Ok(BenchReport {
-        schema: BENCH_SCHEMA,
+    let mut r = BenchReport {
+        schema: BENCH_SCHEMA.to_string(),
         solves,
         horizon_scaling,
         horizon_order,
         fbl_mapping_ns: fbl_mapping(&scenario.vehicle, effort),
         plant_rk4_step_ns: plant_step(&scenario.vehicle, effort),
-        ipc_hop_us: Percentiles::default(),
-        flight: FlightRow::default(),
-        services_rss_kib: BTreeMap::new(),
-    })
+        ..Default::default()
+    };
+    if graph {
+        let measured = ipc_hop(effort.ipc_round_trips).and_then(|hop| {
+            r.ipc_hop_us = Some(percentiles(&hop));
+            r.ipc_hop_samples = hop.len();
+            graph_flight(&Binaries::locate()?)
+        });
+        match measured {
+            Ok(f) => r.flight = Some(f),
+            Err(e) => r.process_graph_error = Some(format!("{e:#}")),
+        }
+    }
+    r.load_average = [load_before, load_average()];
+    r.targets = targets(&r);
+    Ok(r)
 }
 
 /// `quadmpc bench`.
 pub fn main(scenario: Option<&std::path::Path>, json: bool, quick: bool) -> Result<()> {
     let (scenario, _) = crate::scenario_file::load(scenario)?;
     let effort = if quick { Effort::QUICK } else { Effort::FULL };
-    let report = report(&scenario, effort)?;
+    let report = report(&scenario, effort, true)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -12,7 +12,7 @@
 //! swap (new instance in shadow mode), the restart of a killed MPC, and the
 //! return from the fallback after any other service was restarted.
 
-use crate::graph::{Binaries, Graph, describe_exit};
+use crate::graph::{Binaries, Graph, Memory, describe_exit};
 use crate::recorder::{Gaps, Recorder};
 use anyhow::{Context, Result, bail};
 use iceoryx2::prelude::Node;
@@ -84,6 +84,8 @@ pub struct FlightOutcome {
     pub gaps: Gaps,
     /// Shared memory of the namespace still present after cleanup.
     pub leftovers: Vec<PathBuf>,
+    /// Resident memory of each process alive when the plant finished, by label.
+    pub memory: BTreeMap<String, Memory>,
 }
 
 /// An event whose outcome is not known yet: it is resolved when the plant
@@ -172,6 +174,7 @@ struct Flight<'a> {
     restarts: BTreeMap<ServiceKind, u32>,
     rejected: BTreeMap<u32, u64>,
     plant_wall_ns: u64,
+    memory: BTreeMap<String, Memory>,
     diverged: bool,
     diagnosis: Option<String>,
     fatal: bool,
@@ -229,6 +232,7 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
         restarts: BTreeMap::new(),
         rejected: BTreeMap::new(),
         plant_wall_ns: 0,
+        memory: BTreeMap::new(),
         diverged: false,
         diagnosis: None,
         fatal: false,
@@ -412,6 +416,14 @@ impl Flight<'_> {
                     if s.service == ServiceKind::Plant as u32 =>
                 {
                     self.plant_wall_ns = s.detail;
+                    // While every process still waits for Stop.
+                    self.memory = self
+                        .graph
+                        .procs
+                        .iter()
+                        .filter(|p| p.alive())
+                        .filter_map(|p| Some((p.label(), Memory::of(p.pid)?)))
+                        .collect();
                     if state == ServiceState::Diverged {
                         self.diverged = true;
                         let why = proc
@@ -878,6 +890,7 @@ impl Flight<'_> {
             wall_s: started.elapsed().as_secs_f64(),
             gaps: self.recorder.gaps.clone(),
             leftovers: Vec::new(),
+            memory: std::mem::take(&mut self.memory),
             rows,
         };
         drop(self);
@@ -971,21 +984,22 @@ fn missed_at(rows: &[TelemetryRow], t: f64) -> u64 {
         .map_or(0, |r| r.missed_ticks)
 }
 
+/// Compute on tick k's critical path, µs: the plant, then trajectory and
+/// estimator in parallel, then the position loop, then the attitude
+/// controller (each service's own step; the sensors are not included).
+pub fn critical_path_us(r: &TelemetryRow) -> f64 {
+    r.plant_us + r.trajectory_us.max(r.estimator_us) + r.position_pid_us + r.attitude_mpc_us
+}
+
 /// Ticks per wall second, and the share of that wall time not spent
-/// computing on a tick's critical path — plant, then trajectory and
-/// estimator in parallel, then position loop, then attitude controller:
-/// what the messages and the waiting between the processes cost.
+/// computing on a tick's critical path ([`critical_path_us`]): what the
+/// messages and the waiting between the processes cost.
 pub fn throughput(rows: &[TelemetryRow], plant_wall_ns: u64) -> (f64, f64) {
     if rows.is_empty() || plant_wall_ns == 0 {
         return (0.0, 0.0);
     }
     let wall_us = plant_wall_ns as f64 / 1000.0;
-    let compute_us: f64 = rows
-        .iter()
-        .map(|r| {
-            r.plant_us + r.trajectory_us.max(r.estimator_us) + r.position_pid_us + r.attitude_mpc_us
-        })
-        .sum();
+    let compute_us: f64 = rows.iter().map(critical_path_us).sum();
     (
         rows.len() as f64 / (wall_us / 1e6),
         (1.0 - compute_us / wall_us).clamp(0.0, 1.0),

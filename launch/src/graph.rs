@@ -120,6 +120,32 @@ impl Process {
     }
 }
 
+/// Resident memory of a process, from `/proc/<pid>/status`, KiB.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct Memory {
+    /// Peak resident set (`VmHWM`).
+    pub peak_kib: u64,
+    /// Resident set now (`VmRSS`).
+    pub now_kib: u64,
+}
+
+impl Memory {
+    /// `None` once the process is gone (or on a system without `/proc`).
+    pub fn of(pid: u32) -> Option<Self> {
+        let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+        let kib = |key: &str| {
+            status
+                .lines()
+                .find_map(|l| l.strip_prefix(key))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        };
+        Some(Self {
+            peak_kib: kib("VmHWM:")?,
+            now_kib: kib("VmRSS:")?,
+        })
+    }
+}
+
 /// How a process ended, in words.
 pub fn describe_exit(status: &ExitStatus) -> String {
     match (status.code(), status.signal()) {

@@ -56,7 +56,8 @@ enum Command {
         #[arg(long)]
         web: Option<PathBuf>,
     },
-    /// Time each controller, the plant step and the IPC hop; print a table
+    /// Time each controller, the plant step, the IPC hop and a lock-step
+    /// flight through the five processes; print a table beside the targets
     /// (`--json`: one `quadmpc.bench/1` object).
     Bench {
         /// Scenario whose vehicle and controller settings to time (default: the thesis's).
@@ -66,6 +67,12 @@ enum Command {
         /// Fewer samples: a quick look, not a measurement to quote.
         #[arg(long)]
         quick: bool,
+    },
+    /// The echo side of `quadmpc bench`'s IPC hop (started by the bench).
+    #[command(name = "ipc-echo", hide = true)]
+    IpcEcho {
+        #[arg(long)]
+        namespace: String,
     },
 }
 
@@ -97,6 +104,7 @@ fn main() -> ExitCode {
             json,
             quick,
         } => quadmpc::bench::main(scenario.as_deref(), json, quick),
+        Command::IpcEcho { namespace } => quadmpc_services::hop::echo(&namespace),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -9,12 +9,14 @@
 //!   termination handling;
 //! - [`checks`]: what every service checks before using a message;
 //! - [`authority`]: which controller instance the plant applies;
+//! - [`hop`]: one IPC hop between two processes, timed (`quadmpc bench`);
 //! - [`Service`]: start-up of a service process (arguments, flight plan,
 //!   node, status reports, optional real-time priority).
 
 pub mod authority;
 pub mod checks;
 pub mod event_loop;
+pub mod hop;
 pub mod namespace;
 pub mod topic;
 

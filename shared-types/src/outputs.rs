@@ -229,6 +229,98 @@ impl RunMetrics {
     }
 }
 
+/// `quadmpc bench --json` (schema [`BENCH_SCHEMA`]): how fast each part is,
+/// on its own. Times are medians/p99 over many samples, never single runs.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct BenchReport {
+    pub schema: String,
+    /// 1-minute load average of the machine before and after the bench.
+    pub load_average: [f64; 2],
+    pub solves: Vec<BenchSolve>,
+    pub horizon_scaling: Vec<BenchScaling>,
+    /// Fitted exponent k of solve time ∝ Np^k, by `controller/mode`.
+    pub horizon_order: BTreeMap<String, f64>,
+    pub fbl_mapping_ns: Percentiles,
+    pub plant_rk4_step_ns: Percentiles,
+    /// One-way hop between two processes (half a publish → event → receive
+    /// round trip); `None` when not measured.
+    pub ipc_hop_us: Option<Percentiles>,
+    pub ipc_hop_samples: usize,
+    /// The lock-step flight through the five processes; `None` when not flown.
+    pub flight: Option<BenchFlight>,
+    /// Why the process-graph rows are missing, if they are.
+    pub process_graph_error: Option<String>,
+    pub targets: Vec<BenchTarget>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct BenchSolve {
+    pub controller: String,
+    pub ts_s: f64,
+    pub np: u32,
+    pub nc: u32,
+    /// "qp" (LMPC, FBL+LMPC), "rti" or "converged" (NMPC).
+    pub mode: String,
+    /// Closed loop with warm data (true) or a fresh controller (false).
+    pub warm: bool,
+    pub solve_us: Percentiles,
+    pub iterations_median: f64,
+    pub samples: usize,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct BenchScaling {
+    pub controller: String,
+    pub mode: String,
+    pub np: u32,
+    pub solve_us: Percentiles,
+}
+
+/// One lock-step flight through the five service processes, flown by the
+/// launcher's own flight code.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct BenchFlight {
+    /// Where the flight comes from and what was changed.
+    pub source: String,
+    pub flight: String,
+    pub ticks: u64,
+    pub sim_s: f64,
+    /// The plant's clock: first tick to last, holds excluded.
+    pub wall_s: f64,
+    /// Spawning the processes to their cleanup.
+    pub total_wall_s: f64,
+    pub ticks_per_s: f64,
+    pub realtime_factor: f64,
+    /// Mean wall time of one tick: the round trip plant → … → plant.
+    pub tick_us: f64,
+    /// Mean compute on a tick's critical path (plant, the slower of
+    /// trajectory and estimator, position loop, attitude controller).
+    pub critical_compute_us: f64,
+    /// (tick_us − critical_compute_us) / tick_us: messages, wake-ups and
+    /// scheduling between the processes.
+    pub ipc_share: f64,
+    pub services: BTreeMap<String, BenchService>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct BenchService {
+    /// The service's own step per message, µs.
+    pub compute_us: Percentiles,
+    /// `VmHWM` and `VmRSS` of the process when the plant finished, KiB.
+    pub peak_rss_kib: u64,
+    pub rss_kib: u64,
+}
+
+/// A target of issue #8 beside what was measured (printed, never asserted).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct BenchTarget {
+    pub what: String,
+    /// "≤ 50 µs" and the like.
+    pub target: String,
+    pub measured: String,
+    pub met: bool,
+}
+
 /// File name of a flight's telemetry, relative to the run directory.
 pub fn telemetry_file(flight: &str) -> String {
     format!("telemetry/{}.csv", flight.replace('/', "_"))

@@ -6,9 +6,10 @@ use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
 pub fn main(dir: &Path) -> Result<()> {
-    images(dir)?;
+    // report.md first: it needs no GPU, so a renderer that fails cannot cost it.
     let md = crate::report_md::write(dir)?;
     println!("wrote {}", md.display());
+    images(dir)?;
     Ok(())
 }
 

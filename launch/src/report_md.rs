@@ -3,6 +3,7 @@
 //! whose every number is computed from the data.
 
 use anyhow::{Context, Result};
+use quadmpc_model::AttitudeCoefficients;
 use shared_types::outputs::{AttitudeMetrics, RunMetrics, TrackingMetrics};
 use shared_types::{ControllerKind, thesis};
 use std::collections::BTreeMap;
@@ -16,8 +17,13 @@ pub fn write(dir: &Path) -> Result<PathBuf> {
         .with_context(|| format!("cannot read {}", path.display()))?;
     let metrics: RunMetrics = serde_json::from_str(&text)
         .with_context(|| format!("{} is not a quadmpc metrics file", path.display()))?;
+    // The run's own scenario gives the vehicle the discussion speaks of.
+    let vehicle = std::fs::read_to_string(dir.join("scenario.toml"))
+        .ok()
+        .and_then(|src| shared_types::scenario::Scenario::parse(&src).ok())
+        .map(|s| AttitudeCoefficients::new(&s.vehicle));
     let out = dir.join("report.md");
-    std::fs::write(&out, render(&metrics))
+    std::fs::write(&out, render(&metrics, vehicle.as_ref()))
         .with_context(|| format!("cannot write {}", out.display()))?;
     Ok(out)
 }
@@ -57,7 +63,9 @@ fn label(name: &str) -> String {
     kind(name).map_or_else(|| name.to_string(), |k| k.label().to_string())
 }
 
-pub fn render(m: &RunMetrics) -> String {
+/// The report of `m`; `vehicle` (the run's attitude coefficients) lets the
+/// discussion say why LMPC and NMPC agree or differ.
+pub fn render(m: &RunMetrics, vehicle: Option<&AttitudeCoefficients>) -> String {
     let mut s = String::new();
     let flights = m.tracking.len() + m.attitude.len();
     let _ = writeln!(s, "# quadmpc report — scenario `{}`\n", m.scenario);
@@ -86,7 +94,7 @@ pub fn render(m: &RunMetrics) -> String {
     tracking_section(&mut s, &m.tracking);
     services_section(&mut s, m);
     events_section(&mut s, m);
-    discussion(&mut s, m);
+    discussion(&mut s, m, vehicle);
     s
 }
 
@@ -362,7 +370,7 @@ fn xy_rmse(r: &TrackingMetrics) -> f64 {
     r.rmse_m.x.hypot(r.rmse_m.y)
 }
 
-fn discussion(s: &mut String, m: &RunMetrics) {
+fn discussion(s: &mut String, m: &RunMetrics, vehicle: Option<&AttitudeCoefficients>) {
     let _ = writeln!(s, "## Discussion (computed from the numbers above)\n");
     let nominal = |r: &&TrackingMetrics| {
         r.disturbance_sigma_rad == 0.0 && !r.position_feedforward && !r.diverged
@@ -402,25 +410,33 @@ fn discussion(s: &mut String, m: &RunMetrics) {
             );
         }
         // Outer-loop share: the feed-forward column against the plain one.
+        let mut ff_parts = Vec::new();
         for k in ControllerKind::MPC {
             let plain = get(k, &nominal);
             let ff = get(k, &|r: &&TrackingMetrics| {
                 r.disturbance_sigma_rad == 0.0 && r.position_feedforward && !r.diverged
             });
             if let (Some(p), Some(f)) = (plain, ff) {
-                let _ = writeln!(
-                    s,
-                    "- **{traj}**, {}: adding the trajectory's velocity and acceleration as feed-forward to the position loop \
-                     changes the horizontal RMSE from {} m to {} m ({} %) — that much of the error is the outer loop's lag, not the attitude controller's.",
+                ff_parts.push(format!(
+                    "{} {} → {} m ({} %)",
                     k.label(),
                     num(p),
                     num(f),
-                    num(100.0 * (f - p) / p.max(f64::MIN_POSITIVE)),
-                );
+                    num(100.0 * (f - p) / p.max(f64::MIN_POSITIVE))
+                ));
             }
         }
-        // Disturbance sensitivity per controller.
+        if !ff_parts.is_empty() {
+            let _ = writeln!(
+                s,
+                "- **{traj}**, feed-forward of the path's velocity and acceleration into the position loop: \
+                 horizontal RMSE {} — that share of the error is the outer loop's lag, not the attitude controller's.",
+                ff_parts.join("; ")
+            );
+        }
+        // Disturbance sensitivity per controller: RMSE ratio disturbed / plain.
         let mut sens = Vec::new();
+        let mut ratio: BTreeMap<&str, f64> = BTreeMap::new();
         for k in ControllerKind::MPC {
             let plain = get(k, &nominal);
             let dist = m
@@ -435,56 +451,76 @@ fn discussion(s: &mut String, m: &RunMetrics) {
                 .max_by(|a, b| a.disturbance_sigma_rad.total_cmp(&b.disturbance_sigma_rad));
             if let (Some(p), Some(d)) = (plain, dist) {
                 if d.diverged {
+                    ratio.insert(k.name(), f64::INFINITY);
                     sens.push(format!(
                         "{} diverged at σ = {} rad",
                         k.label(),
                         num(d.disturbance_sigma_rad)
                     ));
                 } else {
+                    let r = xy_rmse(d) / p.max(f64::MIN_POSITIVE);
+                    ratio.insert(k.name(), r);
                     sens.push(format!(
                         "{} {} m → {} m (×{}) at σ = {} rad",
                         k.label(),
                         num(p),
                         num(xy_rmse(d)),
-                        num(xy_rmse(d) / p.max(f64::MIN_POSITIVE)),
+                        num(r),
                         num(d.disturbance_sigma_rad)
                     ));
                 }
             }
         }
         if !sens.is_empty() {
+            let verdict = match (ratio.get("lmpc"), ratio.get("fbl-lmpc"), ratio.get("nmpc")) {
+                (Some(l), Some(f), Some(n)) => format!(
+                    " The thesis's \"LMPC and FBL+LMPC degrade more than NMPC\" **{}** in RMSE \
+                     (largest gap to NMPC: {} % of the undisturbed RMSE).",
+                    if l > n && f > n {
+                        "holds"
+                    } else {
+                        "does not hold"
+                    },
+                    num(100.0 * (l.max(*f) - n).abs())
+                ),
+                _ => String::new(),
+            };
             let _ = writeln!(
                 s,
-                "- **{traj}** under the angle disturbance: {}.",
+                "- **{traj}** under the angle disturbance: {}.{verdict}",
                 sens.join("; ")
             );
         }
     }
-    let sat: Vec<&TrackingMetrics> = m
-        .tracking
-        .iter()
-        .filter(|r| {
-            r.torque_sat_frac
-                .u2
-                .max(r.torque_sat_frac.u3)
-                .max(r.torque_sat_frac.u4)
-                > 0.05
-        })
-        .collect();
-    if sat.is_empty() && !m.tracking.is_empty() {
-        let _ = writeln!(
-            s,
-            "- No tracking flight kept a torque at its limit for more than 5 % of its ticks: no limit cycle against the torque limits."
-        );
+    // Torque saturation under disturbance, per controller over every path.
+    let mut sat: BTreeMap<&str, (f64, usize)> = BTreeMap::new();
+    for r in m.tracking.iter().filter(|r| r.disturbance_sigma_rad > 0.0) {
+        let worst = r
+            .torque_sat_frac
+            .u2
+            .max(r.torque_sat_frac.u3)
+            .max(r.torque_sat_frac.u4);
+        let e = sat.entry(r.controller.as_str()).or_default();
+        e.0 = e.0.max(worst);
+        e.1 += 1;
     }
-    for r in sat {
+    if !sat.is_empty() {
+        let parts: Vec<String> = sat
+            .iter()
+            .map(|(c, (worst, n))| {
+                format!(
+                    "{} up to {} of the ticks ({n} flights)",
+                    label(c),
+                    pct(*worst)
+                )
+            })
+            .collect();
         let _ = writeln!(
             s,
-            "- `{}` holds a torque at its limit for {} / {} / {} of its ticks (U2/U3/U4): RMSE alone hides this chattering.",
-            r.flight,
-            pct(r.torque_sat_frac.u2),
-            pct(r.torque_sat_frac.u3),
-            pct(r.torque_sat_frac.u4)
+            "- Under the angle disturbance a torque sits at its limit for: {}. \
+             Share above 5 % is chattering against the limits that RMSE alone does not show \
+             (per-flight shares in the tracking tables).",
+            parts.join("; ")
         );
     }
     let diverged: Vec<String> = m
@@ -511,11 +547,53 @@ fn discussion(s: &mut String, m: &RunMetrics) {
     } else {
         let _ = writeln!(s, "- Diverged: {}.", diverged.join(", "));
     }
+    if let Some(c) = vehicle {
+        model_remark(s, m, c);
+    }
+}
+
+/// How far LMPC (hover linearisation) and NMPC are apart on the attitude
+/// steps, and the coupling coefficients of the run's vehicle that explain it.
+fn model_remark(s: &mut String, m: &RunMetrics, c: &AttitudeCoefficients) {
+    let rmse = |r: &AttitudeMetrics| {
+        (r.rmse_rad.roll.powi(2) + r.rmse_rad.pitch.powi(2) + r.rmse_rad.yaw.powi(2)).sqrt()
+    };
+    let mut gaps = Vec::new();
+    for l in m
+        .attitude
+        .iter()
+        .filter(|r| r.test == "step" && r.controller == ControllerKind::Lmpc.name())
+    {
+        let experiment = experiment_of(&l.flight);
+        let nmpc = m.attitude.iter().find(|r| {
+            r.test == "step"
+                && r.controller == ControllerKind::Nmpc.name()
+                && experiment_of(&r.flight) == experiment
+        });
+        if let Some(n) = nmpc {
+            gaps.push(format!(
+                "`{experiment}` {} %",
+                num(100.0 * (rmse(l) - rmse(n)) / rmse(n).max(f64::MIN_POSITIVE))
+            ));
+        }
+    }
+    if gaps.is_empty() {
+        return;
+    }
     let _ = writeln!(
         s,
-        "- Why LMPC and NMPC are close on attitude here: with this vehicle Ixx = Iyy, so the roll–pitch coupling \
-         coefficient a5 is zero and a1 = −a3 ≈ 0.27; at the rates these flights reach the coupling terms are small \
-         beside U/I, and each axis is nearly a double integrator — the linear model is nearly exact."
+        "- LMPC against NMPC on the 1 rad steps (attitude RMSE, LMPC relative to NMPC): {}. \
+         LMPC predicts with the hover linearisation; what it leaves out are the coupling terms \
+         a1·θ̇ψ̇, a3·φ̇ψ̇, a5·φ̇θ̇ with a1 = {}, a3 = {}, a5 = {} for this vehicle (and the rotor term, Ir = {} kg·m²), \
+         beside control gains 1/I of {}, {}, {} 1/(kg·m²).",
+        gaps.join(", "),
+        num(c.a1),
+        num(c.a3),
+        num(c.a5),
+        num(c.a2 / c.b1),
+        num(c.b1),
+        num(c.b2),
+        num(c.b3),
     );
 }
 
@@ -566,7 +644,7 @@ mod tests {
             nc: 3,
             ..Default::default()
         }];
-        let md = render(&m);
+        let md = render(&m, None);
         for v in ["0.3123", "0.2234", "0.1345", "0.0456", "12.340", "5.678"] {
             assert!(md.contains(v), "{v} missing from the report");
         }
@@ -585,6 +663,6 @@ mod tests {
             tracking("fbl-lmpc", 0.2, false),
             tracking("nmpc", 0.3, false),
         ];
-        assert!(render(&m).contains("**does not hold** here"));
+        assert!(render(&m, None).contains("**does not hold** here"));
     }
 }

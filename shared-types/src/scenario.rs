@@ -1289,7 +1289,18 @@ fn from_toml_error(src: &str, e: &toml::de::Error) -> ScenarioError {
         .next()
         .unwrap_or("invalid TOML")
         .to_string();
-    let key = key_at(src, e.span().map(|s| s.start));
+    let mut key = key_at(src, e.span().map(|s| s.start));
+    // A missing field is reported on its table: name the field too.
+    if let Some(field) = message
+        .strip_prefix("missing field `")
+        .and_then(|m| m.strip_suffix('`'))
+    {
+        key = if key == "(file)" {
+            field.to_string()
+        } else {
+            format!("{key}.{field}")
+        };
+    }
     ScenarioError {
         key,
         line,
@@ -1328,6 +1339,11 @@ fn key_at(src: &str, offset: Option<usize>) -> String {
         .map_or(src.len(), |i| line_start + i);
     let this_line = src[line_start..line_end].trim();
     let key = if this_line.starts_with('[') {
+        // The error is on a table header (e.g. a field missing from it).
+        table = this_line
+            .trim_matches(|c| c == '[' || c == ']')
+            .trim()
+            .to_string();
         String::new()
     } else {
         this_line.split('=').next().unwrap_or("").trim().to_string()
@@ -1444,6 +1460,20 @@ controllers = ["lmpc", "nmpc"]
         let e = Scenario::parse(&src).unwrap_err();
         assert_eq!(e.line, Some(11), "{e}");
         assert!(e.key.contains("step_s"), "{e}");
+    }
+
+    #[test]
+    fn a_missing_field_names_its_table_and_the_field() {
+        let src = MINIMAL.replace("kind = \"tracking\"\n", "");
+        assert_ne!(src, MINIMAL);
+        let e = Scenario::parse(&src).unwrap_err();
+        assert_eq!(e.key, "experiments.kind", "{e}");
+        let header = src
+            .lines()
+            .position(|l| l.trim() == "[[experiments]]")
+            .unwrap()
+            + 1;
+        assert_eq!(e.line, Some(header), "{e}");
     }
 
     #[test]

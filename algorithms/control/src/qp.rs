@@ -143,6 +143,20 @@ impl SparsePattern {
     }
 }
 
+thread_local! {
+    static CLARABEL_SOLVES: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// clarabel solves this thread has run. clarabel 0.11 allocates once per
+/// solve, on its side: `solve` resets its "solve" timer, which drops the
+/// nested timer map of "IP iteration", and the first sub-timer started in
+/// it allocates that map again (`timers.rs`, `SubTimersMap::start_subtimer`;
+/// the timers cannot be switched off). The no-allocation test of the
+/// control steps tells those allocations apart from ours with this count.
+pub fn clarabel_solves() -> u64 {
+    CLARABEL_SOLVES.with(std::cell::Cell::get)
+}
+
 /// Outcome of one QP solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpOutcome {
@@ -292,6 +306,7 @@ impl Qp {
     pub fn solve(&mut self) -> QpOutcome {
         match &mut self.backend {
             Backend::Clarabel(s) => {
+                CLARABEL_SOLVES.with(|n| n.set(n.get() + 1));
                 s.solve();
                 let sol = &s.solution;
                 let ok = matches!(

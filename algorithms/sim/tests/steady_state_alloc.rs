@@ -1,0 +1,262 @@
+//! No allocation in the steady-state step of any service: every step the
+//! services run each tick (trajectory reference, sensors, estimator,
+//! position loop, each attitude controller, plant) is flown in a closed
+//! loop on the thesis's circle, warmed up, and then counted by a counting
+//! global allocator over many ticks.
+//!
+//! clarabel 0.11 allocates inside every solve, on its side (its timers, see
+//! [`quadmpc_control::qp::clarabel_solves`]); those allocations are counted
+//! on a bare QP, and each controller step may make exactly that many per
+//! clarabel solve it ran — none of its own.
+
+use nalgebra::DMatrix;
+use quadmpc_control::position::PositionController;
+use quadmpc_control::qp::{Qp, SparsePattern, clarabel_solves};
+use quadmpc_estimator::Estimator;
+use quadmpc_model::{Plant, Sensors};
+use quadmpc_trajectory::Reference;
+use shared_types::ControllerKind;
+use shared_types::scenario::{EstimatorMode, FlightPlan, NmpcMode, Scenario};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::collections::BTreeMap;
+
+/// Counts the allocations (and reallocations) of the calling thread, so
+/// tests running in parallel do not see each other's.
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count() {
+    // `try_with`: the thread-local may already be gone while a thread exits.
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
+
+// SAFETY: every call is forwarded to the system allocator unchanged.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(Cell::get)
+}
+
+/// Runs `f`, adding the allocations it made to `tally[name]`.
+fn counted<R>(
+    tally: &mut BTreeMap<&'static str, u64>,
+    name: &'static str,
+    f: impl FnOnce() -> R,
+) -> R {
+    let before = allocations();
+    let r = f();
+    *tally.entry(name).or_default() += allocations() - before;
+    r
+}
+
+/// The thesis's circle with `controller`, with the angle disturbance or
+/// without (the Kalman filters are built for the undisturbed flights).
+fn circle(
+    estimator: EstimatorMode,
+    controller: ControllerKind,
+    nmpc: NmpcMode,
+) -> (Scenario, FlightPlan) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/thesis.toml");
+    let mut scenario = Scenario::parse(&std::fs::read_to_string(path).unwrap()).unwrap();
+    scenario.estimator.mode = estimator;
+    scenario.controllers.nmpc.mode = nmpc;
+    let disturbed = estimator == EstimatorMode::Truth;
+    let plan = scenario
+        .flights()
+        .into_iter()
+        .find(|f| {
+            f.name.contains("circle")
+                && f.controller == controller
+                && (f.disturbance_sigma_rad > 0.0) == disturbed
+        })
+        .unwrap_or_else(|| panic!("thesis.toml has a circle with {controller}"));
+    (scenario, plan)
+}
+
+/// Allocations clarabel makes in one solve of a warm QP, on its side.
+fn allocations_per_clarabel_solve() -> u64 {
+    let p = DMatrix::from_row_slice(2, 2, &[3.0, 0.0, 0.0, 2.0]);
+    let a = DMatrix::from_row_slice(4, 2, &[1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, -1.0]);
+    let (pp, ap) = (
+        SparsePattern::upper_nonzeros_of(&p),
+        SparsePattern::nonzeros_of(&a),
+    );
+    let mut qp = Qp::new(&p, pp, &[-1.5, 10.0], &a, ap, &[1.0; 4]).unwrap();
+    assert!(qp.solve().solved);
+    const SOLVES: u64 = 100;
+    let before = allocations();
+    for k in 0..SOLVES {
+        qp.set_q(&[-1.5 + 0.01 * k as f64, 10.0]);
+        assert!(qp.solve().solved);
+    }
+    let n = allocations() - before;
+    assert_eq!(n % SOLVES, 0, "clarabel allocates the same in every solve");
+    n / SOLVES
+}
+
+/// Flies the circle, counting the allocations of each step after
+/// `WARM_UP` ticks. Returns the allocations by step.
+fn steady_state_allocations(
+    estimator_mode: EstimatorMode,
+    controller: ControllerKind,
+    nmpc: NmpcMode,
+) -> BTreeMap<&'static str, u64> {
+    const WARM_UP: u64 = 300;
+    const COUNTED: u64 = 2000;
+    let (scenario, plan) = circle(estimator_mode, controller, nmpc);
+    let (vehicle, ts) = (&scenario.vehicle, plan.mpc.ts_s);
+    assert!(
+        plan.ticks() >= WARM_UP + COUNTED,
+        "the circle is long enough"
+    );
+    let reference = Reference::new(&plan, &scenario).unwrap();
+    let mut position = PositionController::new(
+        &plan.position_gains,
+        &scenario.position,
+        plan.position_feedforward,
+        vehicle,
+        ts,
+    )
+    .unwrap();
+    let mut attitude = quadmpc_control::build(
+        controller,
+        &plan.mpc,
+        &scenario.controllers.fallback,
+        vehicle,
+    )
+    .unwrap();
+    let mut plant = Plant::new(scenario.plant.model, vehicle, scenario.plant.step_s, false);
+    let mut sensors = Sensors::new(
+        &scenario.sensors,
+        plan.disturbance_sigma_rad,
+        scenario.sensors.seed,
+    );
+    let mut estimator = Estimator::new(
+        &scenario.estimator,
+        &scenario.sensors,
+        vehicle,
+        ts,
+        plan.disturbance_sigma_rad,
+    )
+    .unwrap();
+    let mut applied = [0.0; 4];
+    let mut warm = BTreeMap::new();
+    let mut steady = BTreeMap::new();
+    for tick in 0..WARM_UP + COUNTED {
+        let tally = if tick < WARM_UP {
+            &mut warm
+        } else {
+            &mut steady
+        };
+        let t = tick as f64 * ts;
+        let truth = plant.state();
+        let reading = counted(tally, "sensors", || {
+            sensors.measure(tick, t, &truth, applied)
+        });
+        let est = counted(tally, "estimator", || estimator.step(&reading));
+        let sp = counted(tally, "trajectory", || reference.setpoint(tick, t));
+        let cmd = counted(tally, "position loop", || position.step(&sp, &est));
+        let solves = clarabel_solves();
+        let out = counted(tally, "attitude controller", || attitude.step(&cmd, &est));
+        *tally.entry("clarabel solves").or_default() += clarabel_solves() - solves;
+        applied = counted(tally, "plant", || plant.advance(out.u, ts));
+    }
+    let end = plant.state();
+    assert!(
+        (end.position[2] - 3.0).abs() < 0.5,
+        "the circle was flown (z = {} m at the end)",
+        end.position[2]
+    );
+    steady
+}
+
+fn assert_none(estimator: EstimatorMode, controller: ControllerKind, nmpc: NmpcMode) {
+    let per_solve = allocations_per_clarabel_solve();
+    let mut steady = steady_state_allocations(estimator, controller, nmpc);
+    let solves = steady.remove("clarabel solves").unwrap_or(0);
+    // FBL+LMPC's QP has no constraints with its default settings: no clarabel.
+    if controller != ControllerKind::FblLmpc {
+        assert!(solves >= 2000, "every step solved a QP ({solves} solves)");
+    }
+    let attitude = steady.get_mut("attitude controller").expect("counted");
+    assert!(
+        *attitude >= per_solve * solves,
+        "clarabel's own allocations ({per_solve} per solve, {solves} solves) are in the count"
+    );
+    *attitude -= per_solve * solves;
+    let allocating: Vec<String> = steady
+        .iter()
+        .filter(|(_, n)| **n > 0)
+        .map(|(step, n)| format!("{step}: {n}"))
+        .collect();
+    assert!(
+        allocating.is_empty(),
+        "{controller} ({nmpc:?}), {estimator:?} estimator: our allocations in 2000 steady-state ticks \
+         ({solves} clarabel solves, {per_solve} allocations each inside clarabel, not counted): {}",
+        allocating.join(", ")
+    );
+}
+
+#[test]
+fn the_counting_allocator_sees_an_allocation() {
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 16]);
+    assert_eq!(allocations() - before, 1);
+    drop(v);
+}
+
+#[test]
+fn lmpc_loop_allocates_nothing_in_steady_state() {
+    assert_none(EstimatorMode::Kalman, ControllerKind::Lmpc, NmpcMode::Rti);
+}
+
+#[test]
+fn fbl_lmpc_loop_allocates_nothing_in_steady_state() {
+    assert_none(
+        EstimatorMode::Kalman,
+        ControllerKind::FblLmpc,
+        NmpcMode::Rti,
+    );
+}
+
+#[test]
+fn nmpc_rti_loop_allocates_nothing_in_steady_state() {
+    assert_none(EstimatorMode::Kalman, ControllerKind::Nmpc, NmpcMode::Rti);
+}
+
+#[test]
+fn nmpc_converged_loop_allocates_nothing_in_steady_state() {
+    assert_none(
+        EstimatorMode::Kalman,
+        ControllerKind::Nmpc,
+        NmpcMode::Converged,
+    );
+}
+
+#[test]
+fn truth_estimator_allocates_nothing_in_steady_state() {
+    assert_none(EstimatorMode::Truth, ControllerKind::Lmpc, NmpcMode::Rti);
+}

@@ -11,8 +11,11 @@
 //! so a solve allocates nothing on our side and no solver is rebuilt. That
 //! needs presolve off (it could drop rows) and structural zeros kept, which
 //! is what [`Qp::new`] sets. clarabel is an interior-point method: every
-//! solve starts from its own default point, so "warm" here means warm data,
-//! not a warm-started iterate.
+//! solve starts from its own default point (0.11 has no warm start), so
+//! "warm" here means warm data, not a warm-started iterate. Before clarabel
+//! each solve tries the unconstrained optimum (one Cholesky solve with a
+//! factor made at set-up): when no limit is active that is the answer, with
+//! 0 iterations.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
@@ -176,10 +179,40 @@ enum Backend {
     },
 }
 
+/// The unconstrained optimum z = −P⁻¹q, by a Cholesky factor of the P
+/// given at set-up. When it keeps every constraint it is the QP's optimum
+/// (the optimum of a relaxation that is feasible is optimal, and P is
+/// positive definite, so it is the only one): clarabel is then not called.
+/// Most control steps have no active limit, so most solves are this one.
+struct FreeOptimum {
+    chol: Cholesky<f64, Dyn>,
+    z: DVector<f64>,
+    /// A z.
+    az: Vec<f64>,
+    /// The last solve's answer is `z`.
+    used: bool,
+}
+
+impl FreeOptimum {
+    /// The factor of a new P, in the storage of the old one (no allocation);
+    /// `None` if P is not positive definite.
+    fn refactor(self, pattern: &SparsePattern, p: &DMatrix<f64>) -> Option<Self> {
+        pattern.check(p);
+        let mut m = self.chol.unpack_dirty();
+        m.copy_from(&p.view((0, 0), (pattern.nrows, pattern.ncols)));
+        Some(Self {
+            chol: Cholesky::new(m)?,
+            ..self
+        })
+    }
+}
+
 /// A QP built once; per solve only the values of q, b (and, where the
 /// caller changes them, P and A) are replaced.
 pub struct Qp {
     backend: Backend,
+    /// `None` without a positive definite P (for good, once a new P is not).
+    free: Option<FreeOptimum>,
     p_pattern: SparsePattern,
     a_pattern: SparsePattern,
     // clarabel's update functions take owned vectors (its slice impl is unsized).
@@ -239,6 +272,9 @@ impl Qp {
                 // QPs and no fewer iterations; the termination test is on
                 // the true residuals either way, so a `Solved` is as accurate.
                 iterative_refinement_enable: false,
+                // clarabel's 1e-8 tolerances stay: 1e-6 or 1e-7 would save
+                // one or two of the 6–10 iterations, but leave the weakly
+                // weighted yaw torque 1e-4 (1e-5) N·m off the optimum.
                 ..DefaultSettings::default()
             };
             let cones = [NonnegativeConeT(m)];
@@ -247,10 +283,25 @@ impl Qp {
                     .map_err(|e| QpError::Setup(e.to_string()))?;
             Backend::Clarabel(Box::new(solver))
         };
+        let free = match &backend {
+            Backend::Clarabel(_) => {
+                Cholesky::new(p_pattern.dense_block(p)).map(|chol| FreeOptimum {
+                    chol,
+                    z: DVector::zeros(n),
+                    az: vec![0.0; m],
+                    used: false,
+                })
+            }
+            Backend::Unconstrained { .. } => None,
+        };
+        let mut scratch_a = vec![0.0; a_pattern.nnz()];
+        a_pattern.gather(a, &mut scratch_a);
         Ok(Self {
             backend,
+            free,
             scratch_p: vec![0.0; p_pattern.nnz()],
-            scratch_a: vec![0.0; a_pattern.nnz()],
+            // The current values of A, for the check of the free optimum.
+            scratch_a,
             scratch_q: q.to_vec(),
             scratch_b: b.to_vec(),
             p_pattern,
@@ -285,6 +336,10 @@ impl Qp {
             Backend::Clarabel(s) => {
                 self.p_pattern.gather(p, &mut self.scratch_p);
                 s.update_P(&self.scratch_p).expect(UPDATE);
+                self.free = self
+                    .free
+                    .take()
+                    .and_then(|f| f.refactor(&self.p_pattern, p));
             }
             Backend::Unconstrained { chol, .. } => {
                 // A P that lost definiteness keeps the last good factor.
@@ -304,6 +359,29 @@ impl Qp {
     }
 
     pub fn solve(&mut self) -> QpOutcome {
+        if let Some(f) = &mut self.free {
+            f.used = false;
+            for (zi, qi) in f.z.iter_mut().zip(&self.scratch_q) {
+                *zi = -qi;
+            }
+            f.chol.solve_mut(&mut f.z);
+            let p = &self.a_pattern;
+            f.az.fill(0.0);
+            for c in 0..p.ncols {
+                for k in p.colptr[c]..p.colptr[c + 1] {
+                    f.az[p.rowval[k]] += self.scratch_a[k] * f.z[c];
+                }
+            }
+            if f.z.iter().all(|v| v.is_finite())
+                && f.az.iter().zip(&self.scratch_b).all(|(az, b)| az <= b)
+            {
+                f.used = true;
+                return QpOutcome {
+                    solved: true,
+                    iterations: 0,
+                };
+            }
+        }
         match &mut self.backend {
             Backend::Clarabel(s) => {
                 CLARABEL_SOLVES.with(|n| n.set(n.get() + 1));
@@ -333,6 +411,9 @@ impl Qp {
 
     /// The solution of the last [`Qp::solve`].
     pub fn z(&self) -> &[f64] {
+        if let Some(f) = self.free.as_ref().filter(|f| f.used) {
+            return f.z.as_slice();
+        }
         match &self.backend {
             Backend::Clarabel(s) => &s.solution.x,
             Backend::Unconstrained { z, .. } => z.as_slice(),
@@ -346,6 +427,8 @@ const UPDATE: &str = "QP data update with the dimensions fixed at set-up";
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const TOL: f64 = 1e-6;
 
     fn box_qp() -> (DMatrix<f64>, DMatrix<f64>) {
         // min ½(3z0² + 2z1²) + q'z s.t. −1 ≤ z ≤ 1 (as four rows).
@@ -362,14 +445,34 @@ mod tests {
         let mut qp = Qp::new(&p, pp, &[-1.5, 10.0], &a, ap, &[1.0; 4]).unwrap();
         assert!(qp.solve().solved);
         // Unconstrained optimum (0.5, −5): z1 sits on its lower bound.
-        assert!((qp.z()[0] - 0.5).abs() < 1e-6);
-        assert!((qp.z()[1] + 1.0).abs() < 1e-6);
+        assert!((qp.z()[0] - 0.5).abs() < TOL);
+        assert!((qp.z()[1] + 1.0).abs() < TOL);
         // Unconstrained (2, −0.5); now z0 ≤ 1.5 and z1 ≥ −0.25 bind.
         qp.set_q(&[-6.0, 1.0]);
         qp.set_b(&[1.5, 2.0, 2.0, 0.25]);
         assert!(qp.solve().solved);
-        assert!((qp.z()[0] - 1.5).abs() < 1e-6);
-        assert!((qp.z()[1] + 0.25).abs() < 1e-6);
+        assert!((qp.z()[0] - 1.5).abs() < TOL);
+        assert!((qp.z()[1] + 0.25).abs() < TOL);
+    }
+
+    #[test]
+    fn a_feasible_unconstrained_optimum_is_the_answer_without_clarabel() {
+        let (p, a) = box_qp();
+        let pp = SparsePattern::upper_nonzeros_of(&p);
+        let ap = SparsePattern::nonzeros_of(&a);
+        // Unconstrained optimum (0.5, −0.25), inside the box.
+        let mut qp = Qp::new(&p, pp, &[-1.5, 0.5], &a, ap, &[1.0; 4]).unwrap();
+        let solves = clarabel_solves();
+        let out = qp.solve();
+        assert_eq!((out.solved, out.iterations), (true, 0));
+        assert_eq!(clarabel_solves(), solves);
+        assert!((qp.z()[0] - 0.5).abs() < 1e-15 && (qp.z()[1] + 0.25).abs() < 1e-15);
+        // z0 ≤ 0.2 now binds: clarabel's answer, not the unconstrained one.
+        qp.set_b(&[0.2, 1.0, 1.0, 1.0]);
+        let out = qp.solve();
+        assert!(out.solved && out.iterations > 0);
+        assert_eq!(clarabel_solves(), solves + 1);
+        assert!((qp.z()[0] - 0.2).abs() < TOL && (qp.z()[1] + 0.25).abs() < TOL);
     }
 
     #[test]
@@ -383,14 +486,14 @@ mod tests {
         qp.set_p(&p2);
         assert!(qp.solve().solved);
         // (P2)⁻¹·[1, 1] = [1/3, 1/3].
-        assert!((qp.z()[0] - 1.0 / 3.0).abs() < 1e-6);
+        assert!((qp.z()[0] - 1.0 / 3.0).abs() < TOL);
         // z0 + z1 ≤ 0.2 through a changed first row.
         let mut a2 = a.clone();
         a2[(0, 1)] = 1.0;
         qp.set_a(&a2);
         qp.set_b(&[0.2, 10.0, 10.0, 10.0]);
         assert!(qp.solve().solved);
-        assert!((qp.z()[0] + qp.z()[1] - 0.2).abs() < 1e-6);
+        assert!((qp.z()[0] + qp.z()[1] - 0.2).abs() < TOL);
     }
 
     #[test]

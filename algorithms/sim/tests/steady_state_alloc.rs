@@ -197,10 +197,6 @@ fn assert_none(estimator: EstimatorMode, controller: ControllerKind, nmpc: NmpcM
     let per_solve = allocations_per_clarabel_solve();
     let mut steady = steady_state_allocations(estimator, controller, nmpc);
     let solves = steady.remove("clarabel solves").unwrap_or(0);
-    // FBL+LMPC's QP has no constraints with its default settings: no clarabel.
-    if controller != ControllerKind::FblLmpc {
-        assert!(solves >= 2000, "every step solved a QP ({solves} solves)");
-    }
     let attitude = steady.get_mut("attitude controller").expect("counted");
     assert!(
         *attitude >= per_solve * solves,

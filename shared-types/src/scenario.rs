@@ -420,8 +420,10 @@ pub struct ReferenceTiming {
     pub takeoff_at_s: f64,
     /// The x–y path starts here; path time is `t − path_start_s`.
     pub path_start_s: f64,
-    /// References are sampled and held every `sample_s` (0 = continuous).
+    /// References are sampled every `sample_s` (0 = continuous).
     pub sample_s: f64,
+    /// How the reference moves between its samples.
+    pub interpolation: SampleInterpolation,
     /// Blend from the take-off point into the path instead of jumping.
     pub smooth_entry: bool,
     /// Duration of the smooth entry blend, s.
@@ -436,11 +438,26 @@ impl Default for ReferenceTiming {
             takeoff_at_s: 1.0,
             path_start_s: 2.0,
             sample_s: 0.1,
+            interpolation: SampleInterpolation::default(),
             smooth_entry: false,
             smooth_entry_s: 2.0,
             yaw_rad: 0.0,
         }
     }
+}
+
+/// How a sampled reference moves between its samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SampleInterpolation {
+    /// A straight line from each sample to the next: what Simulink's From
+    /// Workspace block does by default with the thesis's `timeseries`.
+    #[default]
+    Linear,
+    /// Each sample held until the next (a staircase). The position loop
+    /// turns every step into a jump of its tilt command, so roll and pitch
+    /// torques saw at the sample rate.
+    Hold,
 }
 
 /// References of the attitude-only tests (SPEC §6).

@@ -4,7 +4,7 @@
 use quadmpc_sim::{FlightMetrics, FlightResult, SimError, fly};
 use shared_types::ControllerKind;
 use shared_types::outputs::TrackingMetrics;
-use shared_types::scenario::{FlightPlan, Scenario};
+use shared_types::scenario::{FlightPlan, SampleInterpolation, Scenario};
 
 fn thesis() -> Scenario {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/thesis.toml");
@@ -169,11 +169,39 @@ fn telemetry_rows_follow_the_control_ticks() {
     assert_eq!((at(0.5).ref_x_m, at(0.5).ref_z_m), (0.0, 0.0));
     assert_eq!((at(1.5).ref_x_m, at(1.5).ref_z_m), (0.0, 0.0));
     assert!((at(2.0).ref_x_m - 2.0).abs() < 1e-12);
-    // Held for 0.1 s.
-    assert_eq!(at(12.31).ref_x_m, at(12.39).ref_x_m);
-    assert_ne!(at(12.39).ref_x_m, at(12.40).ref_x_m);
+    // Sampled every 0.1 s, straight lines in between (as Simulink plays the
+    // script's timeseries): no staircase.
+    let chord = 0.5 * (at(12.3).ref_x_m + at(12.4).ref_x_m);
+    assert!((at(12.35).ref_x_m - chord).abs() < 1e-12);
+    assert_ne!(at(12.31).ref_x_m, at(12.32).ref_x_m);
     // Weight carried at rest on the ground before take-off.
     assert!((at(0.5).u1_n - s.vehicle.weight_n()).abs() < 1e-9);
+}
+
+/// RMS of the roll and pitch torques once on the circle, N·m.
+fn tilt_torque_rms(r: &FlightResult) -> f64 {
+    let rows: Vec<_> = r.telemetry.iter().filter(|row| row.t_s >= 5.0).collect();
+    let sum: f64 = rows
+        .iter()
+        .map(|row| row.u2_nm.powi(2) + row.u3_nm.powi(2))
+        .sum();
+    (sum / rows.len() as f64).sqrt()
+}
+
+#[test]
+fn a_staircase_reference_makes_the_tilt_torques_saw_and_the_interpolated_one_does_not() {
+    // The circle needs almost no roll/pitch torque (its tilt changes at
+    // 0.3 rad/s). Held 0.1 s samples make each step a jump of the position
+    // loop's tilt command, which the attitude MPC answers with a torque
+    // pulse every sample; interpolated samples leave only what the path needs.
+    let mut s = thesis();
+    let name = "tracking/circle/lmpc/sigma=0";
+    let linear = fly(&s, &plan(&s, name), None).unwrap();
+    s.reference.interpolation = SampleInterpolation::Hold;
+    let held = fly(&s, &plan(&s, name), None).unwrap();
+    let (l, h) = (tilt_torque_rms(&linear), tilt_torque_rms(&held));
+    assert!(l < 0.005, "interpolated reference: {l} N·m RMS");
+    assert!(h > 10.0 * l, "held reference: {h} N·m RMS vs {l}");
 }
 
 #[test]

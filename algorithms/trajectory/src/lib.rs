@@ -9,18 +9,21 @@
 //! - from take-off until `path_start_s` it holds the path's first point's
 //!   height over the origin (x = y = 0);
 //! - from `path_start_s` it follows the path at path time τ = t − path_start_s;
-//! - the result is sampled every `sample_s` and held (0 = continuous).
+//! - the result is sampled every `sample_s` (0 = continuous) and, between
+//!   samples, interpolated linearly (as Simulink's From Workspace block does
+//!   with the script's `timeseries`) or held (`interpolation = "hold"`).
 //!
 //! The velocity and acceleration feed-forward are the analytic derivatives of
-//! what is followed, taken at the same (held) sample time, so they are zero
-//! while the reference holds before the path starts.
+//! what is followed at the samples, interpolated the same way, so they are
+//! zero while the reference holds before the path starts.
 
 mod path;
 
 pub use path::{Kinematics, Path};
 
 use shared_types::scenario::{
-    AttitudeTest, AttitudeTestSettings, FlightPlan, FlightReference, ReferenceTiming, Scenario,
+    AttitudeTest, AttitudeTestSettings, FlightPlan, FlightReference, ReferenceTiming,
+    SampleInterpolation, Scenario,
 };
 use shared_types::{Setpoint, Stamp};
 
@@ -107,7 +110,7 @@ impl Reference {
         let stamp = Stamp::new(tick, t_s);
         match &self.source {
             Source::Tracking { path, timing } => {
-                let k = tracking(path, timing, held_time(t_s, timing.sample_s));
+                let k = sampled(path, timing, t_s);
                 Setpoint {
                     stamp,
                     position: k.position,
@@ -160,6 +163,26 @@ fn held_time(t: f64, sample_s: f64) -> f64 {
     // Control ticks land on sample boundaries up to rounding (0.3 = 30 · 0.01
     // may come out as 0.29999…); they belong to the new sample.
     (t / sample_s + 1e-9).floor() * sample_s
+}
+
+/// The reference at `t` as the sampled signal gives it.
+fn sampled(path: &Path, timing: &ReferenceTiming, t: f64) -> Kinematics {
+    let t0 = held_time(t, timing.sample_s);
+    let before = tracking(path, timing, t0);
+    if timing.sample_s <= 0.0 || timing.interpolation == SampleInterpolation::Hold {
+        return before;
+    }
+    let after = tracking(path, timing, t0 + timing.sample_s);
+    let a = ((t - t0) / timing.sample_s).clamp(0.0, 1.0);
+    let lerp = |p: [f64; 3], q: [f64; 3]| std::array::from_fn(|i| p[i] + a * (q[i] - p[i]));
+    let dyaw = (after.yaw - before.yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+        - std::f64::consts::PI;
+    Kinematics {
+        position: lerp(before.position, after.position),
+        velocity: lerp(before.velocity, after.velocity),
+        acceleration: lerp(before.acceleration, after.acceleration),
+        yaw: before.yaw + a * dyaw,
+    }
 }
 
 /// The take-off profile and the path, unsampled.
@@ -235,13 +258,14 @@ mod tests {
     #[test]
     fn takeoff_profile_follows_the_path_script() {
         let r = Reference::tracking(circle(), timing()).unwrap();
-        // On the ground before take-off.
-        for t in [0.0, 0.5, 0.99] {
+        // On the ground before take-off (the last sample before it is at
+        // 0.9 s; from there the reference ramps up over one sample).
+        for t in [0.0, 0.5, 0.9] {
             let s = r.setpoint(0, t);
             assert_eq!(s.position, [0.0; 3], "t = {t}");
         }
         // At the first path height over the origin until the path starts.
-        for t in [1.0, 1.5, 1.99] {
+        for t in [1.0, 1.5, 1.9] {
             let s = r.setpoint(0, t);
             assert_eq!(s.position, [0.0, 0.0, 3.0], "t = {t}");
             assert_eq!(s.velocity, [0.0; 3]);
@@ -274,7 +298,11 @@ mod tests {
 
     #[test]
     fn reference_is_sampled_and_held() {
-        let r = Reference::tracking(circle(), timing()).unwrap();
+        let held = ReferenceTiming {
+            interpolation: SampleInterpolation::Hold,
+            ..timing()
+        };
+        let r = Reference::tracking(circle(), held).unwrap();
         // Every tick of a 0.01 s loop inside one 0.1 s sample sees the same value,
         // including ticks whose time is computed as k · 0.01 with rounding.
         let first = r.setpoint(500, 500.0 * 0.01);
@@ -294,6 +322,37 @@ mod tests {
         // Rounding must not drop a tick into the previous sample.
         assert_eq!(held_time(30.0 * 0.01, 0.1), 3.0 * 0.1);
         assert_eq!(held_time(0.7, 0.1), 7.0 * 0.1);
+    }
+
+    #[test]
+    fn reference_is_interpolated_linearly_between_samples() {
+        let r = Reference::tracking(circle(), timing()).unwrap();
+        let (a, b) = (circle().at(3.0), circle().at(3.1));
+        // On the samples it is the path; 30 % of the way through a sample,
+        // 30 % of the way along the chord (t = 5.03 s is τ = 3.03 s).
+        let on = r.setpoint(500, 5.0);
+        assert_eq!(on.position, a.position);
+        let mid = r.setpoint(503, 503.0 * 0.01);
+        for i in 0..3 {
+            let chord = a.position[i] + 0.3 * (b.position[i] - a.position[i]);
+            assert!((mid.position[i] - chord).abs() < 1e-9, "axis {i}");
+            let v = a.velocity[i] + 0.3 * (b.velocity[i] - a.velocity[i]);
+            assert!((mid.velocity[i] - v).abs() < 1e-9, "axis {i}");
+        }
+        // No staircase: the reference moves every tick, by at most a chord's tenth.
+        let step = |k: u64| {
+            let p = r.setpoint(k, k as f64 * 0.01).position;
+            let q = r.setpoint(k + 1, (k + 1) as f64 * 0.01).position;
+            (p[0] - q[0]).hypot(p[1] - q[1])
+        };
+        let chord = (a.position[0] - b.position[0]).hypot(a.position[1] - b.position[1]);
+        for k in 500..520 {
+            assert!(step(k) > 0.0 && step(k) < 0.11 * chord, "tick {k}");
+        }
+        // The take-off step becomes a ramp over one sample, as in Simulink.
+        let z = |t: f64| r.setpoint(0, t).position[2];
+        assert_eq!(z(0.9), 0.0);
+        assert!((z(0.95) - 0.5 * circle().at(0.0).position[2]).abs() < 1e-9);
     }
 
     #[test]

@@ -126,6 +126,61 @@ impl Service {
     }
 }
 
+impl Service {
+    /// The loop of a service that answers each tick once both of its inputs
+    /// for that tick have come (position loop: setpoint + estimate; attitude
+    /// MPC: attitude command + estimate). Every message is checked first; a
+    /// bad one is counted and rejected, never answered. Blocks on the inputs'
+    /// events until the launcher says stop, then reports Done with the last
+    /// tick answered.
+    pub fn answer_pairs<A, B>(
+        &mut self,
+        first: &Inbox<A>,
+        second: &Inbox<B>,
+        mut answer: impl FnMut(&mut Self, A, B) -> Result<()>,
+    ) -> Result<()>
+    where
+        A: topic::Message + shared_types::Finite + checks::Ticked,
+        B: topic::Message + shared_types::Finite + checks::Ticked,
+    {
+        let control = self.control()?;
+        self.report(ServiceState::Ready, 0, 0)?;
+        let (mut check_a, mut check_b) = (
+            checks::InputCheck::new(first.name()),
+            checks::InputCheck::new(second.name()),
+        );
+        let mut join = checks::Join::<A, B>::default();
+        let (mut seq, mut last_tick) = (0, 0);
+        event_loop::run(
+            &[first.listener(), second.listener(), control.listener()],
+            || {
+                while let Some(a) = first.receive()? {
+                    match check_a.check(&a) {
+                        Ok(()) => join.put_a(a),
+                        Err(why) => self.reject(&why)?,
+                    }
+                }
+                while let Some(b) = second.receive()? {
+                    match check_b.check(&b) {
+                        Ok(()) => join.put_b(b),
+                        Err(why) => self.reject(&why)?,
+                    }
+                }
+                if let Some((a, b)) = join.take() {
+                    last_tick = a.tick();
+                    answer(self, a, b)?;
+                }
+                Ok(if stop_requested(&control, &mut seq)? {
+                    event_loop::Next::Done
+                } else {
+                    event_loop::Next::Wait
+                })
+            },
+        )?;
+        self.report(ServiceState::Done, last_tick, 0)
+    }
+}
+
 /// Control commands from the launcher not seen before, in order.
 pub fn new_controls(
     inbox: &Inbox<ControlMessage>,

@@ -6,14 +6,12 @@
 
 use anyhow::{Result, bail};
 use clap::Parser;
-use quadmpc_services::checks::{InputCheck, Join, Rejection};
-use quadmpc_services::event_loop::{self, Next};
+use quadmpc_services::checks::Rejection;
 use quadmpc_services::topic::{Inbox, Outbox};
-use quadmpc_services::{GraphArgs, Service, exit, stop_requested, timed};
+use quadmpc_services::{GraphArgs, Service, exit, timed};
 use shared_types::services::{ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, LOOP_BUFFER};
 use shared_types::{
-    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, ServiceKind, ServiceState,
-    StateEstimate,
+    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, ServiceKind, StateEstimate,
 };
 use std::process::ExitCode;
 
@@ -57,64 +55,27 @@ fn run(args: &Args) -> Result<()> {
     let commands = Inbox::<AttitudeCommand>::open(&svc.node, &ATTITUDE_COMMAND, LOOP_BUFFER)?;
     let estimates = Inbox::<StateEstimate>::open(&svc.node, &ESTIMATE, LOOP_BUFFER)?;
     let out = Outbox::<ActuatorCommand>::open(&svc.node, &ACTUATOR_COMMAND)?;
-    let control = svc.control()?;
-    svc.report(ServiceState::Ready, 0, 0)?;
-
-    let (mut check_cmd, mut check_est) = (
-        InputCheck::new(ATTITUDE_COMMAND.name),
-        InputCheck::new(ESTIMATE.name),
-    );
-    let mut join = Join::<AttitudeCommand, StateEstimate>::default();
-    let (mut seq, mut last_tick) = (0, 0);
-    event_loop::run(
-        &[
-            commands.listener(),
-            estimates.listener(),
-            control.listener(),
-        ],
-        || {
-            while let Some(c) = commands.receive()? {
-                match check_cmd.check(&c) {
-                    Ok(()) => join.put_a(c),
-                    Err(why) => svc.reject(&why)?,
-                }
-            }
-            while let Some(e) = estimates.receive()? {
-                match check_est.check(&e) {
-                    Ok(()) => join.put_b(e),
-                    Err(why) => svc.reject(&why)?,
-                }
-            }
-            if let Some((cmd, est)) = join.take() {
-                let (y, ns) = timed(|| controller.step(&cmd, &est));
-                let mut stamp = est.stamp;
-                stamp.compute_ns = ns;
-                stamp.pid = std::process::id();
-                let answer = ActuatorCommand {
-                    stamp,
-                    controller_id: args.id,
-                    controller_kind: args.controller as u32,
-                    u: y.u,
-                    status: y.status as u32,
-                    iterations: y.iterations,
-                };
-                // Never publish what the plant would have to reject.
-                match answer.first_non_finite() {
-                    None => out.send(answer)?,
-                    Some(field) => svc.reject(&Rejection::NonFinite {
-                        topic: ACTUATOR_COMMAND.name,
-                        tick: stamp.tick,
-                        field,
-                    })?,
-                }
-                last_tick = stamp.tick;
-            }
-            Ok(if stop_requested(&control, &mut seq)? {
-                Next::Done
-            } else {
-                Next::Wait
-            })
-        },
-    )?;
-    svc.report(ServiceState::Done, last_tick, 0)
+    svc.answer_pairs(&commands, &estimates, |svc, cmd, est| {
+        let (y, ns) = timed(|| controller.step(&cmd, &est));
+        let mut stamp = est.stamp;
+        stamp.compute_ns = ns;
+        stamp.pid = std::process::id();
+        let answer = ActuatorCommand {
+            stamp,
+            controller_id: args.id,
+            controller_kind: args.controller as u32,
+            u: y.u,
+            status: y.status as u32,
+            iterations: y.iterations,
+        };
+        // Never publish what the plant would have to reject.
+        match answer.first_non_finite() {
+            None => out.send(answer),
+            Some(field) => svc.reject(&Rejection::NonFinite {
+                topic: ACTUATOR_COMMAND.name,
+                tick: stamp.tick,
+                field,
+            }),
+        }
+    })
 }

@@ -248,9 +248,6 @@ impl Recorder {
         let est = hold(&mut held.estimate, parts.estimate, &mut gaps.estimate);
         let flew = after.active_controller;
         let answer = parts.actuators.iter().find(|a| a.controller_id == flew);
-        let s = &truth.state;
-        let u = after.applied;
-        let rotors = after.state.rotor_rpm;
         // A reader that did not start the processes learns kinds from their answers.
         let controller = names
             .get(&flew)
@@ -260,40 +257,6 @@ impl Recorder {
         TelemetryRow {
             tick: k,
             t_s: truth.stamp.sim_time_s,
-            ref_x_m: sp.position[0],
-            ref_y_m: sp.position[1],
-            ref_z_m: sp.position[2],
-            ref_yaw_rad: sp.yaw,
-            cmd_thrust_n: cmd.thrust,
-            cmd_roll_rad: cmd.roll,
-            cmd_pitch_rad: cmd.pitch,
-            cmd_yaw_rad: cmd.yaw,
-            x_m: s.position[0],
-            y_m: s.position[1],
-            z_m: s.position[2],
-            vx_m_s: s.velocity[0],
-            vy_m_s: s.velocity[1],
-            vz_m_s: s.velocity[2],
-            roll_rad: s.attitude[0],
-            pitch_rad: s.attitude[1],
-            yaw_rad: s.attitude[2],
-            roll_rate_rad_s: s.euler_rates[0],
-            pitch_rate_rad_s: s.euler_rates[1],
-            yaw_rate_rad_s: s.euler_rates[2],
-            est_x_m: est.position[0],
-            est_y_m: est.position[1],
-            est_z_m: est.position[2],
-            est_roll_rad: est.attitude[0],
-            est_pitch_rad: est.attitude[1],
-            est_yaw_rad: est.attitude[2],
-            u1_n: u[0],
-            u2_nm: u[1],
-            u3_nm: u[2],
-            u4_nm: u[3],
-            rotor1_rpm: rotors[0],
-            rotor2_rpm: rotors[1],
-            rotor3_rpm: rotors[2],
-            rotor4_rpm: rotors[3],
             controller: controller.name().to_string(),
             controller_id: flew,
             missed_ticks: after.missed_ticks,
@@ -304,6 +267,14 @@ impl Recorder {
             attitude_mpc_us: answer.map_or(0.0, |a| us(a.stamp.compute_ns)),
             plant_us: us(after.stamp.compute_ns),
             estimator_us: us(est.stamp.compute_ns),
+            ..TelemetryRow::signals(
+                &sp,
+                &cmd,
+                &truth.state,
+                &est,
+                after.applied,
+                after.state.rotor_rpm,
+            )
         }
     }
 }

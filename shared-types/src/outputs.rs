@@ -66,6 +66,60 @@ pub struct TelemetryRow {
     pub estimator_us: f64,
 }
 
+impl TelemetryRow {
+    /// The signal columns, recorded the same way by the process graph and
+    /// the in-process loop: the tick's reference, attitude command, true
+    /// state and estimate, the wrench applied over the tick and the rotor
+    /// speeds after it. Tick and time (the reference may be one held from an
+    /// earlier tick), controller, timing and solver columns are the caller's.
+    pub fn signals(
+        sp: &crate::Setpoint,
+        cmd: &crate::AttitudeCommand,
+        truth: &crate::VehicleState,
+        est: &crate::StateEstimate,
+        applied: [f64; 4],
+        rotor_rpm: [f64; 4],
+    ) -> Self {
+        Self {
+            ref_x_m: sp.position[0],
+            ref_y_m: sp.position[1],
+            ref_z_m: sp.position[2],
+            ref_yaw_rad: sp.yaw,
+            cmd_thrust_n: cmd.thrust,
+            cmd_roll_rad: cmd.roll,
+            cmd_pitch_rad: cmd.pitch,
+            cmd_yaw_rad: cmd.yaw,
+            x_m: truth.position[0],
+            y_m: truth.position[1],
+            z_m: truth.position[2],
+            vx_m_s: truth.velocity[0],
+            vy_m_s: truth.velocity[1],
+            vz_m_s: truth.velocity[2],
+            roll_rad: truth.attitude[0],
+            pitch_rad: truth.attitude[1],
+            yaw_rad: truth.attitude[2],
+            roll_rate_rad_s: truth.euler_rates[0],
+            pitch_rate_rad_s: truth.euler_rates[1],
+            yaw_rate_rad_s: truth.euler_rates[2],
+            est_x_m: est.position[0],
+            est_y_m: est.position[1],
+            est_z_m: est.position[2],
+            est_roll_rad: est.attitude[0],
+            est_pitch_rad: est.attitude[1],
+            est_yaw_rad: est.attitude[2],
+            u1_n: applied[0],
+            u2_nm: applied[1],
+            u3_nm: applied[2],
+            u4_nm: applied[3],
+            rotor1_rpm: rotor_rpm[0],
+            rotor2_rpm: rotor_rpm[1],
+            rotor3_rpm: rotor_rpm[2],
+            rotor4_rpm: rotor_rpm[3],
+            ..Self::default()
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Xyz {
     pub x: f64,

@@ -40,12 +40,7 @@ pub enum LoadError {
     UnknownFlight { flight: String },
 }
 
-/// What a flight flew: a path with the position loop, or an attitude-only test.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FlightKind {
-    Tracking,
-    Attitude,
-}
+pub use shared_types::api::FlightKind;
 
 /// The parts of a flight name `<experiment>/<subject>/<controller>[/variant...]`
 /// (as `Scenario::flights` makes them), e.g. `tracking/circle/nmpc/sigma=0.02`.

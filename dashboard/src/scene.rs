@@ -153,18 +153,6 @@ const FRAMES_PER_PATH: usize = 8;
 const AZIMUTH_DEG: f32 = -60.0;
 const ELEVATION_DEG: f32 = 30.0;
 
-/// Body → world rotation R = Rz(ψ)·Ry(θ)·Rx(φ) (SPEC §1), row-major.
-pub fn rotation(roll: f64, pitch: f64, yaw: f64) -> [[f64; 3]; 3] {
-    let (sr, cr) = roll.sin_cos();
-    let (sp, cp) = pitch.sin_cos();
-    let (sy, cy) = yaw.sin_cos();
-    [
-        [cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy],
-        [cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy],
-        [-sp, sr * cp, cr * cp],
-    ]
-}
-
 /// Reference and flown paths in a box with a ground grid and axes in metres,
 /// the vehicle's body frame drawn at intervals. `aspect` = width / height of the image.
 pub fn trajectory_scene(paths: &[ScenePath], aspect: f32) -> Scene {
@@ -308,7 +296,7 @@ pub fn trajectory_scene(paths: &[ScenePath], aspect: f32) -> Scene {
         let every = (rows.len() / FRAMES_PER_PATH).max(1);
         for r in rows.iter().skip(every / 2).step_by(every) {
             let origin = [r.x_m as f32, r.y_m as f32, r.z_m as f32];
-            let m = rotation(r.roll_rad, r.pitch_rad, r.yaw_rad);
+            let m = shared_types::frames::rotation([r.roll_rad, r.pitch_rad, r.yaw_rad]);
             if !finite(&origin) || m.iter().flatten().any(|v| !v.is_finite()) {
                 continue;
             }
@@ -415,26 +403,6 @@ fn normalise(a: P3) -> P3 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn rotation_signs_follow_the_conventions() {
-        // Positive pitch tilts the thrust axis (body z) towards +x, positive roll towards −y.
-        let pitched = rotation(0.0, 0.3, 0.0);
-        assert!(pitched[0][2] > 0.1 && pitched[1][2].abs() < 1e-12);
-        let rolled = rotation(0.3, 0.0, 0.0);
-        assert!(rolled[1][2] < -0.1 && rolled[0][2].abs() < 1e-12);
-        // Positive yaw turns the nose (body x) from +x towards +y.
-        let yawed = rotation(0.0, 0.0, 0.3);
-        assert!(yawed[1][0] > 0.1);
-        // Orthonormal for a general attitude.
-        let m = rotation(0.4, -0.7, 2.0);
-        for i in 0..3 {
-            for j in 0..3 {
-                let d: f64 = (0..3).map(|k| m[k][i] * m[k][j]).sum();
-                assert!((d - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
-            }
-        }
-    }
 
     #[test]
     fn camera_frames_every_point_with_equal_scale() {

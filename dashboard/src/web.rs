@@ -13,7 +13,7 @@
 //! `data-time` is the time of the last tick the page shows.
 
 use crate::gpu::SceneRenderer;
-use crate::model::{DashboardModel, FlightKind, Page};
+use crate::model::{DashboardModel, Page};
 use crate::scene::{Camera, P3, Scene};
 use crate::view::{self, ViewState};
 use shared_types::api::{self, LiveMessage, RunSummary, SwapBody};
@@ -371,10 +371,6 @@ impl App {
                 }
                 let model = self.model.as_mut().expect("set above");
                 if model.flight(&flight).is_none() {
-                    let kind = match kind {
-                        api::FlightKind::Tracking => FlightKind::Tracking,
-                        api::FlightKind::Attitude => FlightKind::Attitude,
-                    };
                     if let Err(e) = model.begin_flight(&flight, kind) {
                         self.fail(format!("live: {e}"));
                         return;

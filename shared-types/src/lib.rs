@@ -7,6 +7,7 @@
 //! yaw ψ about z), SI units throughout.
 
 pub mod api;
+pub mod frames;
 pub mod messages;
 pub mod outputs;
 pub mod scenario;

@@ -2,23 +2,10 @@
 
 use nalgebra::Matrix3;
 
-/// Body → world rotation R = Rz(ψ) Ry(θ) Rx(φ) (eq. 3.1 with R₂₂ = sφsθsψ + cφcψ).
+/// Body → world rotation R = Rz(ψ) Ry(θ) Rx(φ) ([`shared_types::frames::rotation`]).
 pub fn rotation(euler: [f64; 3]) -> Matrix3<f64> {
-    let [roll, pitch, yaw] = euler;
-    let (sr, cr) = roll.sin_cos();
-    let (sp, cp) = pitch.sin_cos();
-    let (sy, cy) = yaw.sin_cos();
-    Matrix3::new(
-        cp * cy,
-        sr * sp * cy - cr * sy,
-        cr * sp * cy + sr * sy,
-        cp * sy,
-        sr * sp * sy + cr * cy,
-        cr * sp * sy - sr * cy,
-        -sp,
-        sr * cp,
-        cr * cp,
-    )
+    let r = shared_types::frames::rotation(euler);
+    Matrix3::from_fn(|i, j| r[i][j])
 }
 
 /// T of eq. 3.2: Euler rates from body rates, η̇ = T ω. Singular at θ = ±π/2.

@@ -111,18 +111,31 @@ fn attitude_section(s: &mut String, rows: &[AttitudeMetrics]) {
             .push(r);
     }
     for (family, rows) in families {
-        let settings = rows
-            .first()
-            .map(|r| (r.ts_s, r.np, r.nc))
-            .unwrap_or_default();
-        let thesis_settings =
-            (settings.0 - 0.1).abs() < 1e-12 && settings.1 == 20 && settings.2 == 3;
+        // Controllers of one family may fly other horizons (SPEC §4: NMPC Np 20).
+        let mut groups: Vec<(String, Vec<String>)> = Vec::new();
+        for r in &rows {
+            let text = format!("Ts {} s, Np {}, Nc {}", num(r.ts_s), r.np, r.nc);
+            let who = label(&r.controller);
+            match groups.iter_mut().find(|(t, _)| *t == text) {
+                Some((_, names)) if !names.contains(&who) => names.push(who),
+                Some(_) => {}
+                None => groups.push((text, vec![who])),
+            }
+        }
+        let settings = match groups.as_slice() {
+            [(text, _)] => text.clone(),
+            _ => groups
+                .iter()
+                .map(|(t, names)| format!("{t} ({})", names.join(", ")))
+                .collect::<Vec<_>>()
+                .join("; "),
+        };
+        let thesis_settings = rows
+            .iter()
+            .all(|r| (r.ts_s - 0.1).abs() < 1e-12 && r.np == 20 && r.nc == 3);
         let _ = writeln!(
             s,
-            "### `{family}` — Ts {} s, Np {}, Nc {}{}\n",
-            num(settings.0),
-            settings.1,
-            settings.2,
+            "### `{family}` — {settings}{}\n",
             if thesis_settings {
                 " (the thesis's attitude settings)"
             } else {

@@ -83,8 +83,10 @@ struct Loop {
     ticks: u64,
     real_time: bool,
     timeout: Duration,
-    /// Answers for the tick being collected, by controller instance.
-    answers: BTreeMap<u32, ActuatorCommand>,
+    /// Answers for the tick being collected, one per controller instance
+    /// (at most the topic's publishers, so the reserved room never grows:
+    /// no allocation per tick).
+    answers: Vec<ActuatorCommand>,
     command_checks: BTreeMap<u32, InputCheck>,
     attitude_check: InputCheck,
     attitude_cmd: Option<AttitudeCommand>,
@@ -156,7 +158,7 @@ fn run(args: &Args) -> Result<()> {
         ticks: plan.ticks(),
         real_time: scenario.graph.mode == LoopMode::RealTime,
         timeout: Duration::from_secs_f64(scenario.graph.tick_timeout_ms / 1000.0),
-        answers: BTreeMap::new(),
+        answers: Vec::with_capacity(ACTUATOR_COMMAND.max_publishers),
         command_checks: BTreeMap::new(),
         attitude_check: InputCheck::new(ATTITUDE_COMMAND.name),
         attitude_cmd: None,
@@ -269,7 +271,14 @@ impl Loop {
         let current = self.current_tick();
         match current {
             Some(k) if c.stamp.tick == k => {
-                self.answers.insert(c.controller_id, c);
+                match self
+                    .answers
+                    .iter_mut()
+                    .find(|a| a.controller_id == c.controller_id)
+                {
+                    Some(a) => *a = c,
+                    None => self.answers.push(c),
+                }
             }
             Some(k) if c.stamp.tick > k => {
                 return self.svc.reject(&Rejection::FromTheFuture {
@@ -284,19 +293,24 @@ impl Loop {
         Ok(())
     }
 
+    /// The answer of controller instance `id` for the tick being collected.
+    fn answer(&self, id: u32) -> Option<ActuatorCommand> {
+        self.answers.iter().find(|a| a.controller_id == id).copied()
+    }
+
     /// Every answer tick k waits for has come.
     fn complete(&self, k: u64) -> bool {
         let active = self.authority.active();
         let active_in = if active == FALLBACK_ID {
             self.attitude_cmd.is_some_and(|c| c.stamp.tick == k)
         } else {
-            self.answers.contains_key(&active)
+            self.answer(active).is_some()
         };
         active_in
             && self
                 .authority
                 .pending()
-                .is_none_or(|p| k < self.pending_from || self.answers.contains_key(&p.to))
+                .is_none_or(|p| k < self.pending_from || self.answer(p.to).is_some())
     }
 
     fn advance(
@@ -342,11 +356,11 @@ impl Loop {
     fn conclude(&mut self, k: u64) -> Result<bool> {
         let now = Instant::now();
         if let Some(p) = self.authority.pending().filter(|_| k >= self.pending_from) {
-            let on_time = self.answers.contains_key(&p.to);
+            let on_time = self.answer(p.to).is_some();
             self.authority.pending_answered(on_time);
         }
         let active = self.authority.active();
-        let answer = self.answers.get(&active).copied();
+        let answer = self.answer(active);
         let u = match (active, answer) {
             (FALLBACK_ID, _) => {
                 if self.attitude_cmd.is_none_or(|c| c.stamp.tick != k) {

@@ -320,5 +320,16 @@ fn a_live_swap_request_swaps_the_mpc() {
     );
     let rows = done.telemetry(&m.tracking[0].flight);
     assert_eq!(rows.last().unwrap().controller, "fbl-lmpc");
-    assert_eq!(m.tracking[0].missed_ticks, 0);
+    // Say where a missed tick fell, and what the plant logged, if one did.
+    let first_miss = rows
+        .iter()
+        .find(|r| r.missed_ticks > 0)
+        .map(|r| (r.tick, r.t_s, r.controller.clone(), r.controller_id));
+    let plant_log =
+        std::fs::read_to_string(done.run.run_dir().join("logs/circle_circle_lmpc/plant.log"))
+            .unwrap_or_default();
+    assert_eq!(
+        m.tracking[0].missed_ticks, 0,
+        "first missed tick {first_miss:?}; swap event {e:?}; plant log:\n{plant_log}"
+    );
 }

@@ -728,22 +728,34 @@ fn tracking_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight], with
         "missed",
         "status",
     ]);
-    let rows = flights
+    let rows = flight_rows(flights, with_path, |f| {
+        model.tracking(&f.name).map(tracking_cells)
+    });
+    table(ui, "tracking", &headers, rows);
+}
+
+/// One row per flight: its path or test if asked, the controller, then the
+/// flight's metric cells — or, while it flies, how far it has come.
+fn flight_rows(
+    flights: &[&Flight],
+    with_subject: bool,
+    metric_cells: impl Fn(&Flight) -> Option<Vec<Cell>>,
+) -> Vec<Vec<Cell>> {
+    flights
         .iter()
         .map(|f| {
             let mut cells: Vec<Cell> = Vec::new();
-            if with_path {
+            if with_subject {
                 cells.push(f.key.subject.clone().into());
             }
             cells.push(controller_cell(&f.key.controller));
-            match model.tracking(&f.name) {
-                Some(m) => cells.extend(tracking_cells(m)),
+            match metric_cells(f) {
+                Some(m) => cells.extend(m),
                 None => cells.push(format!("{} ticks so far", f.rows.len()).into()),
             }
             cells
         })
-        .collect();
-    table(ui, "tracking", &headers, rows);
+        .collect()
 }
 
 fn tracking_cells(m: &TrackingMetrics) -> Vec<Cell> {
@@ -804,21 +816,9 @@ fn attitude_table(ui: &mut Ui, model: &DashboardModel, flights: &[&Flight], with
         "solve [µs] median/p99/max",
         "status",
     ]);
-    let rows = flights
-        .iter()
-        .map(|f| {
-            let mut cells: Vec<Cell> = Vec::new();
-            if with_test {
-                cells.push(f.key.subject.clone().into());
-            }
-            cells.push(controller_cell(&f.key.controller));
-            match model.attitude(&f.name) {
-                Some(m) => cells.extend(attitude_cells(m)),
-                None => cells.push(format!("{} ticks so far", f.rows.len()).into()),
-            }
-            cells
-        })
-        .collect();
+    let rows = flight_rows(flights, with_test, |f| {
+        model.attitude(&f.name).map(attitude_cells)
+    });
     table(ui, "attitude", &headers, rows);
 }
 

@@ -133,3 +133,20 @@ impl AttitudeController for FblLmpc {
             .output(cmd, &Vector3::from(u), status, iterations)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_qp_on_the_double_integrators_splits_by_axis() {
+        for input_limits in [FblInputLimits::Clip, FblInputLimits::StateDependent] {
+            let s = MpcSettings {
+                input_limits,
+                ..MpcSettings::default()
+            };
+            let fbl = FblLmpc::new(&s, &VehicleParams::default()).unwrap();
+            assert_eq!(fbl.mpc.qp_blocks(), 3, "{input_limits:?}");
+        }
+    }
+}

@@ -27,6 +27,15 @@
 //! solved lazily ([`crate::mpc::SoftAngleQp`]): only a plan that would break
 //! a limit pays for them. Every matrix is built once; per step only q and b
 //! change, both affine in (x_a, u(k−1), r) through matrices also built once.
+//!
+//! When the QP separates by axis (P and every constraint row involve the
+//! moves and slack of one axis only, as they do for a model, weights and
+//! limits that are all per axis: the hover linearisation, the FBL double
+//! integrators) it is solved as three QPs of one axis each, with the same
+//! optimum: an axis without an active limit then answers with its
+//! unconstrained optimum, and only a saturated axis goes to clarabel, with
+//! a third of the variables. Whether it separates is read from P and the
+//! constraint matrix; a coupled model keeps the one QP.
 
 use crate::mpc::{
     ANGLE_LIMITS_RAD, ANGLE_ROWS, InputPlan, Limits, SoftAngleQp, applied_torques, attitude_state,
@@ -34,7 +43,7 @@ use crate::mpc::{
 };
 use crate::qp::SparsePattern;
 use crate::{AttitudeController, ControlError, ControlOutput};
-use nalgebra::{DMatrix, DVector, DVectorView, Matrix6, Matrix6x3, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix6, Matrix6x3, Vector3, Vector6};
 use quadmpc_model::{AttitudeCoefficients, discretise_zoh, hover_linearisation};
 use shared_types::scenario::MpcSettings;
 use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
@@ -65,18 +74,109 @@ pub(crate) struct VelocityFormMpc {
     kr: DMatrix<f64>,
     input_rows: bool,
     angle_rows: bool,
-    qp: SoftAngleQp,
+    /// The whole QP, or one block per axis when it separates.
+    blocks: Vec<QpBlock>,
     plan: InputPlan,
     /// `(tick, x)` of the last step.
     last: Option<(u64, Vector6<f64>)>,
     xa: DVector<f64>,
     fx: DVector<f64>,
-    /// Angles predicted by a candidate plan.
-    y: DVector<f64>,
     q_moves: DVector<f64>,
     r_buf: DVector<f64>,
+    /// q and b of the whole QP.
     q: Vec<f64>,
     b: Vec<f64>,
+    /// The moves `[Δu₀; Δu₁; …]` gathered from the blocks.
+    moves: Vec<f64>,
+    /// P and A of the whole QP, for the tests' exact optimum.
+    #[cfg(test)]
+    whole: (DMatrix<f64>, DMatrix<f64>),
+}
+
+/// A block of the whole QP (variables: moves, then slacks; rows: input
+/// rows, then angle rows), solved as a QP of its own.
+struct QpBlock {
+    /// Its variables' indices in the whole QP, its moves first.
+    vars: Vec<usize>,
+    /// Its constraint rows' indices in the whole QP.
+    rows: Vec<usize>,
+    /// The stacked predicted angles (rows of F and Φ) its angle rows limit.
+    outputs: Vec<usize>,
+    qp: SoftAngleQp,
+    q: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl QpBlock {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        p: &DMatrix<f64>,
+        am: &DMatrix<f64>,
+        vars: Vec<usize>,
+        rows: Vec<usize>,
+        moves: usize,
+        m_in: usize,
+        np3: usize,
+        angle_rows: bool,
+    ) -> Result<Self, ControlError> {
+        let p = DMatrix::from_fn(vars.len(), vars.len(), |i, k| p[(vars[i], vars[k])]);
+        let am = DMatrix::from_fn(rows.len(), vars.len(), |i, k| am[(rows[i], vars[k])]);
+        let q = vec![0.0; vars.len()];
+        let b = vec![1.0; rows.len()];
+        let outputs = rows
+            .iter()
+            .filter(|&&r| r >= m_in && r < m_in + np3)
+            .map(|&r| r - m_in)
+            .collect();
+        let qp = SoftAngleQp::new(
+            &p,
+            SparsePattern::upper_nonzeros_of(&p),
+            &q,
+            &am,
+            SparsePattern::nonzeros_of(&am),
+            &b,
+            moves,
+            rows.iter().filter(|&&r| r < m_in).count(),
+            angle_rows,
+        )?;
+        Ok(Self {
+            vars,
+            rows,
+            outputs,
+            qp,
+            q,
+            b,
+        })
+    }
+}
+
+/// The variables and constraint rows of each axis if the QP separates by
+/// axis (move `3j + a` and slack `a` belong to axis `a`): no entry of P and
+/// no constraint row joins two axes. `None` if one does.
+fn axis_blocks(
+    p: &DMatrix<f64>,
+    am: &DMatrix<f64>,
+    moves: usize,
+) -> Option<[(Vec<usize>, Vec<usize>); 3]> {
+    let axis = |v: usize| if v < moves { v % 3 } else { v - moves };
+    let n = p.ncols();
+    let p_separates = (0..n).all(|i| (0..n).all(|k| p[(i, k)] == 0.0 || axis(i) == axis(k)));
+    if !p_separates {
+        return None;
+    }
+    let mut blocks: [(Vec<usize>, Vec<usize>); 3] = Default::default();
+    for (a, (vars, _)) in blocks.iter_mut().enumerate() {
+        *vars = (0..n).filter(|&v| axis(v) == a).collect();
+    }
+    for r in 0..am.nrows() {
+        let mut axes = (0..n).filter(|&v| am[(r, v)] != 0.0).map(axis);
+        let a = axes.next()?;
+        if axes.any(|other| other != a) {
+            return None;
+        }
+        blocks[a].1.push(r);
+    }
+    Some(blocks)
 }
 
 impl VelocityFormMpc {
@@ -88,6 +188,19 @@ impl VelocityFormMpc {
         s: &MpcSettings,
         r: [f64; 3],
         input_rows: bool,
+    ) -> Result<Self, ControlError> {
+        Self::build(a, b, s, r, input_rows, true)
+    }
+
+    /// [`Self::new`]; `split_by_axis == false` keeps the whole QP even
+    /// when it separates (the reference the split is tested against).
+    fn build(
+        a: &Matrix6<f64>,
+        b: &Matrix6x3<f64>,
+        s: &MpcSettings,
+        r: [f64; 3],
+        input_rows: bool,
+        split_by_axis: bool,
     ) -> Result<Self, ControlError> {
         check_settings(s)?;
         let (np, nc) = (s.np as usize, s.nc as usize);
@@ -179,19 +292,22 @@ impl VelocityFormMpc {
                 am[(o + 3 * np + i, 3 * nc + i % 3)] = -1.0;
             }
         }
-        let q = vec![0.0; n];
-        let b = vec![1.0; am.nrows()];
-        let qp = SoftAngleQp::new(
-            &p,
-            SparsePattern::upper_nonzeros_of(&p),
-            &q,
-            &am,
-            SparsePattern::nonzeros_of(&am),
-            &b,
-            3 * nc,
-            m_in,
-            angle_rows,
-        )?;
+        let split = split_by_axis
+            .then(|| axis_blocks(&p, &am, 3 * nc))
+            .flatten();
+        let layout = split.map_or_else(
+            || vec![((0..n).collect(), (0..am.nrows()).collect())],
+            Vec::from,
+        );
+        #[cfg(test)]
+        let whole = (p.clone(), am.clone());
+        let blocks = layout
+            .into_iter()
+            .map(|(vars, rows)| {
+                let moves = vars.iter().filter(|&&v| v < 3 * nc).count();
+                QpBlock::new(&p, &am, vars, rows, moves, m_in, 3 * np, angle_rows)
+            })
+            .collect::<Result<_, _>>()?;
         Ok(Self {
             nc,
             ad_inv,
@@ -202,22 +318,31 @@ impl VelocityFormMpc {
             kr,
             input_rows,
             angle_rows,
-            qp,
+            blocks,
             plan: InputPlan::new(nc),
             last: None,
             xa: DVector::zeros(NA),
             fx: DVector::zeros(3 * np),
-            y: DVector::zeros(3 * np),
             q_moves: DVector::zeros(3 * nc),
             r_buf: DVector::zeros(3),
-            q,
-            b,
+            q: vec![0.0; n],
+            b: vec![1.0; am.nrows()],
+            moves: vec![0.0; 3 * nc],
+            #[cfg(test)]
+            whole,
         })
+    }
+
+    /// How many QPs a step solves: 3 when split by axis, else 1.
+    #[cfg(test)]
+    pub fn qp_blocks(&self) -> usize {
+        self.blocks.len()
     }
 
     /// One sample: the new input `u(k)` from the state `x(k)`, the input
     /// really applied over the last interval `u(k−1)` and the angle
     /// reference. `bounds` is used only if the QP was built with input rows.
+    /// The iterations returned are those of all its QPs together.
     pub fn step(
         &mut self,
         tick: u64,
@@ -262,24 +387,40 @@ impl VelocityFormMpc {
                 self.b[row + n + i] = lim + fx;
             }
         }
-        let (phi, fx, y) = (&self.phi, &self.fx, &mut self.y);
-        let angles_ok = |moves: &[f64]| {
-            y.copy_from(fx);
-            y.gemv(1.0, phi, &DVectorView::from_slice(moves, moves.len()), 1.0);
-            within_angle_limits(y.as_slice())
-        };
-        match self.qp.solve(None, None, &self.q, &self.b, angles_ok) {
-            Some(iterations) => {
-                let moves = self.qp.moves();
-                self.plan.store(u_prev, moves);
-                let u = u_prev + Vector3::new(moves[0], moves[1], moves[2]);
-                (u, SolveStatus::Solved, iterations)
+        let (mut iterations, mut solved) = (0, true);
+        for blk in &mut self.blocks {
+            for (q, &v) in blk.q.iter_mut().zip(&blk.vars) {
+                *q = self.q[v];
             }
-            None => {
-                self.plan.shift();
-                let u = self.plan.first().unwrap_or(*u_prev);
-                (u, SolveStatus::FellBack, 0)
+            for (b, &r) in blk.b.iter_mut().zip(&blk.rows) {
+                *b = self.b[r];
             }
+            let (phi, fx, vars, outputs) = (&self.phi, &self.fx, &blk.vars, &blk.outputs);
+            // The angles this block's moves drive (Φ joins no two blocks).
+            let angles_ok = |moves: &[f64]| {
+                outputs.iter().all(|&i| {
+                    let forced: f64 = moves.iter().zip(vars).map(|(m, &v)| phi[(i, v)] * m).sum();
+                    (fx[i] + forced).abs() <= ANGLE_LIMITS_RAD[i % 3]
+                })
+            };
+            let Some(it) = blk.qp.solve(None, None, &blk.q, &blk.b, angles_ok) else {
+                solved = false;
+                break;
+            };
+            iterations += it;
+            for (&m, &v) in blk.qp.moves().iter().zip(&blk.vars) {
+                self.moves[v] = m;
+            }
+        }
+        if solved {
+            let moves = &self.moves;
+            self.plan.store(u_prev, moves);
+            let u = u_prev + Vector3::new(moves[0], moves[1], moves[2]);
+            (u, SolveStatus::Solved, iterations)
+        } else {
+            self.plan.shift();
+            let u = self.plan.first().unwrap_or(*u_prev);
+            (u, SolveStatus::FellBack, 0)
         }
     }
 }
@@ -325,5 +466,163 @@ impl AttitudeController for Lmpc {
             &bounds,
         );
         self.limits.output(cmd, &u, status, iterations)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quadmpc_model::{Plant, attitude_jacobians};
+    use shared_types::scenario::PlantModel;
+
+    fn hover_mpc(s: &MpcSettings, split: bool) -> VelocityFormMpc {
+        let (a, b) = hover_linearisation(&AttitudeCoefficients::new(&VehicleParams::default()));
+        VelocityFormMpc::build(&a, &b, s, s.r, true, split).unwrap()
+    }
+
+    #[test]
+    fn the_hover_qp_splits_by_axis_and_a_coupled_model_does_not() {
+        let s = MpcSettings::default();
+        assert_eq!(hover_mpc(&s, true).qp_blocks(), 3);
+        assert_eq!(hover_mpc(&s, false).qp_blocks(), 1);
+        // Linearised while spinning: φ̈ depends on θ̇ and ψ̇ (a1 θ̇ψ̇), etc.
+        let c = AttitudeCoefficients::new(&VehicleParams::default());
+        let x = Vector6::new(0.1, 2.0, -0.1, 1.5, 0.3, -3.0);
+        let (a, b) = attitude_jacobians(&c, &x, &Vector3::zeros());
+        let coupled = VelocityFormMpc::new(&a, &b, &s, s.r, true).unwrap();
+        assert_eq!(coupled.qp_blocks(), 1);
+    }
+
+    /// The exact optimum of the whole QP last solved: the KKT system of the
+    /// rows the solver's answer has (nearly) active, if that active set is
+    /// the optimal one (feasible, multipliers ≥ 0).
+    fn exact_optimum(mpc: &VelocityFormMpc) -> Option<DVector<f64>> {
+        let (p, am) = &mpc.whole;
+        let (n, nm) = (p.ncols(), mpc.moves.len());
+        // The answer's slacks: the least that keep its angles (ρs² is all they cost).
+        let mut z = DVector::zeros(n);
+        z.rows_mut(0, nm).copy_from_slice(&mpc.moves);
+        let y = &mpc.fx + &mpc.phi * z.rows(0, nm);
+        for (i, v) in y.iter().enumerate() {
+            if n > nm {
+                let s = &mut z[nm + i % 3];
+                *s = s.max(v.abs() - ANGLE_LIMITS_RAD[i % 3]);
+            }
+        }
+        let b = DVector::from_column_slice(&mpc.b);
+        let slack = &b - am * &z;
+        // The answer is only near its optimum: try widening active sets.
+        [1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3]
+            .into_iter()
+            .find_map(|tol| {
+                let act: Vec<usize> = (0..am.nrows()).filter(|&i| slack[i] < tol).collect();
+                let k = act.len();
+                let mut kkt = DMatrix::zeros(n + k, n + k);
+                kkt.view_mut((0, 0), (n, n)).copy_from(p);
+                let mut rhs = DVector::zeros(n + k);
+                for i in 0..n {
+                    rhs[i] = -mpc.q[i];
+                }
+                for (j, &r) in act.iter().enumerate() {
+                    for c in 0..n {
+                        kkt[(n + j, c)] = am[(r, c)];
+                        kkt[(c, n + j)] = am[(r, c)];
+                    }
+                    rhs[n + j] = b[r];
+                }
+                let sol = kkt.lu().solve(&rhs)?;
+                let exact = sol.rows(0, n).into_owned();
+                let feasible = (am * &exact - &b).iter().all(|&v| v <= 1e-9);
+                let dual = sol.rows(n, k).iter().all(|&l| l >= 0.0);
+                (feasible && dual).then_some(exact)
+            })
+    }
+
+    /// How far the split QP's first move is from the exact optimum, and
+    /// from the coupled QP's, over a flight.
+    #[derive(Debug, Default)]
+    struct Agreement {
+        /// Steps where clarabel ran (some limit active).
+        active: usize,
+        /// Of those, steps whose exact optimum was found.
+        exact: usize,
+        /// Largest |split − exact|, N·m.
+        split_to_exact: f64,
+        /// Largest |split − coupled| over the active steps, N·m.
+        split_to_coupled: f64,
+    }
+
+    /// Flies `reference` on the thesis plant with the coupled QP and asks
+    /// the split one the same question at every step.
+    fn split_vs_coupled(s: &MpcSettings, reference: Vector3<f64>) -> Agreement {
+        let v = VehicleParams::default();
+        let (mut coupled, mut split) = (hover_mpc(s, false), hover_mpc(s, true));
+        let limits = Limits::new(&v);
+        let bounds = InputBounds {
+            lower: -limits.torque,
+            upper: limits.torque,
+        };
+        let mut plant = Plant::new(PlantModel::Thesis, &v, 0.001, true);
+        let mut applied = Vector3::zeros();
+        let mut out = Agreement::default();
+        for tick in 0..300 {
+            let st = plant.state();
+            let x = Vector6::new(
+                st.attitude[0],
+                st.euler_rates[0],
+                st.attitude[1],
+                st.euler_rates[1],
+                st.attitude[2],
+                st.euler_rates[2],
+            );
+            let (u, status, iterations) = coupled.step(tick, &x, &applied, &reference, &bounds);
+            let (u_split, status_split, _) = split.step(tick, &x, &applied, &reference, &bounds);
+            assert_eq!(
+                (status, status_split),
+                (SolveStatus::Solved, SolveStatus::Solved)
+            );
+            if iterations > 0 {
+                out.active += 1;
+                out.split_to_coupled = out.split_to_coupled.max((u - u_split).amax());
+                if let Some(z) = exact_optimum(&coupled) {
+                    out.exact += 1;
+                    let exact_u = applied + z.fixed_rows::<3>(0);
+                    out.split_to_exact = out.split_to_exact.max((u_split - exact_u).amax());
+                }
+            }
+            let a = plant.advance([v.weight_n(), u[0], u[1], u[2]], s.ts_s);
+            applied = Vector3::new(a[1], a[2], a[3]);
+        }
+        out
+    }
+
+    #[test]
+    fn split_and_coupled_qps_give_the_same_first_move_under_active_limits() {
+        let tracking = MpcSettings::default();
+        let thesis = MpcSettings {
+            ts_s: 0.1,
+            np: 20,
+            nc: 3,
+            ..MpcSettings::default()
+        };
+        // A 1 rad step saturates the torques. clarabel's 1e-8 tolerances
+        // leave either QP's first move ~1e-6 N·m from the exact optimum, the
+        // coupled one up to 1.5e-4 (thesis settings, first steps); the
+        // split is compared with the exact optimum.
+        for s in [&tracking, &thesis] {
+            let a = split_vs_coupled(s, Vector3::new(1.0, 1.0, 1.0));
+            assert!(a.exact >= 5, "{a:?}");
+            assert!(a.split_to_exact <= 1e-5, "{a:?}");
+            assert!(a.split_to_coupled <= 1e-3, "{a:?}");
+        }
+        // 2 rad (roll, pitch) and 4 rad (yaw) lie beyond the angle limits,
+        // so the soft angle rows bind at every step; with the slack weight
+        // ρ = 1e4 clarabel's answers there are ~1e-4 N·m apart (3e-4
+        // measured) and the exact optimum is rarely recovered from them.
+        for s in [&tracking, &thesis] {
+            let a = split_vs_coupled(s, Vector3::new(2.0, -2.0, 4.0));
+            assert!(a.active >= 250, "{a:?}");
+            assert!(a.split_to_coupled <= 1e-3, "{a:?}");
+        }
     }
 }

@@ -51,7 +51,7 @@ fi
 bindgen="$tools/bin/wasm-bindgen"
 if [ ! -x "$bindgen" ] || [ "$("$bindgen" --version)" != "wasm-bindgen $version" ]; then
     t=$(date +%s)
-    step "installing wasm-bindgen-cli $version into $tools (about 10 min on 2 cores)"
+    step "installing wasm-bindgen-cli $version into $tools (3-10 min on 2 cores)"
     # Not --locked: a locked dependency of it is missing from the registry mirror.
     cargo install wasm-bindgen-cli --version "=$version" --root "$tools" --force
     step "wasm-bindgen-cli installed in $(seconds "$t") s"

@@ -44,6 +44,24 @@ pub struct GraphArgs {
     pub flight: usize,
 }
 
+/// `main` of a service whose command line is [`GraphArgs`] only: parses it
+/// (`--help` names the service and says what it is, `about`), runs `run`
+/// and turns its result into the exit status ([`exit`]).
+pub fn serve(
+    kind: ServiceKind,
+    about: &'static str,
+    run: impl FnOnce(&GraphArgs) -> Result<()>,
+) -> ExitCode {
+    use clap::{Args, FromArgMatches};
+    // `about` after the arguments: their doc comment would replace it.
+    let matches = GraphArgs::augment_args(clap::Command::new(kind.name()))
+        .about(about)
+        .version(env!("CARGO_PKG_VERSION"))
+        .get_matches();
+    let args = GraphArgs::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    exit(kind, run(&args))
+}
+
 /// Reads the scenario and picks the flight.
 pub fn load_flight(path: &std::path::Path, index: usize) -> Result<(Scenario, FlightPlan)> {
     let src = std::fs::read_to_string(path)

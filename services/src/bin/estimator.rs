@@ -3,32 +3,23 @@
 //! truth pass-through), echoing the applied command (bumpless swaps).
 
 use anyhow::Result;
-use clap::Parser;
 use quadmpc_estimator::Estimator;
 use quadmpc_services::checks::InputCheck;
 use quadmpc_services::event_loop::{self, Next};
 use quadmpc_services::topic::{Inbox, Outbox};
-use quadmpc_services::{GraphArgs, Service, exit, stop_requested, timed};
+use quadmpc_services::{GraphArgs, Service, stop_requested, timed};
 use shared_types::services::{ESTIMATE, LOOP_BUFFER, SENSOR};
 use shared_types::{SensorReading, ServiceKind, ServiceState, StateEstimate};
 use std::process::ExitCode;
 
 const KIND: ServiceKind = ServiceKind::Estimator;
 
-/// State estimator of the quadmpc process graph.
-#[derive(Parser)]
-#[command(version)]
-struct Args {
-    #[command(flatten)]
-    graph: GraphArgs,
-}
-
 fn main() -> ExitCode {
-    exit(KIND, run(&Args::parse()))
+    quadmpc_services::serve(KIND, "State estimator of the quadmpc process graph", run)
 }
 
-fn run(args: &Args) -> Result<()> {
-    let mut svc = Service::start(KIND, &args.graph, 0)?;
+fn run(args: &GraphArgs) -> Result<()> {
+    let mut svc = Service::start(KIND, args, 0)?;
     let sc = &svc.scenario;
     let mut estimator = Estimator::new(
         &sc.estimator,

@@ -18,7 +18,6 @@
 //! sensor readings and the last attitude command from the position loop.
 
 use anyhow::{Result, bail};
-use clap::Parser;
 use quadmpc_control::AttitudeController;
 use quadmpc_estimator::Estimator;
 use quadmpc_model::{Plant, Sensors, check_envelope};
@@ -26,7 +25,7 @@ use quadmpc_services::authority::{Authority, FALLBACK_ID};
 use quadmpc_services::checks::{InputCheck, Rejection};
 use quadmpc_services::event_loop::{self, Next};
 use quadmpc_services::topic::{Inbox, Outbox};
-use quadmpc_services::{GraphArgs, Service, exit, new_controls, timed};
+use quadmpc_services::{GraphArgs, Service, new_controls, timed};
 use shared_types::scenario::{EstimatorMode, EstimatorSettings, LoopMode};
 use shared_types::services::{
     ACTUATOR_COMMAND, ATTITUDE_COMMAND, HANDOVER, LOOP_BUFFER, SENSOR, TICK, TRUE_STATE,
@@ -41,16 +40,12 @@ use std::time::{Duration, Instant};
 
 const KIND: ServiceKind = ServiceKind::Plant;
 
-/// Vehicle simulation and clock of the quadmpc process graph.
-#[derive(Parser)]
-#[command(version)]
-struct Args {
-    #[command(flatten)]
-    graph: GraphArgs,
-}
-
 fn main() -> ExitCode {
-    exit(KIND, run(&Args::parse()))
+    quadmpc_services::serve(
+        KIND,
+        "Vehicle simulation and clock of the quadmpc process graph",
+        run,
+    )
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -109,8 +104,8 @@ struct Loop {
     control_seq: u64,
 }
 
-fn run(args: &Args) -> Result<()> {
-    let svc = Service::start(KIND, &args.graph, 0)?;
+fn run(args: &GraphArgs) -> Result<()> {
+    let svc = Service::start(KIND, args, 0)?;
     let (scenario, plan) = (svc.scenario.clone(), svc.plan.clone());
     let step = scenario.plant.step_s;
     let fallback = quadmpc_control::build(

@@ -3,30 +3,21 @@
 //! attitude references.
 
 use anyhow::Result;
-use clap::Parser;
 use quadmpc_control::position::PositionController;
 use quadmpc_services::topic::{Inbox, Outbox};
-use quadmpc_services::{GraphArgs, Service, exit, timed};
+use quadmpc_services::{GraphArgs, Service, timed};
 use shared_types::services::{ATTITUDE_COMMAND, ESTIMATE, LOOP_BUFFER, SETPOINT};
 use shared_types::{AttitudeCommand, ServiceKind, Setpoint, StateEstimate};
 use std::process::ExitCode;
 
 const KIND: ServiceKind = ServiceKind::PositionPid;
 
-/// Position loop of the quadmpc process graph.
-#[derive(Parser)]
-#[command(version)]
-struct Args {
-    #[command(flatten)]
-    graph: GraphArgs,
-}
-
 fn main() -> ExitCode {
-    exit(KIND, run(&Args::parse()))
+    quadmpc_services::serve(KIND, "Position loop of the quadmpc process graph", run)
 }
 
-fn run(args: &Args) -> Result<()> {
-    let mut svc = Service::start(KIND, &args.graph, 0)?;
+fn run(args: &GraphArgs) -> Result<()> {
+    let mut svc = Service::start(KIND, args, 0)?;
     let mut position = PositionController::new(
         &svc.plan.position_gains,
         &svc.scenario.position,

@@ -2,11 +2,10 @@
 //! (quadmpc_trajectory::Reference).
 
 use anyhow::Result;
-use clap::Parser;
 use quadmpc_services::checks::InputCheck;
 use quadmpc_services::event_loop::{self, Next};
 use quadmpc_services::topic::{Inbox, Outbox};
-use quadmpc_services::{GraphArgs, Service, exit, stop_requested, timed};
+use quadmpc_services::{GraphArgs, Service, stop_requested, timed};
 use quadmpc_trajectory::Reference;
 use shared_types::services::{LOOP_BUFFER, SETPOINT, TICK};
 use shared_types::{ServiceKind, ServiceState, Setpoint, Tick};
@@ -14,20 +13,16 @@ use std::process::ExitCode;
 
 const KIND: ServiceKind = ServiceKind::Trajectory;
 
-/// Reference generator of the quadmpc process graph.
-#[derive(Parser)]
-#[command(version)]
-struct Args {
-    #[command(flatten)]
-    graph: GraphArgs,
-}
-
 fn main() -> ExitCode {
-    exit(KIND, run(&Args::parse()))
+    quadmpc_services::serve(
+        KIND,
+        "Reference generator of the quadmpc process graph",
+        run,
+    )
 }
 
-fn run(args: &Args) -> Result<()> {
-    let mut svc = Service::start(KIND, &args.graph, 0)?;
+fn run(args: &GraphArgs) -> Result<()> {
+    let mut svc = Service::start(KIND, args, 0)?;
     let reference = Reference::new(&svc.plan, &svc.scenario)?;
     let ticks = Inbox::<Tick>::open(&svc.node, &TICK, LOOP_BUFFER)?;
     let setpoints = Outbox::<Setpoint>::open(&svc.node, &SETPOINT)?;

@@ -542,7 +542,7 @@ mod tests {
     /// from the coupled QP's, over a flight.
     #[derive(Debug, Default)]
     struct Agreement {
-        /// Steps where clarabel ran (some limit active).
+        /// Steps where a limit was active.
         active: usize,
         /// Of those, steps whose exact optimum was found.
         exact: usize,
@@ -605,24 +605,28 @@ mod tests {
             nc: 3,
             ..MpcSettings::default()
         };
-        // A 1 rad step saturates the torques. clarabel's 1e-8 tolerances
-        // leave either QP's first move ~1e-6 N·m from the exact optimum, the
-        // coupled one up to 1.5e-4 (thesis settings, first steps); the
-        // split is compared with the exact optimum.
+        // A 1 rad step saturates the torques; 2 rad (roll, pitch) and 4 rad
+        // (yaw) lie beyond the angle limits, so the soft angle rows bind at
+        // every step. The active-set method answers every one of those QPs
+        // (clarabel, with its 1e-8 tolerances, left the first move up to
+        // 1.5e-4 N·m from the exact optimum); split and coupled then agree
+        // to rounding, and with the exact optimum where the test's own KKT
+        // solve finds it.
+        let clarabel = crate::qp::solves(crate::qp::QpMethod::InteriorPoint);
         for s in [&tracking, &thesis] {
             let a = split_vs_coupled(s, Vector3::new(1.0, 1.0, 1.0));
-            assert!(a.exact >= 5, "{a:?}");
-            assert!(a.split_to_exact <= 1e-5, "{a:?}");
-            assert!(a.split_to_coupled <= 1e-3, "{a:?}");
-        }
-        // 2 rad (roll, pitch) and 4 rad (yaw) lie beyond the angle limits,
-        // so the soft angle rows bind at every step; with the slack weight
-        // ρ = 1e4 clarabel's answers there are ~1e-4 N·m apart (3e-4
-        // measured) and the exact optimum is rarely recovered from them.
-        for s in [&tracking, &thesis] {
+            assert!(a.active >= 5 && a.exact == a.active, "{a:?}");
+            assert!(a.split_to_exact <= 1e-9, "{a:?}");
+            assert!(a.split_to_coupled <= 1e-9, "{a:?}");
             let a = split_vs_coupled(s, Vector3::new(2.0, -2.0, 4.0));
-            assert!(a.active >= 250, "{a:?}");
-            assert!(a.split_to_coupled <= 1e-3, "{a:?}");
+            assert!(a.active >= 250 && a.exact >= 1, "{a:?}");
+            assert!(a.split_to_exact <= 1e-9, "{a:?}");
+            assert!(a.split_to_coupled <= 1e-9, "{a:?}");
         }
+        assert_eq!(
+            crate::qp::solves(crate::qp::QpMethod::InteriorPoint),
+            clarabel,
+            "every QP of these flights was the active set's"
+        );
     }
 }

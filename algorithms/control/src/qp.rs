@@ -15,8 +15,14 @@
 //! "warm" here means warm data, not a warm-started iterate. Before clarabel
 //! each solve tries the unconstrained optimum (one Cholesky solve with a
 //! factor made at set-up): when no limit is active that is the answer, with
-//! 0 iterations.
+//! 0 iterations. When a limit is active, the dual active-set method of
+//! [`active_set`] continues from that optimum on the same factor and, when
+//! it ends at a verified KKT point, answers; clarabel solves what it does
+//! not (an iteration cap, infeasible rows, a failed check).
 
+mod active_set;
+
+use active_set::ActiveSet;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
@@ -147,26 +153,42 @@ impl SparsePattern {
 }
 
 thread_local! {
-    static CLARABEL_SOLVES: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+    static SOLVES: std::cell::Cell<[u64; 3]> = const { std::cell::Cell::new([0; 3]) };
 }
 
-/// clarabel solves this thread has run. clarabel 0.11 allocates once per
-/// solve, on its side: `solve` resets its "solve" timer, which drops the
-/// nested timer map of "IP iteration", and the first sub-timer started in
-/// it allocates that map again (`timers.rs`, `SubTimersMap::start_subtimer`;
-/// the timers cannot be switched off). The no-allocation test of the
-/// control steps tells those allocations apart from ours with this count.
-pub fn clarabel_solves() -> u64 {
-    CLARABEL_SOLVES.with(std::cell::Cell::get)
+/// Solves this thread's QPs have had answered by `method`. clarabel 0.11
+/// allocates once per solve, on its side: `solve` resets its "solve" timer,
+/// which drops the nested timer map of "IP iteration", and the first
+/// sub-timer started in it allocates that map again (`timers.rs`,
+/// `SubTimersMap::start_subtimer`; the timers cannot be switched off). The
+/// no-allocation test of the control steps tells those allocations apart
+/// from ours with this count, and the benches report how often each
+/// method answers.
+pub fn solves(method: QpMethod) -> u64 {
+    SOLVES.with(|n| n.get()[method as usize])
+}
+
+/// Which method answered a solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QpMethod {
+    /// The unconstrained optimum (no limit active, or no constraints).
+    Unconstrained,
+    /// The dual active-set method.
+    ActiveSet,
+    /// clarabel's interior-point method.
+    InteriorPoint,
 }
 
 /// Outcome of one QP solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpOutcome {
-    /// The solution is usable (clarabel's `Solved` or `AlmostSolved`, and finite).
+    /// The solution is usable (a verified active-set answer, clarabel's
+    /// `Solved` or `AlmostSolved`, and finite).
     pub solved: bool,
-    /// Interior-point iterations.
+    /// Iterations of the method that answered: changes of active set, or
+    /// interior-point iterations (0 for the unconstrained optimum).
     pub iterations: u32,
+    pub method: QpMethod,
 }
 
 enum Backend {
@@ -189,8 +211,8 @@ struct FreeOptimum {
     z: DVector<f64>,
     /// A z.
     az: Vec<f64>,
-    /// The last solve's answer is `z`.
-    used: bool,
+    /// For the solves where a limit is active, on the same factor.
+    active: ActiveSet,
 }
 
 impl FreeOptimum {
@@ -200,8 +222,11 @@ impl FreeOptimum {
         pattern.check(p);
         let mut m = self.chol.unpack_dirty();
         m.copy_from(&p.view((0, 0), (pattern.nrows, pattern.ncols)));
+        let mut active = self.active;
+        active.forget_factor();
         Some(Self {
             chol: Cholesky::new(m)?,
+            active,
             ..self
         })
     }
@@ -213,6 +238,8 @@ pub struct Qp {
     backend: Backend,
     /// `None` without a positive definite P (for good, once a new P is not).
     free: Option<FreeOptimum>,
+    /// Which method answered the last solve.
+    answered: QpMethod,
     p_pattern: SparsePattern,
     a_pattern: SparsePattern,
     // clarabel's update functions take owned vectors (its slice impl is unsized).
@@ -283,22 +310,25 @@ impl Qp {
                     .map_err(|e| QpError::Setup(e.to_string()))?;
             Backend::Clarabel(Box::new(solver))
         };
+        let mut scratch_a = vec![0.0; a_pattern.nnz()];
+        a_pattern.gather(a, &mut scratch_a);
         let free = match &backend {
-            Backend::Clarabel(_) => {
-                Cholesky::new(p_pattern.dense_block(p)).map(|chol| FreeOptimum {
+            Backend::Clarabel(_) => Cholesky::new(p_pattern.dense_block(p)).map(|chol| {
+                let mut active = ActiveSet::new(n, m);
+                active.set_a(&a_pattern.colptr, &a_pattern.rowval, &scratch_a);
+                FreeOptimum {
                     chol,
                     z: DVector::zeros(n),
                     az: vec![0.0; m],
-                    used: false,
-                })
-            }
+                    active,
+                }
+            }),
             Backend::Unconstrained { .. } => None,
         };
-        let mut scratch_a = vec![0.0; a_pattern.nnz()];
-        a_pattern.gather(a, &mut scratch_a);
         Ok(Self {
             backend,
             free,
+            answered: QpMethod::Unconstrained,
             scratch_p: vec![0.0; p_pattern.nnz()],
             // The current values of A, for the check of the free optimum.
             scratch_a,
@@ -355,12 +385,26 @@ impl Qp {
         if let Backend::Clarabel(s) = &mut self.backend {
             self.a_pattern.gather(a, &mut self.scratch_a);
             s.update_A(&self.scratch_a).expect(UPDATE);
+            if let Some(f) = &mut self.free {
+                let p = &self.a_pattern;
+                f.active.set_a(&p.colptr, &p.rowval, &self.scratch_a);
+            }
         }
     }
 
     pub fn solve(&mut self) -> QpOutcome {
+        let outcome = self.solve_by_any();
+        self.answered = outcome.method;
+        SOLVES.with(|n| {
+            let mut counts = n.get();
+            counts[outcome.method as usize] += 1;
+            n.set(counts);
+        });
+        outcome
+    }
+
+    fn solve_by_any(&mut self) -> QpOutcome {
         if let Some(f) = &mut self.free {
-            f.used = false;
             for (zi, qi) in f.z.iter_mut().zip(&self.scratch_q) {
                 *zi = -qi;
             }
@@ -375,16 +419,22 @@ impl Qp {
             if f.z.iter().all(|v| v.is_finite())
                 && f.az.iter().zip(&self.scratch_b).all(|(az, b)| az <= b)
             {
-                f.used = true;
                 return QpOutcome {
                     solved: true,
                     iterations: 0,
+                    method: QpMethod::Unconstrained,
+                };
+            }
+            if let Some(iterations) = f.active.solve(&f.chol, &self.scratch_q, &self.scratch_b) {
+                return QpOutcome {
+                    solved: true,
+                    iterations,
+                    method: QpMethod::ActiveSet,
                 };
             }
         }
         match &mut self.backend {
             Backend::Clarabel(s) => {
-                CLARABEL_SOLVES.with(|n| n.set(n.get() + 1));
                 s.solve();
                 let sol = &s.solution;
                 let ok = matches!(
@@ -394,6 +444,7 @@ impl Qp {
                 QpOutcome {
                     solved: ok && sol.x.iter().all(|v| v.is_finite()),
                     iterations: sol.iterations,
+                    method: QpMethod::InteriorPoint,
                 }
             }
             Backend::Unconstrained { chol, q, z } => {
@@ -404,6 +455,7 @@ impl Qp {
                 QpOutcome {
                     solved: z.iter().all(|v| v.is_finite()),
                     iterations: 0,
+                    method: QpMethod::Unconstrained,
                 }
             }
         }
@@ -411,12 +463,11 @@ impl Qp {
 
     /// The solution of the last [`Qp::solve`].
     pub fn z(&self) -> &[f64] {
-        if let Some(f) = self.free.as_ref().filter(|f| f.used) {
-            return f.z.as_slice();
-        }
-        match &self.backend {
-            Backend::Clarabel(s) => &s.solution.x,
-            Backend::Unconstrained { z, .. } => z.as_slice(),
+        match (&self.backend, &self.free, self.answered) {
+            (Backend::Unconstrained { z, .. }, ..) => z.as_slice(),
+            (_, Some(f), QpMethod::Unconstrained) => f.z.as_slice(),
+            (_, Some(f), QpMethod::ActiveSet) => f.active.z(),
+            (Backend::Clarabel(s), ..) => &s.solution.x,
         }
     }
 }
@@ -462,17 +513,93 @@ mod tests {
         let ap = SparsePattern::nonzeros_of(&a);
         // Unconstrained optimum (0.5, −0.25), inside the box.
         let mut qp = Qp::new(&p, pp, &[-1.5, 0.5], &a, ap, &[1.0; 4]).unwrap();
-        let solves = clarabel_solves();
+        let solves = solves(QpMethod::InteriorPoint);
         let out = qp.solve();
         assert_eq!((out.solved, out.iterations), (true, 0));
-        assert_eq!(clarabel_solves(), solves);
+        assert_eq!(out.method, QpMethod::Unconstrained);
         assert!((qp.z()[0] - 0.5).abs() < 1e-15 && (qp.z()[1] + 0.25).abs() < 1e-15);
-        // z0 ≤ 0.2 now binds: clarabel's answer, not the unconstrained one.
+        // z0 ≤ 0.2 now binds: one row added by the active-set method, exact.
         qp.set_b(&[0.2, 1.0, 1.0, 1.0]);
         let out = qp.solve();
-        assert!(out.solved && out.iterations > 0);
-        assert_eq!(clarabel_solves(), solves + 1);
-        assert!((qp.z()[0] - 0.2).abs() < TOL && (qp.z()[1] + 0.25).abs() < TOL);
+        assert_eq!(
+            out,
+            QpOutcome {
+                solved: true,
+                iterations: 1,
+                method: QpMethod::ActiveSet
+            }
+        );
+        assert!((qp.z()[0] - 0.2).abs() < 1e-15 && (qp.z()[1] + 0.25).abs() < 1e-15);
+        assert_eq!(super::solves(QpMethod::InteriorPoint), solves);
+    }
+
+    /// clarabel's answer to the same QP, set up from scratch.
+    fn clarabel_answer(p: &DMatrix<f64>, q: &[f64], a: &DMatrix<f64>, b: &[f64]) -> Vec<f64> {
+        let pu = SparsePattern::upper_nonzeros_of(p).csc(p);
+        let ac = SparsePattern::nonzeros_of(a).csc(a);
+        let settings = DefaultSettings {
+            verbose: false,
+            tol_gap_abs: 1e-11,
+            tol_gap_rel: 1e-11,
+            tol_feas: 1e-11,
+            ..DefaultSettings::default()
+        };
+        let cones = [NonnegativeConeT(a.nrows())];
+        let mut s = DefaultSolver::new(&pu, q, &ac, b, &cones, settings).unwrap();
+        s.solve();
+        assert_eq!(s.solution.status, SolverStatus::Solved);
+        s.solution.x.clone()
+    }
+
+    #[test]
+    fn the_active_set_answers_random_qps_as_clarabel_does() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let mut normal = |r: usize, c: usize| {
+            DMatrix::from_fn(r, c, |_, _| -> f64 { StandardNormal.sample(&mut rng) })
+        };
+        let (mut by_active_set, mut trials) = (0, 0);
+        let fallbacks = solves(QpMethod::InteriorPoint);
+        for n in 2..9 {
+            for m in [1, 3, 8, 16, 30] {
+                for _ in 0..6 {
+                    let f = normal(n, n);
+                    let p = f.transpose() * &f + DMatrix::identity(n, n) * 0.1;
+                    let a = normal(m, n);
+                    // Feasible by construction: z0 keeps every row.
+                    let z0 = normal(n, 1);
+                    let slack = normal(m, 1).abs();
+                    let b: Vec<f64> = (&a * &z0 + slack).iter().copied().collect();
+                    let q: Vec<f64> = (normal(n, 1) * 5.0).iter().copied().collect();
+                    let mut qp = Qp::new(
+                        &p,
+                        SparsePattern::upper_nonzeros_of(&p),
+                        &q,
+                        &a,
+                        SparsePattern::nonzeros_of(&a),
+                        &b,
+                    )
+                    .unwrap();
+                    let out = qp.solve();
+                    assert!(out.solved, "n {n} m {m}: {out:?}");
+                    trials += 1;
+                    if out.method == QpMethod::ActiveSet {
+                        by_active_set += 1;
+                        let reference = clarabel_answer(&p, &q, &a, &b);
+                        for (x, y) in qp.z().iter().zip(&reference) {
+                            assert!((x - y).abs() < 1e-6, "n {n} m {m}: {x} vs {y}");
+                        }
+                    }
+                }
+            }
+        }
+        // Every QP whose free optimum breaks a row is the active set's.
+        assert_eq!(solves(QpMethod::InteriorPoint), fallbacks);
+        assert!(
+            by_active_set >= trials * 3 / 4,
+            "{by_active_set} of {trials}"
+        );
     }
 
     #[test]

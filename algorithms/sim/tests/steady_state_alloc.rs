@@ -4,14 +4,18 @@
 //! loop on the thesis's circle, warmed up, and then counted by a counting
 //! global allocator over many ticks.
 //!
+//! The circle is the disturbed one (σ = 0.02 rad): with the thesis's
+//! truth estimator the MPCs' torque limits bind on some ticks, so the QPs'
+//! active-set path is counted too.
 //! clarabel 0.11 allocates inside every solve, on its side (its timers, see
-//! [`quadmpc_control::qp::clarabel_solves`]); those allocations are counted
-//! on a bare QP, and each controller step may make exactly that many per
-//! clarabel solve it ran — none of its own.
+//! [`quadmpc_control::qp::solves`]); those allocations are counted on a
+//! bare clarabel solver, and each controller step may make exactly that
+//! many per clarabel solve it ran — none of its own.
 
-use nalgebra::DMatrix;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use quadmpc_control::position::PositionController;
-use quadmpc_control::qp::{Qp, SparsePattern, clarabel_solves};
+use quadmpc_control::qp::{QpMethod, solves};
 use quadmpc_estimator::Estimator;
 use quadmpc_model::{Plant, Sensors};
 use quadmpc_trajectory::Reference;
@@ -83,14 +87,11 @@ fn circle(
     let mut scenario = Scenario::parse(&std::fs::read_to_string(path).unwrap()).unwrap();
     scenario.estimator.mode = estimator;
     scenario.controllers.nmpc.mode = nmpc;
-    let disturbed = estimator == EstimatorMode::Truth;
     let plan = scenario
         .flights()
         .into_iter()
         .find(|f| {
-            f.name.contains("circle")
-                && f.controller == controller
-                && (f.disturbance_sigma_rad > 0.0) == disturbed
+            f.name.contains("circle") && f.controller == controller && f.disturbance_sigma_rad > 0.0
         })
         .unwrap_or_else(|| panic!("thesis.toml has a circle with {controller}"));
     (scenario, plan)
@@ -98,19 +99,31 @@ fn circle(
 
 /// Allocations clarabel makes in one solve of a warm QP, on its side.
 fn allocations_per_clarabel_solve() -> u64 {
-    let p = DMatrix::from_row_slice(2, 2, &[3.0, 0.0, 0.0, 2.0]);
-    let a = DMatrix::from_row_slice(4, 2, &[1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, -1.0]);
-    let (pp, ap) = (
-        SparsePattern::upper_nonzeros_of(&p),
-        SparsePattern::nonzeros_of(&a),
+    // min ½(3z0² + 2z1²) − 1.5z0 + 10z1 s.t. −1 ≤ z ≤ 1.
+    let p = CscMatrix::new(2, 2, vec![0, 1, 2], vec![0, 1], vec![3.0, 2.0]);
+    let a = CscMatrix::new(
+        4,
+        2,
+        vec![0, 2, 4],
+        vec![0, 2, 1, 3],
+        vec![1.0, -1.0, 1.0, -1.0],
     );
-    let mut qp = Qp::new(&p, pp, &[-1.5, 10.0], &a, ap, &[1.0; 4]).unwrap();
-    assert!(qp.solve().solved);
+    let settings = DefaultSettings {
+        verbose: false,
+        presolve_enable: false,
+        ..DefaultSettings::default()
+    };
+    let cones = [NonnegativeConeT(4)];
+    let mut qp = DefaultSolver::new(&p, &[-1.5, 10.0], &a, &[1.0; 4], &cones, settings).unwrap();
+    qp.solve();
     const SOLVES: u64 = 100;
+    let mut q = vec![-1.5, 10.0];
     let before = allocations();
     for k in 0..SOLVES {
-        qp.set_q(&[-1.5 + 0.01 * k as f64, 10.0]);
-        assert!(qp.solve().solved);
+        q[0] = -1.5 + 0.01 * k as f64;
+        qp.update_q(&q).unwrap();
+        qp.solve();
+        assert_eq!(qp.solution.status, SolverStatus::Solved);
     }
     let n = allocations() - before;
     assert_eq!(n % SOLVES, 0, "clarabel allocates the same in every solve");
@@ -179,9 +192,10 @@ fn steady_state_allocations(
         let est = counted(tally, "estimator", || estimator.step(&reading));
         let sp = counted(tally, "trajectory", || reference.setpoint(tick, t));
         let cmd = counted(tally, "position loop", || position.step(&sp, &est));
-        let solves = clarabel_solves();
+        let before = [QpMethod::InteriorPoint, QpMethod::ActiveSet].map(solves);
         let out = counted(tally, "attitude controller", || attitude.step(&cmd, &est));
-        *tally.entry("clarabel solves").or_default() += clarabel_solves() - solves;
+        *tally.entry("clarabel solves").or_default() += solves(QpMethod::InteriorPoint) - before[0];
+        *tally.entry("active-set solves").or_default() += solves(QpMethod::ActiveSet) - before[1];
         applied = counted(tally, "plant", || plant.advance(out.u, ts));
     }
     let end = plant.state();
@@ -197,6 +211,14 @@ fn assert_none(estimator: EstimatorMode, controller: ControllerKind, nmpc: NmpcM
     let per_solve = allocations_per_clarabel_solve();
     let mut steady = steady_state_allocations(estimator, controller, nmpc);
     let solves = steady.remove("clarabel solves").unwrap_or(0);
+    let active_set = steady.remove("active-set solves").unwrap_or(0);
+    // The Kalman filter smooths the disturbance away, so no limit binds;
+    // the thesis's FBL+LMPC clips its input after a QP without the limits.
+    let limits_bind = estimator == EstimatorMode::Truth && controller != ControllerKind::FblLmpc;
+    assert!(
+        !limits_bind || active_set > 0,
+        "{controller}: a limit was active on some steady-state tick (no active-set solve seen)"
+    );
     let attitude = steady.get_mut("attitude controller").expect("counted");
     assert!(
         *attitude >= per_solve * solves,
@@ -211,7 +233,8 @@ fn assert_none(estimator: EstimatorMode, controller: ControllerKind, nmpc: NmpcM
     assert!(
         allocating.is_empty(),
         "{controller} ({nmpc:?}), {estimator:?} estimator: our allocations in 2000 steady-state ticks \
-         ({solves} clarabel solves, {per_solve} allocations each inside clarabel, not counted): {}",
+         ({active_set} active-set solves; {solves} clarabel solves, {per_solve} allocations \
+         each inside clarabel, not counted): {}",
         allocating.join(", ")
     );
 }
@@ -224,35 +247,33 @@ fn the_counting_allocator_sees_an_allocation() {
     drop(v);
 }
 
+// The thesis's estimator setting: the controllers see the disturbed
+// measurements, so the torque limits bind on some ticks.
 #[test]
 fn lmpc_loop_allocates_nothing_in_steady_state() {
-    assert_none(EstimatorMode::Kalman, ControllerKind::Lmpc, NmpcMode::Rti);
+    assert_none(EstimatorMode::Truth, ControllerKind::Lmpc, NmpcMode::Rti);
 }
 
 #[test]
 fn fbl_lmpc_loop_allocates_nothing_in_steady_state() {
-    assert_none(
-        EstimatorMode::Kalman,
-        ControllerKind::FblLmpc,
-        NmpcMode::Rti,
-    );
+    assert_none(EstimatorMode::Truth, ControllerKind::FblLmpc, NmpcMode::Rti);
 }
 
 #[test]
 fn nmpc_rti_loop_allocates_nothing_in_steady_state() {
-    assert_none(EstimatorMode::Kalman, ControllerKind::Nmpc, NmpcMode::Rti);
+    assert_none(EstimatorMode::Truth, ControllerKind::Nmpc, NmpcMode::Rti);
 }
 
 #[test]
 fn nmpc_converged_loop_allocates_nothing_in_steady_state() {
     assert_none(
-        EstimatorMode::Kalman,
+        EstimatorMode::Truth,
         ControllerKind::Nmpc,
         NmpcMode::Converged,
     );
 }
 
 #[test]
-fn truth_estimator_allocates_nothing_in_steady_state() {
-    assert_none(EstimatorMode::Truth, ControllerKind::Lmpc, NmpcMode::Rti);
+fn kalman_estimator_allocates_nothing_in_steady_state() {
+    assert_none(EstimatorMode::Kalman, ControllerKind::Lmpc, NmpcMode::Rti);
 }

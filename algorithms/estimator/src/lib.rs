@@ -73,22 +73,35 @@ impl<const N: usize, const M: usize> SteadyStateFilter<N, M> {
         r: SMatrix<f64, M, M>,
         what: &'static str,
     ) -> Result<Self, EstimatorError> {
-        // Iterate the Riccati recursion from P = Q: states without process
-        // noise or coupling to the others (a disabled disturbance) stay at 0.
-        let mut p = q;
-        for _ in 0..100_000 {
-            let pred = f * p * f.transpose() + q;
-            let s = h * pred * h.transpose() + r;
-            let s_inv = s.try_inverse().ok_or(EstimatorError::NoSteadyState(what))?;
-            let k = pred * h.transpose() * s_inv;
-            let next = (SMatrix::<f64, N, N>::identity() - k * h) * pred;
-            let change = (next - p).norm();
-            p = next;
-            if change <= 1e-13 * p.norm().max(1e-300) {
+        // The predicted covariance X of the filter's Riccati equation
+        // X = F X Fᵀ − F X Hᵀ(H X Hᵀ + R)⁻¹ H X Fᵀ + Q, by structure-preserving
+        // doubling (Chu, Fan & Lin 2005; the control form with A = Fᵀ,
+        // G = Hᵀ R⁻¹ H, `info`): iterate k holds the recursion's X after 2ᵏ steps
+        // from X = 0. The recursion itself converges at the filter's
+        // slowest pole, close to 1 with a noisy angle and a slow disturbance
+        // state (100 000 steps did not settle at σ = 0.02 rad); doubling
+        // takes a few dozen. Started from 0, states without process noise
+        // or coupling to the others (a disabled disturbance) stay at 0.
+        let no_gain = || EstimatorError::NoSteadyState(what);
+        let info = h.transpose() * r.try_inverse().ok_or_else(no_gain)? * h;
+        let (mut a, mut info, mut x) = (f.transpose(), info, q);
+        let identity = SMatrix::<f64, N, N>::identity();
+        for _ in 0..100 {
+            let w_inv = (identity + info * x).try_inverse().ok_or_else(no_gain)?;
+            let x_next = x + a.transpose() * x * w_inv * a;
+            (a, info) = (a * w_inv * a, info + a * w_inv * info * a.transpose());
+            let change = (x_next - x).norm();
+            x = x_next;
+            if !x.iter().all(|v| v.is_finite()) {
+                break;
+            }
+            if change <= 1e-14 * x.norm() {
+                let s = h * x * h.transpose() + r;
+                let k = x * h.transpose() * s.try_inverse().ok_or_else(no_gain)?;
                 return Ok(Self { f, g, h, k });
             }
         }
-        Err(EstimatorError::NoSteadyState(what))
+        Err(no_gain())
     }
 
     fn step(&self, x: &SVector<f64, N>, input: f64, z: &SVector<f64, M>) -> SVector<f64, N> {
@@ -288,5 +301,54 @@ fn on_ground(z: &mut Vector2<f64>) {
     if z[0] <= 0.0 {
         z[0] = 0.0;
         z[1] = z[1].max(0.0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The gain of `steps` steps of the plain Riccati recursion from X = 0.
+    fn recursion_gain(
+        f: &Matrix3<f64>,
+        h: &SMatrix<f64, 2, 3>,
+        q: &Matrix3<f64>,
+        r: &Matrix2<f64>,
+        steps: usize,
+    ) -> SMatrix<f64, 3, 2> {
+        let mut x = Matrix3::zeros();
+        let gain = |x: &Matrix3<f64>| {
+            x * h.transpose() * (h * x * h.transpose() + r).try_inverse().unwrap()
+        };
+        for _ in 0..steps {
+            let k = gain(&x);
+            x = f * (x - k * h * x) * f.transpose() + q;
+        }
+        gain(&x)
+    }
+
+    #[test]
+    fn the_doubling_gain_is_the_fixed_point_of_the_riccati_recursion() {
+        let ts: f64 = 0.01;
+        let held = Vector2::new(ts * ts / 2.0, ts);
+        let f = Matrix3::new(1.0, ts, held[0], 0.0, 1.0, held[1], 0.0, 0.0, 1.0);
+        let g3 = Vector3::new(held[0], held[1], 0.0);
+        let h = SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        let mut q = g3 * g3.transpose() * 25.0;
+        q[(2, 2)] = 0.25 * ts;
+        // A noise-free angle (the σ floor) and the thesis's σ = 0.02 rad, whose
+        // slow pole the plain recursion needs millions of steps for.
+        for sigma_angle in [SIGMA_FLOOR, 0.02] {
+            let r = Matrix2::new(sigma_angle * sigma_angle, 0.0, 0.0, 1e-4);
+            let filter = SteadyStateFilter::new(f, g3, h, q, r, "attitude").unwrap();
+            let reference = recursion_gain(&f, &h, &q, &r, 3_000_000);
+            let err = (filter.k - reference).norm() / reference.norm();
+            assert!(err < 1e-6, "σ {sigma_angle}: relative gain error {err:e}");
+        }
+        // Without process noise on w the disturbance gain stays 0.
+        q[(2, 2)] = 0.0;
+        let r = Matrix2::new(4e-4, 0.0, 0.0, 1e-4);
+        let filter = SteadyStateFilter::new(f, g3, h, q, r, "attitude").unwrap();
+        assert_eq!(filter.k.row(2).amax(), 0.0);
     }
 }

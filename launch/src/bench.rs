@@ -360,6 +360,7 @@ fn fly_in(
         mode: "lock-step",
         started: &rfc3339_utc(SystemTime::now()),
         cancel: &cancel,
+        cpu: crate::cpu::for_flight(&scenario.graph, 0)?,
     };
     let o = flight::fly(&ctx)?;
     if o.interrupted || o.fatal || o.diverged || o.rows.len() as u64 != plan.ticks() {
@@ -418,18 +419,28 @@ fn fly_in(
 /// The hidden subcommand the bench starts as the echo side of the IPC hop.
 pub const ECHO_SUBCOMMAND: &str = "ipc-echo";
 
-/// One IPC hop, the echo side being this executable's [`ECHO_SUBCOMMAND`].
-pub fn ipc_hop(round_trips: usize) -> Result<Vec<f64>> {
+/// One IPC hop with this thread on the first allowed CPU and the echo side
+/// (this executable's [`ECHO_SUBCOMMAND`]) on the same CPU, or on the second
+/// if `across`; `None` when there is no second CPU.
+pub fn ipc_hop(round_trips: usize, across: bool) -> Result<Option<Vec<f64>>> {
     let exe = std::env::current_exe().context("cannot find the quadmpc executable")?;
+    let cpus = crate::cpu::allowed()?;
+    let (Some(&here), Some(&there)) = (cpus.first(), cpus.get(usize::from(across))) else {
+        return Ok(None);
+    };
     let namespace = format!("q{}rhop", std::process::id());
-    quadmpc_services::hop::measure(&namespace, round_trips, |ns| {
-        Command::new(&exe)
-            .args([ECHO_SUBCOMMAND, "--namespace", ns])
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .spawn()
-            .with_context(|| format!("cannot start {} {ECHO_SUBCOMMAND}", exe.display()))
-    })
+    crate::cpu::on_cpu(here, || {
+        quadmpc_services::hop::measure(&namespace, round_trips, |ns| {
+            let mut cmd = Command::new(&exe);
+            cmd.args([ECHO_SUBCOMMAND, "--namespace", ns])
+                .stdin(Stdio::null())
+                .stdout(Stdio::null());
+            crate::cpu::pin(&mut cmd, there);
+            cmd.spawn()
+                .with_context(|| format!("cannot start {} {ECHO_SUBCOMMAND}", exe.display()))
+        })
+    })?
+    .map(Some)
 }
 
 /// 1-minute load average (0 where `/proc/loadavg` is missing).
@@ -543,11 +554,16 @@ pub fn print_table(r: &BenchReport) {
         "plant RK4 step (1 ms): median {:.0} ns, p99 {:.0} ns",
         r.plant_rk4_step_ns.median, r.plant_rk4_step_ns.p99
     );
-    if let Some(h) = &r.ipc_hop_us {
-        println!(
-            "IPC hop (publish → event → receive between two processes, half a round trip, {} trips): median {:.1} µs, p99 {:.1} µs, max {:.1} µs",
-            r.ipc_hop_samples, h.median, h.p99, h.max
-        );
+    for (h, cpus) in [
+        (&r.ipc_hop_us, "one CPU"),
+        (&r.ipc_hop_two_cpus_us, "two CPUs"),
+    ] {
+        if let Some(h) = h {
+            println!(
+                "IPC hop (publish → event → receive between two processes on {cpus}, half a round trip, {} trips): median {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+                r.ipc_hop_samples, h.median, h.p99, h.max
+            );
+        }
     }
     if let Some(f) = &r.flight {
         println!("\nprocess graph: {} ({})", f.flight, f.source);
@@ -602,9 +618,11 @@ pub fn report(scenario: &Scenario, effort: Effort, graph: bool) -> Result<BenchR
         ..Default::default()
     };
     if graph {
-        let measured = ipc_hop(effort.ipc_round_trips).and_then(|hop| {
-            r.ipc_hop_us = Some(percentiles(&hop));
-            r.ipc_hop_samples = hop.len();
+        let measured = ipc_hop(effort.ipc_round_trips, false).and_then(|one| {
+            let two = ipc_hop(effort.ipc_round_trips, true)?;
+            r.ipc_hop_samples = one.as_ref().map_or(0, Vec::len);
+            r.ipc_hop_us = one.as_deref().map(percentiles);
+            r.ipc_hop_two_cpus_us = two.as_deref().map(percentiles);
             graph_flight(&Binaries::locate()?)
         });
         match measured {

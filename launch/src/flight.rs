@@ -62,6 +62,8 @@ pub struct FlightContext<'a> {
     /// Set when the run ends early (another flight failed or was
     /// interrupted): this flight stops as if interrupted.
     pub cancel: &'a AtomicBool,
+    /// The CPU its services are pinned to (`graph.one_cpu_per_flight`).
+    pub cpu: Option<usize>,
 }
 
 /// Everything one flight produced.
@@ -201,6 +203,7 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
         ctx.scenario_file,
         plan.index,
         &ctx.run_dir.join("logs").join(&stem),
+        ctx.cpu,
     )?;
     // The launcher creates every service before the children open them.
     let node = namespace::node(ctx.namespace, "launcher")?;

@@ -4,6 +4,7 @@
 //! grace period). Dropping a [`Graph`] kills what is left and removes the
 //! namespace's shared memory, so an error or a panic leaves nothing behind.
 
+use crate::cpu;
 use anyhow::{Context, Result, bail};
 use quadmpc_services::namespace;
 use shared_types::{ControllerKind, ServiceKind};
@@ -199,6 +200,8 @@ pub struct Graph {
     log_dir: PathBuf,
     pub procs: Vec<Process>,
     next_mpc_id: u32,
+    /// The CPU every service of the flight runs on, if pinned.
+    cpu: Option<usize>,
 }
 
 impl Graph {
@@ -209,6 +212,7 @@ impl Graph {
         scenario_file: &Path,
         flight: usize,
         log_dir: &Path,
+        cpu: Option<usize>,
     ) -> Result<Self> {
         namespace::remove(namespace)?;
         std::fs::create_dir_all(log_dir)
@@ -221,6 +225,7 @@ impl Graph {
             log_dir: log_dir.to_path_buf(),
             procs: Vec::new(),
             next_mpc_id: 1,
+            cpu,
         })
     }
 
@@ -277,6 +282,9 @@ impl Graph {
                 }
                 Ok(())
             });
+        }
+        if let Some(c) = self.cpu {
+            cpu::pin(&mut cmd, c);
         }
         let child = cmd
             .spawn()

@@ -9,9 +9,8 @@
 //! previous row and counted as a gap.
 
 use anyhow::{Context, Result};
-use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::Node;
-use quadmpc_services::topic::{Inbox, Ipc};
+use quadmpc_services::topic::{Ipc, Subscription};
 use shared_types::outputs::TelemetryRow;
 use shared_types::services::{
     ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, RECORDER_BUFFER, SETPOINT, TRUE_STATE,
@@ -72,11 +71,11 @@ pub struct ProcessTiming {
 }
 
 pub struct Recorder {
-    truth: Inbox<TrueState>,
-    setpoints: Inbox<Setpoint>,
-    attitude: Inbox<AttitudeCommand>,
-    estimates: Inbox<StateEstimate>,
-    actuators: Inbox<ActuatorCommand>,
+    truth: Subscription<TrueState>,
+    setpoints: Subscription<Setpoint>,
+    attitude: Subscription<AttitudeCommand>,
+    estimates: Subscription<StateEstimate>,
+    actuators: Subscription<ActuatorCommand>,
     parts: BTreeMap<u64, Parts>,
     /// `None` for a reader that only follows the flight (`quadmpc serve`).
     writer: Option<csv::Writer<File>>,
@@ -116,11 +115,11 @@ impl Recorder {
 
     fn with_writer(node: &Node<Ipc>, writer: Option<csv::Writer<File>>) -> Result<Self> {
         Ok(Self {
-            truth: Inbox::open(node, &TRUE_STATE, RECORDER_BUFFER)?,
-            setpoints: Inbox::open(node, &SETPOINT, RECORDER_BUFFER)?,
-            attitude: Inbox::open(node, &ATTITUDE_COMMAND, RECORDER_BUFFER)?,
-            estimates: Inbox::open(node, &ESTIMATE, RECORDER_BUFFER)?,
-            actuators: Inbox::open(node, &ACTUATOR_COMMAND, RECORDER_BUFFER)?,
+            truth: Subscription::open(node, &TRUE_STATE, RECORDER_BUFFER)?,
+            setpoints: Subscription::open(node, &SETPOINT, RECORDER_BUFFER)?,
+            attitude: Subscription::open(node, &ATTITUDE_COMMAND, RECORDER_BUFFER)?,
+            estimates: Subscription::open(node, &ESTIMATE, RECORDER_BUFFER)?,
+            actuators: Subscription::open(node, &ACTUATOR_COMMAND, RECORDER_BUFFER)?,
             parts: BTreeMap::new(),
             writer,
             rows: Vec::new(),
@@ -130,10 +129,6 @@ impl Recorder {
             timing: BTreeMap::new(),
             latest: None,
         })
-    }
-
-    pub fn listeners(&self) -> [&Listener<Ipc>; 1] {
-        [self.truth.listener()]
     }
 
     fn count(&mut self, pid: u32, compute_ns: u64) {

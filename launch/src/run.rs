@@ -106,9 +106,14 @@ pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> R
     };
     let next = AtomicUsize::new(0);
     let cancel = AtomicBool::new(false);
+    let cpus = (0..workers)
+        .map(|w| crate::cpu::for_flight(&scenario.graph, w))
+        .collect::<Result<Vec<_>>>()?;
+    let worker = AtomicUsize::new(0);
     std::thread::scope(|threads| {
         for _ in 0..workers {
             threads.spawn(|| {
+                let cpu = cpus[worker.fetch_add(1, Ordering::Relaxed)];
                 while !cancel.load(Ordering::Relaxed) {
                     let Some(plan) = flights.get(next.fetch_add(1, Ordering::Relaxed)) else {
                         break;
@@ -126,6 +131,7 @@ pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> R
                         mode,
                         started: &base.started,
                         cancel: &cancel,
+                        cpu,
                     };
                     let outcome = match flight::fly(&ctx) {
                         Ok(o) => o,

@@ -1,10 +1,11 @@
 //! The one way every process of the graph waits: blocked in an iceoryx2
 //! `WaitSet` on the listeners of its inputs, optionally until a deadline —
 //! never polling. SIGINT/SIGTERM arrive as a termination request from the
-//! wait (iceoryx2 handles them once a process waits in a WaitSet).
+//! wait (iceoryx2 handles them once a process waits in a WaitSet); any
+//! other signal that interrupts it is only a wake-up.
 
 use crate::topic::Ipc;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
@@ -35,39 +36,86 @@ pub enum Ending {
 /// notifications are consumed before it runs, so nothing that arrives later
 /// is missed, and a wake-up with nothing new is harmless.
 pub fn run(listeners: &[&Listener<Ipc>], mut body: impl FnMut() -> Result<Next>) -> Result<Ending> {
+    run_watching(listeners, |_| body())
+}
+
+/// As [`run`], and `body` says which listeners wake the loop (`watched[i]`,
+/// all at first). A listener not watched is not waited on and its
+/// notifications are left pending (iceoryx2 sends nothing more to a
+/// listener already notified), so its inbox is read only when something
+/// else wakes the loop; when it is watched again its pending notification
+/// wakes the loop at once.
+pub fn run_watching(
+    listeners: &[&Listener<Ipc>],
+    mut body: impl FnMut(&mut [bool]) -> Result<Next>,
+) -> Result<Ending> {
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<Ipc>()
         .context("cannot create a WaitSet")?;
-    let _guards = listeners
+    fn attach<'w, 'l>(
+        waitset: &'w WaitSet<Ipc>,
+        listener: &'l Listener<Ipc>,
+    ) -> Result<WaitSetGuard<'w, 'l, Ipc>> {
+        waitset
+            .attach_notification(listener)
+            .context("cannot attach a listener to the WaitSet")
+    }
+    let mut guards = listeners
         .iter()
-        .map(|l| waitset.attach_notification(*l))
-        .collect::<Result<Vec<_>, _>>()
-        .context("cannot attach a listener to the WaitSet")?;
-    let mut next = body()?;
+        .map(|l| attach(&waitset, l).map(Some))
+        .collect::<Result<Vec<_>>>()?;
+    let mut watched = vec![true; listeners.len()];
+    // Only the listeners that fired have notifications to consume: each
+    // look at one that has none is a system call for nothing.
+    let mut fired = vec![false; listeners.len()];
+    let mut next = body(&mut watched)?;
     loop {
+        for ((guard, &watch), listener) in guards.iter_mut().zip(&watched).zip(listeners) {
+            match (guard.is_some(), watch) {
+                (false, true) => *guard = Some(attach(&waitset, listener)?),
+                (true, false) => *guard = None,
+                _ => {}
+            }
+        }
         let timeout = match next {
             Next::Done => return Ok(Ending::Done),
             Next::Wait => Duration::MAX,
             Next::WaitUntil(t) => t.saturating_duration_since(Instant::now()),
         };
-        if !timeout.is_zero() {
+        if !timeout.is_zero() && guards.iter().all(Option::is_none) {
+            // A WaitSet cannot wait on nothing: sleep to the deadline.
+            if timeout == Duration::MAX {
+                bail!("the loop would wait for ever: no listener is watched and no deadline set");
+            }
+            std::thread::sleep(timeout);
+        } else if !timeout.is_zero() {
+            let mark = |id: WaitSetAttachmentId<Ipc>| {
+                for (f, g) in fired.iter_mut().zip(&guards) {
+                    *f |= g.as_ref().is_some_and(|g| id.has_event_from(g));
+                }
+                CallbackProgression::Continue
+            };
             match waitset
-                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout)
+                .wait_and_process_once_with_timeout(mark, timeout)
                 .context("waiting in the WaitSet failed")?
             {
-                WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
-                    return Ok(Ending::Terminated);
-                }
-                WaitSetRunResult::StopRequest | WaitSetRunResult::AllEventsHandled => {}
+                WaitSetRunResult::TerminationRequest => return Ok(Ending::Terminated),
+                // Another signal (a debugger or tracer detaching, SIGCHLD…)
+                // cut the wait short: a wake-up with nothing new.
+                WaitSetRunResult::Interrupt
+                | WaitSetRunResult::StopRequest
+                | WaitSetRunResult::AllEventsHandled => {}
             }
         }
-        for listener in listeners {
-            listener
-                .try_wait(|_| {})
-                .context("cannot consume notifications")?;
+        for (listener, f) in listeners.iter().zip(&mut fired) {
+            if std::mem::take(f) {
+                listener
+                    .try_wait(|_| {})
+                    .context("cannot consume notifications")?;
+            }
         }
-        next = body()?;
+        next = body(&mut watched)?;
     }
 }
 

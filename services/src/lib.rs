@@ -128,7 +128,7 @@ impl Service {
         self.status.send(ServiceStatus {
             service: self.kind as u32,
             state: state as u32,
-            pid: std::process::id(),
+            pid: shared_types::messages::process_id(),
             controller_id: self.controller_id,
             tick,
             detail,
@@ -144,17 +144,29 @@ impl Service {
     }
 }
 
+/// Which inputs' arrivals wake a pair loop ([`Service::answer_pairs`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PairWake {
+    /// Either input may complete a pair (they come from independent services).
+    Either,
+    /// Only the first can: it is computed from the second's message of the
+    /// same tick, which iceoryx2 delivered to every subscriber before its
+    /// sender had it. Not waking on the second saves a wake-up per tick.
+    First,
+}
+
 impl Service {
     /// The loop of a service that answers each tick once both of its inputs
     /// for that tick have come (position loop: setpoint + estimate; attitude
     /// MPC: attitude command + estimate). Every message is checked first; a
     /// bad one is counted and rejected, never answered. Blocks on the inputs'
-    /// events until the launcher says stop, then reports Done with the last
-    /// tick answered.
+    /// events (as `wake` says) until the launcher says stop, then reports
+    /// Done with the last tick answered.
     pub fn answer_pairs<A, B>(
         &mut self,
         first: &Inbox<A>,
         second: &Inbox<B>,
+        wake: PairWake,
         mut answer: impl FnMut(&mut Self, A, B) -> Result<()>,
     ) -> Result<()>
     where
@@ -169,32 +181,33 @@ impl Service {
         );
         let mut join = checks::Join::<A, B>::default();
         let (mut seq, mut last_tick) = (0, 0);
-        event_loop::run(
-            &[first.listener(), second.listener(), control.listener()],
-            || {
-                while let Some(a) = first.receive()? {
-                    match check_a.check(&a) {
-                        Ok(()) => join.put_a(a),
-                        Err(why) => self.reject(&why)?,
-                    }
+        let listeners = match wake {
+            PairWake::Either => vec![first.listener(), second.listener(), control.listener()],
+            PairWake::First => vec![first.listener(), control.listener()],
+        };
+        event_loop::run(&listeners, || {
+            while let Some(a) = first.receive()? {
+                match check_a.check(&a) {
+                    Ok(()) => join.put_a(a),
+                    Err(why) => self.reject(&why)?,
                 }
-                while let Some(b) = second.receive()? {
-                    match check_b.check(&b) {
-                        Ok(()) => join.put_b(b),
-                        Err(why) => self.reject(&why)?,
-                    }
+            }
+            while let Some(b) = second.receive()? {
+                match check_b.check(&b) {
+                    Ok(()) => join.put_b(b),
+                    Err(why) => self.reject(&why)?,
                 }
-                if let Some((a, b)) = join.take() {
-                    last_tick = a.tick();
-                    answer(self, a, b)?;
-                }
-                Ok(if stop_requested(&control, &mut seq)? {
-                    event_loop::Next::Done
-                } else {
-                    event_loop::Next::Wait
-                })
-            },
-        )?;
+            }
+            if let Some((a, b)) = join.take() {
+                last_tick = a.tick();
+                answer(self, a, b)?;
+            }
+            Ok(if stop_requested(&control, &mut seq)? {
+                event_loop::Next::Done
+            } else {
+                event_loop::Next::Wait
+            })
+        })?;
         self.report(ServiceState::Done, last_tick, 0)
     }
 }

@@ -1,6 +1,8 @@
 //! A topic is a publish/subscribe service paired with an event service of
 //! the same name: publish/subscribe has no wake-up of its own, so every send
 //! is followed by a notify, and receivers block on the event's listener.
+//! A notify costs a system call per listener of the topic, so a reader
+//! that need not be woken holds a [`Subscription`] without one.
 //! Both are opened with the settings of [`shared_types::services`] only.
 
 use anyhow::{Context, Result};
@@ -101,14 +103,15 @@ impl<T: Message> Outbox<T> {
     }
 }
 
-/// Receiving end of a topic.
-pub struct Inbox<T: Message> {
+/// Receiving end of a topic read on the reader's own schedule: no
+/// listener, so a send neither notifies nor wakes it (the recorder drains
+/// its subscriptions on the launcher's supervision period).
+pub struct Subscription<T: Message> {
     subscriber: Subscriber<Ipc, T, ()>,
-    listener: Listener<Ipc>,
     name: &'static str,
 }
 
-impl<T: Message> Inbox<T> {
+impl<T: Message> Subscription<T> {
     /// `buffer`: samples kept for this receiver before the oldest is
     /// overwritten ([`shared_types::services::LOOP_BUFFER`] or `RECORDER_BUFFER`).
     pub fn open(node: &Node<Ipc>, topic: &Topic, buffer: usize) -> Result<Self> {
@@ -117,13 +120,8 @@ impl<T: Message> Inbox<T> {
             .buffer_size(buffer.min(topic.max_buffer))
             .create()
             .with_context(|| format!("cannot create a subscriber on '{}'", topic.name))?;
-        let listener = open_event(node, topic)?
-            .listener_builder()
-            .create()
-            .with_context(|| format!("cannot create a listener on '{}'", topic.name))?;
         Ok(Self {
             subscriber,
-            listener,
             name: topic.name,
         })
     }
@@ -137,12 +135,43 @@ impl<T: Message> Inbox<T> {
         Ok(sample.map(|s| *s.payload()))
     }
 
+    pub fn name(&self) -> &'static str {
+        self.name
+    }
+}
+
+/// Receiving end of a topic whose sends wake the receiver: a
+/// [`Subscription`] and the listener of the topic's event.
+pub struct Inbox<T: Message> {
+    subscription: Subscription<T>,
+    listener: Listener<Ipc>,
+}
+
+impl<T: Message> Inbox<T> {
+    /// `buffer` as for [`Subscription::open`].
+    pub fn open(node: &Node<Ipc>, topic: &Topic, buffer: usize) -> Result<Self> {
+        let subscription = Subscription::open(node, topic, buffer)?;
+        let listener = open_event(node, topic)?
+            .listener_builder()
+            .create()
+            .with_context(|| format!("cannot create a listener on '{}'", topic.name))?;
+        Ok(Self {
+            subscription,
+            listener,
+        })
+    }
+
+    /// The oldest message not yet received, copied out of shared memory.
+    pub fn receive(&self) -> Result<Option<T>> {
+        self.subscription.receive()
+    }
+
     /// The listener to block on ([`crate::event_loop`]).
     pub fn listener(&self) -> &Listener<Ipc> {
         &self.listener
     }
 
     pub fn name(&self) -> &'static str {
-        self.name
+        self.subscription.name()
     }
 }

@@ -112,3 +112,49 @@ fn the_longest_namespace_still_opens_listeners() {
     Inbox::<Tick>::open(&node, &TICK, LOOP_BUFFER).unwrap();
     assert!(namespace::node(&format!("{}x", scratch.0), "test").is_err());
 }
+
+#[test]
+fn a_listener_not_watched_does_not_wake_the_loop_until_watched_again() {
+    let scratch = Scratch::new("plumb-watch");
+    let node = namespace::node(&scratch.0, "test").unwrap();
+    let out = Outbox::<Tick>::open(&node, &TICK).unwrap();
+    let inbox = Inbox::<Tick>::open(&node, &TICK, LOOP_BUFFER).unwrap();
+    let tick = |k| Tick {
+        stamp: Stamp::new(k, 0.0),
+        last: 0,
+        _reserved: 0,
+    };
+    // Pass 0 mutes the listener and sends; pass 1 must come from the
+    // deadline, not the send; it watches again, and the pending
+    // notification wakes pass 2 at once.
+    let (mut passes, mut woke) = (0, Vec::new());
+    let started = Instant::now();
+    let deadline = Duration::from_millis(300);
+    let ending = event_loop::run_watching(&[inbox.listener()], |watched| {
+        woke.push(started.elapsed());
+        passes += 1;
+        match passes {
+            1 => {
+                watched[0] = false;
+                out.send(tick(1))?;
+                Ok(Next::WaitUntil(started + deadline))
+            }
+            2 => {
+                watched[0] = true;
+                Ok(Next::WaitUntil(Instant::now() + Duration::from_secs(5)))
+            }
+            _ => Ok(Next::Done),
+        }
+    })
+    .unwrap();
+    assert_eq!(ending, Ending::Done);
+    assert!(
+        woke[1] >= deadline,
+        "the muted send woke the loop: {woke:?}"
+    );
+    assert!(
+        woke[2] - woke[1] < Duration::from_secs(4),
+        "the pending notification did not wake the loop once watched: {woke:?}"
+    );
+    assert_eq!(inbox.receive().unwrap().map(|t| t.stamp.tick), Some(1));
+}

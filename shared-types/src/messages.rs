@@ -28,13 +28,20 @@ pub struct Stamp {
     pub _reserved: u32,
 }
 
+/// This process's id, read once: `std::process::id()` is a system call
+/// each time, and the services stamp several messages a tick.
+pub fn process_id() -> u32 {
+    static PID: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
+    *PID.get_or_init(std::process::id)
+}
+
 impl Stamp {
     pub fn new(tick: u64, sim_time_s: f64) -> Self {
         Self {
             tick,
             sim_time_s,
             compute_ns: 0,
-            pid: std::process::id(),
+            pid: process_id(),
             _reserved: 0,
         }
     }

@@ -297,9 +297,13 @@ pub struct BenchReport {
     pub fbl_mapping_ns: Percentiles,
     pub plant_rk4_step_ns: Percentiles,
     /// One-way hop between two processes (half a publish → event → receive
-    /// round trip); `None` when not measured.
+    /// round trip) on one CPU, as a flight's services run by default
+    /// (`graph.one_cpu_per_flight`); `None` when not measured.
     pub ipc_hop_us: Option<Percentiles>,
     pub ipc_hop_samples: usize,
+    /// The same with the two processes on two CPUs; `None` when not
+    /// measured or there is one CPU.
+    pub ipc_hop_two_cpus_us: Option<Percentiles>,
     /// The lock-step flight through the five processes; `None` when not flown.
     pub flight: Option<BenchFlight>,
     /// Why the process-graph rows are missing, if they are.

@@ -396,6 +396,12 @@ pub struct GraphSettings {
     pub stop_grace_ms: u64,
     /// Flights flown at the same time, each in its own namespace.
     pub parallel_flights: u32,
+    /// A flight's services share one CPU (the n-th flight flying at once
+    /// the n-th CPU the launcher may use). The loop is a chain, so they
+    /// would not run in parallel anyway, and a hop between two processes on
+    /// one CPU is a context switch where one to another CPU must wake it
+    /// (on a VM an idle virtual CPU: ~40 µs against ~4 µs measured here).
+    pub one_cpu_per_flight: bool,
 }
 
 impl Default for GraphSettings {
@@ -407,6 +413,7 @@ impl Default for GraphSettings {
             realtime_priority: false,
             stop_grace_ms: 1000,
             parallel_flights: 1,
+            one_cpu_per_flight: true,
         }
     }
 }

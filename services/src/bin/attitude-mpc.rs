@@ -8,7 +8,7 @@ use anyhow::{Result, bail};
 use clap::Parser;
 use quadmpc_services::checks::Rejection;
 use quadmpc_services::topic::{Inbox, Outbox};
-use quadmpc_services::{GraphArgs, Service, exit, timed};
+use quadmpc_services::{GraphArgs, PairWake, Service, exit, timed};
 use shared_types::services::{ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, LOOP_BUFFER};
 use shared_types::{
     ActuatorCommand, AttitudeCommand, ControllerKind, Finite, ServiceKind, StateEstimate,
@@ -55,11 +55,12 @@ fn run(args: &Args) -> Result<()> {
     let commands = Inbox::<AttitudeCommand>::open(&svc.node, &ATTITUDE_COMMAND, LOOP_BUFFER)?;
     let estimates = Inbox::<StateEstimate>::open(&svc.node, &ESTIMATE, LOOP_BUFFER)?;
     let out = Outbox::<ActuatorCommand>::open(&svc.node, &ACTUATOR_COMMAND)?;
-    svc.answer_pairs(&commands, &estimates, |svc, cmd, est| {
+    // The position loop's command for tick k is computed from estimate k.
+    svc.answer_pairs(&commands, &estimates, PairWake::First, |svc, cmd, est| {
         let (y, ns) = timed(|| controller.step(&cmd, &est));
         let mut stamp = est.stamp;
         stamp.compute_ns = ns;
-        stamp.pid = std::process::id();
+        stamp.pid = shared_types::messages::process_id();
         let answer = ActuatorCommand {
             stamp,
             controller_id: args.id,

@@ -43,7 +43,7 @@ fn run(args: &GraphArgs) -> Result<()> {
             }
             let (mut est, ns) = timed(|| estimator.step(&r));
             est.stamp.compute_ns = ns;
-            est.stamp.pid = std::process::id();
+            est.stamp.pid = shared_types::messages::process_id();
             out.send(est)?;
             last_tick = r.stamp.tick;
         }

@@ -178,7 +178,8 @@ fn run(args: &GraphArgs) -> Result<()> {
         handovers.listener(),
         control.listener(),
     ];
-    event_loop::run(&listeners, || {
+    const ATTITUDE: usize = 1;
+    event_loop::run_watching(&listeners, |watched| {
         while let Some(h) = handovers.receive()? {
             let before = lp.authority.pending();
             if let Err(why) = lp.authority.request(&h) {
@@ -229,7 +230,11 @@ fn run(args: &GraphArgs) -> Result<()> {
                 _ => {}
             }
         }
-        lp.advance(&tick_out, &state_out, &sensor_out)
+        let next = lp.advance(&tick_out, &state_out, &sensor_out);
+        // An MPC's answer comes after the attitude command it answers, so
+        // the command need wake the plant only while the fallback flies.
+        watched[ATTITUDE] = lp.authority.active() == FALLBACK_ID;
+        next
     })?;
     Ok(())
 }

@@ -360,7 +360,7 @@ fn fly_in(
         mode: "lock-step",
         started: &rfc3339_utc(SystemTime::now()),
         cancel: &cancel,
-        cpu: crate::cpu::for_flight(&scenario.graph, 0)?,
+        cpu: quadmpc_services::cpu::for_flight(&scenario.graph, 0)?,
     };
     let o = flight::fly(&ctx)?;
     if o.interrupted || o.fatal || o.diverged || o.rows.len() as u64 != plan.ticks() {
@@ -424,18 +424,18 @@ pub const ECHO_SUBCOMMAND: &str = "ipc-echo";
 /// if `across`; `None` when there is no second CPU.
 pub fn ipc_hop(round_trips: usize, across: bool) -> Result<Option<Vec<f64>>> {
     let exe = std::env::current_exe().context("cannot find the quadmpc executable")?;
-    let cpus = crate::cpu::allowed()?;
+    let cpus = quadmpc_services::cpu::allowed()?;
     let (Some(&here), Some(&there)) = (cpus.first(), cpus.get(usize::from(across))) else {
         return Ok(None);
     };
     let namespace = format!("q{}rhop", std::process::id());
-    crate::cpu::on_cpu(here, || {
+    quadmpc_services::cpu::on_cpu(here, || {
         quadmpc_services::hop::measure(&namespace, round_trips, |ns| {
             let mut cmd = Command::new(&exe);
             cmd.args([ECHO_SUBCOMMAND, "--namespace", ns])
                 .stdin(Stdio::null())
                 .stdout(Stdio::null());
-            crate::cpu::pin(&mut cmd, there);
+            quadmpc_services::cpu::pin(&mut cmd, there);
             cmd.spawn()
                 .with_context(|| format!("cannot start {} {ECHO_SUBCOMMAND}", exe.display()))
         })

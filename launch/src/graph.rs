@@ -4,8 +4,8 @@
 //! grace period). Dropping a [`Graph`] kills what is left and removes the
 //! namespace's shared memory, so an error or a panic leaves nothing behind.
 
-use crate::cpu;
 use anyhow::{Context, Result, bail};
+use quadmpc_services::cpu;
 use quadmpc_services::namespace;
 use shared_types::{ControllerKind, ServiceKind};
 use std::fs::File;

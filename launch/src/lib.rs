@@ -1,7 +1,6 @@
 //! The quadmpc launcher library: everything behind the `quadmpc` command.
 
 pub mod bench;
-pub mod cpu;
 pub mod flight;
 pub mod graph;
 pub mod recorder;

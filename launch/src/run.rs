@@ -107,7 +107,7 @@ pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> R
     let next = AtomicUsize::new(0);
     let cancel = AtomicBool::new(false);
     let cpus = (0..workers)
-        .map(|w| crate::cpu::for_flight(&scenario.graph, w))
+        .map(|w| quadmpc_services::cpu::for_flight(&scenario.graph, w))
         .collect::<Result<Vec<_>>>()?;
     let worker = AtomicUsize::new(0);
     std::thread::scope(|threads| {

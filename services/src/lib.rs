@@ -10,11 +10,13 @@
 //! - [`checks`]: what every service checks before using a message;
 //! - [`authority`]: which controller instance the plant applies;
 //! - [`hop`]: one IPC hop between two processes, timed (`quadmpc bench`);
+//! - [`cpu`]: where processes run (a flight's services on one CPU);
 //! - [`Service`]: start-up of a service process (arguments, flight plan,
 //!   node, status reports, optional real-time priority).
 
 pub mod authority;
 pub mod checks;
+pub mod cpu;
 pub mod event_loop;
 pub mod hop;
 pub mod namespace;

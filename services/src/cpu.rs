@@ -1,5 +1,5 @@
 //! Where processes run: a lock-step flight's services share one CPU
-//! (`graph.one_cpu_per_flight`), and the bench times an IPC hop on one CPU
+//! (`graph.one_cpu_per_flight`), and the benches time an IPC hop on one CPU
 //! and across two.
 
 use anyhow::{Context, Result};

@@ -225,16 +225,7 @@ impl ActiveSet {
         let vp = self.v.column(p);
         self.d.copy_from(&vp);
         self.s.fill(0.0);
-        // Twice: one pass of Gram–Schmidt loses orthogonality on nearly
-        // dependent rows.
-        for _ in 0..2 {
-            for j in 0..k {
-                let bj = self.basis.column(j);
-                let sj = bj.dot(&self.d);
-                self.d.axpy(-sj, &bj, 1.0);
-                self.s[j] += sj;
-            }
-        }
+        orthogonalise(&self.basis, k, &mut self.d, |j, x| self.s[j] += x);
         let d2 = self.d.norm_squared();
         self.d.neg_mut();
         for j in (0..k).rev() {
@@ -272,14 +263,7 @@ impl ActiveSet {
             for i in 0..k {
                 self.r[(i, k)] = 0.0;
             }
-            for _ in 0..2 {
-                for i in 0..k {
-                    let bi = self.basis.column(i);
-                    let rik = bi.dot(&self.d);
-                    self.d.axpy(-rik, &bi, 1.0);
-                    self.r[(i, k)] += rik;
-                }
-            }
+            orthogonalise(&self.basis, k, &mut self.d, |i, x| self.r[(i, k)] += x);
             let norm = self.d.norm();
             self.r[(k, k)] = norm;
             let mut col = self.basis.column_mut(k);
@@ -317,6 +301,25 @@ impl ActiveSet {
         }
         for l in &mut self.lambda {
             *l = -*l;
+        }
+    }
+}
+
+/// Removes from `d` its components along the first `k` (orthonormal) columns
+/// of `basis`, passing each coefficient to `coefficient(j, ·)`. Twice: one
+/// pass of Gram–Schmidt loses orthogonality on nearly dependent rows.
+fn orthogonalise(
+    basis: &DMatrix<f64>,
+    k: usize,
+    d: &mut DVector<f64>,
+    mut coefficient: impl FnMut(usize, f64),
+) {
+    for _ in 0..2 {
+        for j in 0..k {
+            let bj = basis.column(j);
+            let x = bj.dot(d);
+            d.axpy(-x, &bj, 1.0);
+            coefficient(j, x);
         }
     }
 }

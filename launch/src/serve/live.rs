@@ -246,9 +246,8 @@ fn idle(
             return Idle::TimedOut;
         }
         match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL) {
-            Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => {
-                return Idle::Stopped;
-            }
+            Ok(WaitSetRunResult::TerminationRequest) => return Idle::Stopped,
+            // Another signal only cut the wait short (as in the event loop).
             Ok(_) => {}
             Err(e) => {
                 eprintln!("serve: the live reader cannot wait: {e:?}");

@@ -107,6 +107,31 @@ fn a_short_circle_flies_through_five_processes_with_each_controller() {
 }
 
 #[test]
+fn a_real_time_flight_keeps_the_wall_clock_pace() {
+    let src = circle(r#""lmpc""#, "")
+        .replace("duration_s = 5.0", "duration_s = 3.0")
+        .replace("[graph]", "[graph]\nmode = \"real-time\"");
+    let plan = &Scenario::parse(&src).unwrap().flights()[0];
+    let done = Run::start(&src).wait(LIMIT);
+    done.expect_success();
+    let m = done.metrics();
+    assert_eq!(m.mode, "real-time");
+    let t = &m.tracking[0];
+    assert!(t.complete && !t.diverged, "{:?}", t.diagnosis);
+    assert_eq!(done.telemetry(&t.flight).len() as u64, plan.ticks());
+    // Paced by the wall clock, not as fast as it can (lock-step: ~0.1 s).
+    assert!(t.wall_s >= 3.0 - plan.mpc.ts_s, "{} s wall", t.wall_s);
+    // A service that missed its wake-ups would miss every tick; a loaded
+    // machine may miss a few.
+    assert!(
+        t.missed_ticks * 20 < plan.ticks(),
+        "{} of {} ticks missed",
+        t.missed_ticks,
+        plan.ticks()
+    );
+}
+
+#[test]
 fn a_swap_in_flight_misses_no_tick_and_is_bumpless() {
     let src = circle(r#""lmpc""#, r#"{ at = 2.5, swap = "nmpc" }"#);
     let done = Run::start(&src).wait(LIMIT);

@@ -10,11 +10,12 @@ use crate::flight::{self, FlightContext};
 use crate::graph::Binaries;
 use anyhow::{Context, Result, bail};
 use quadmpc_control::AttitudeController;
+use quadmpc_control::qp::{self, QpMethod};
 use quadmpc_metrics::percentiles;
 use quadmpc_model::{AttitudeCoefficients, Plant};
 use shared_types::outputs::{
-    BENCH_SCHEMA, BenchFlight, BenchReport, BenchScaling, BenchService, BenchSolve, BenchTarget,
-    Percentiles, rfc3339_utc,
+    BENCH_SCHEMA, BenchFlight, BenchQpSolves, BenchReport, BenchScaling, BenchService, BenchSolve,
+    BenchTarget, Percentiles, rfc3339_utc,
 };
 use shared_types::scenario::{MpcSettings, NmpcMode, PlantModel, ReferenceTiming, Scenario};
 use shared_types::{AttitudeCommand, ControllerKind, StateEstimate, VehicleParams};
@@ -146,17 +147,43 @@ fn build(case: &Case, scenario: &Scenario) -> Result<Box<dyn AttitudeController>
     )?)
 }
 
+/// The QP solves `f` makes on this thread, by method.
+fn counting_qp_solves<R>(f: impl FnOnce() -> R) -> (R, BenchQpSolves) {
+    let count = || {
+        [
+            QpMethod::Unconstrained,
+            QpMethod::ActiveSet,
+            QpMethod::InteriorPoint,
+        ]
+        .map(qp::solves)
+    };
+    let before = count();
+    let r = f();
+    let after = count();
+    let n = |i: usize| after[i] - before[i];
+    (
+        r,
+        BenchQpSolves {
+            unconstrained: n(0),
+            active_set: n(1),
+            interior_point: n(2),
+        },
+    )
+}
+
 pub fn solves(scenario: &Scenario, effort: Effort) -> Result<Vec<BenchSolve>> {
     let mut rows = Vec::new();
     for case in cases(scenario) {
         let mut ctrl = build(&case, scenario)?;
-        let (times, iterations, states) = closed_loop_step(
-            ctrl.as_mut(),
-            &case.settings,
-            &scenario.vehicle,
-            effort.solve_steps,
-        );
-        let row = |warm: bool, times: &[f64], iterations: &[f64]| BenchSolve {
+        let ((times, iterations, states), warm_qps) = counting_qp_solves(|| {
+            closed_loop_step(
+                ctrl.as_mut(),
+                &case.settings,
+                &scenario.vehicle,
+                effort.solve_steps,
+            )
+        });
+        let row = |warm: bool, times: &[f64], iterations: &[f64], qp_solves| BenchSolve {
             controller: case.kind.name().to_string(),
             ts_s: case.settings.ts_s,
             np: case.settings.np,
@@ -166,8 +193,9 @@ pub fn solves(scenario: &Scenario, effort: Effort) -> Result<Vec<BenchSolve>> {
             solve_us: percentiles(times),
             iterations_median: percentiles(iterations).median,
             samples: times.len(),
+            qp_solves,
         };
-        rows.push(row(true, &times, &iterations));
+        rows.push(row(true, &times, &iterations, warm_qps));
         // Cold: a fresh controller (no warm start, no previous plan) at states of the flight.
         let stride = (states.len() / effort.cold_samples.max(1)).max(1);
         let cmd = AttitudeCommand {
@@ -178,14 +206,18 @@ pub fn solves(scenario: &Scenario, effort: Effort) -> Result<Vec<BenchSolve>> {
             ..Default::default()
         };
         let (mut cold_t, mut cold_it) = (Vec::new(), Vec::new());
+        let mut cold_qps = BenchQpSolves::default();
         for est in states.iter().step_by(stride) {
             let mut fresh = build(&case, scenario)?;
             let t0 = Instant::now();
-            let out = fresh.step(&cmd, est);
+            let (out, qps) = counting_qp_solves(|| fresh.step(&cmd, est));
             cold_t.push(t0.elapsed().as_secs_f64() * 1e6);
             cold_it.push(f64::from(out.iterations));
+            cold_qps.unconstrained += qps.unconstrained;
+            cold_qps.active_set += qps.active_set;
+            cold_qps.interior_point += qps.interior_point;
         }
-        rows.push(row(false, &cold_t, &cold_it));
+        rows.push(row(false, &cold_t, &cold_it, cold_qps));
     }
     Ok(rows)
 }
@@ -518,12 +550,12 @@ pub fn print_table(r: &BenchReport) {
         "\none solve per controller (µs; warm = closed loop with warm start, cold = fresh controller)"
     );
     println!(
-        "{:<10} {:>6} {:>4} {:>4} {:>10} {:>5} {:>10} {:>10} {:>10} {:>6}",
+        "{:<10} {:>6} {:>4} {:>4} {:>10} {:>5} {:>10} {:>10} {:>10} {:>6}  QPs: free / active set / clarabel",
         "controller", "ts_s", "np", "nc", "mode", "warm", "median", "p99", "max", "iters"
     );
     for s in &r.solves {
         println!(
-            "{:<10} {:>6} {:>4} {:>4} {:>10} {:>5} {:>10.1} {:>10.1} {:>10.1} {:>6.1}",
+            "{:<10} {:>6} {:>4} {:>4} {:>10} {:>5} {:>10.1} {:>10.1} {:>10.1} {:>6.1}  {} / {} / {}",
             s.controller,
             s.ts_s,
             s.np,
@@ -533,7 +565,10 @@ pub fn print_table(r: &BenchReport) {
             s.solve_us.median,
             s.solve_us.p99,
             s.solve_us.max,
-            s.iterations_median
+            s.iterations_median,
+            s.qp_solves.unconstrained,
+            s.qp_solves.active_set,
+            s.qp_solves.interior_point
         );
     }
     println!("\nhorizon scaling (warm, µs median)");
@@ -659,5 +694,22 @@ mod tests {
             .map(|n| (n.ln(), (3.0 * n.powf(1.5)).ln()))
             .collect();
         assert!((slope(&pts) - 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn every_solve_row_counts_the_qps_its_samples_solved() {
+        let (scenario, _) = crate::scenario_file::load(None).unwrap();
+        let rows = solves(&scenario, Effort::QUICK).unwrap();
+        for r in &rows {
+            let q = r.qp_solves;
+            let total = q.unconstrained + q.active_set + q.interior_point;
+            let what = format!("{} {} warm {}: {q:?}", r.controller, r.ts_s, r.warm);
+            // One QP a step at least (the NMPC's converged mode may take more).
+            assert!(total >= r.samples as u64, "{what}");
+            // The 1 rad step saturates the LMPC's torques on its first steps.
+            if r.controller == "lmpc" && r.warm {
+                assert!(q.active_set > 0, "{what}");
+            }
+        }
     }
 }

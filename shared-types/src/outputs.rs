@@ -324,6 +324,17 @@ pub struct BenchSolve {
     pub solve_us: Percentiles,
     pub iterations_median: f64,
     pub samples: usize,
+    /// The QPs these samples solved, by the method that answered them.
+    pub qp_solves: BenchQpSolves,
+}
+
+/// QP solves counted by the method that answered: the unconstrained optimum
+/// (no limit active), the active-set method, clarabel.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct BenchQpSolves {
+    pub unconstrained: u64,
+    pub active_set: u64,
+    pub interior_point: u64,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

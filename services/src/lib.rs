@@ -152,8 +152,9 @@ pub enum PairWake {
     /// Either input may complete a pair (they come from independent services).
     Either,
     /// Only the first can: it is computed from the second's message of the
-    /// same tick, which iceoryx2 delivered to every subscriber before its
-    /// sender had it. Not waking on the second saves a wake-up per tick.
+    /// same tick, and a send delivers to every subscriber at once, so that
+    /// message is here before the first's sender could even read it. Not
+    /// waking on the second saves a wake-up per tick.
     First,
 }
 

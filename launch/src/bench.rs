@@ -392,7 +392,7 @@ fn fly_in(
         mode: "lock-step",
         started: &rfc3339_utc(SystemTime::now()),
         cancel: &cancel,
-        cpu: quadmpc_services::cpu::for_flight(&scenario.graph, 0)?,
+        cpu: quadmpc_services::cpu::for_flights(&scenario.graph, 1)?[0],
     };
     let o = flight::fly(&ctx)?;
     if o.interrupted || o.fatal || o.diverged || o.rows.len() as u64 != plan.ticks() {

@@ -106,9 +106,7 @@ pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> R
     };
     let next = AtomicUsize::new(0);
     let cancel = AtomicBool::new(false);
-    let cpus = (0..workers)
-        .map(|w| quadmpc_services::cpu::for_flight(&scenario.graph, w))
-        .collect::<Result<Vec<_>>>()?;
+    let cpus = quadmpc_services::cpu::for_flights(&scenario.graph, workers)?;
     let worker = AtomicUsize::new(0);
     std::thread::scope(|threads| {
         for _ in 0..workers {

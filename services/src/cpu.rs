@@ -38,14 +38,28 @@ pub fn allowed() -> Result<Vec<usize>> {
         .collect())
 }
 
-/// The CPU of the `worker`-th flight flying at once when
-/// `graph.one_cpu_per_flight` is set: the allowed CPUs in turn.
-pub fn for_flight(settings: &GraphSettings, worker: usize) -> Result<Option<usize>> {
+/// The CPUs of `flights` flights flying at once when
+/// `graph.one_cpu_per_flight` is set (`None` each when not): the allowed
+/// CPUs in turn, starting from the one this thread runs on. The kernel
+/// starts a new launcher on a CPU that is not busy, so two runs at once do
+/// not both pile their flights onto the first CPU.
+pub fn for_flights(settings: &GraphSettings, flights: usize) -> Result<Vec<Option<usize>>> {
     if !settings.one_cpu_per_flight {
-        return Ok(None);
+        return Ok(vec![None; flights]);
     }
     let cpus = allowed()?;
-    Ok(cpus.get(worker % cpus.len().max(1)).copied())
+    if cpus.is_empty() {
+        return Ok(vec![None; flights]);
+    }
+    // SAFETY: no arguments; -1 on failure.
+    let here = unsafe { libc::sched_getcpu() };
+    let start = cpus
+        .iter()
+        .position(|&c| c as i64 == i64::from(here))
+        .unwrap_or(0);
+    Ok((0..flights)
+        .map(|w| Some(cpus[(start + w) % cpus.len()]))
+        .collect())
 }
 
 /// The process `cmd` starts runs on `cpu` only.
@@ -108,13 +122,18 @@ mod tests {
         let cpus = allowed().unwrap();
         let mut settings = GraphSettings::default();
         assert!(settings.one_cpu_per_flight, "the default");
-        for worker in 0..2 * cpus.len() {
-            assert_eq!(
-                for_flight(&settings, worker).unwrap(),
-                Some(cpus[worker % cpus.len()])
-            );
-        }
+        let n = cpus.len();
+        let got: Vec<usize> = for_flights(&settings, 2 * n)
+            .unwrap()
+            .into_iter()
+            .map(Option::unwrap)
+            .collect();
+        // Each allowed CPU once in the first n flights, then again in turn.
+        let mut first: Vec<usize> = got[..n].to_vec();
+        first.sort_unstable();
+        assert_eq!(first, cpus);
+        assert_eq!(got[n..], got[..n]);
         settings.one_cpu_per_flight = false;
-        assert_eq!(for_flight(&settings, 0).unwrap(), None);
+        assert_eq!(for_flights(&settings, 2).unwrap(), [None, None]);
     }
 }

@@ -39,12 +39,18 @@ pub fn run(listeners: &[&Listener<Ipc>], mut body: impl FnMut() -> Result<Next>)
     run_watching(listeners, |_| body())
 }
 
+/// Longest a loop with a listener it does not watch waits: its inbox is
+/// read at least this often, so a burst on it while nothing else wakes the
+/// loop cannot overrun the inbox's buffer unread (a reading every 10 ms
+/// keeps up with anything the loop's topics carry).
+pub const UNWATCHED_READ_PERIOD: Duration = Duration::from_millis(10);
+
 /// As [`run`], and `body` says which listeners wake the loop (`watched[i]`,
 /// all at first). A listener not watched is not waited on and its
 /// notifications are left pending (iceoryx2 sends nothing more to a
-/// listener already notified), so its inbox is read only when something
-/// else wakes the loop; when it is watched again its pending notification
-/// wakes the loop at once.
+/// listener already notified), so its inbox is read when something else
+/// wakes the loop, and at least every [`UNWATCHED_READ_PERIOD`]; when it is
+/// watched again its pending notification wakes the loop at once.
 pub fn run_watching(
     listeners: &[&Listener<Ipc>],
     mut body: impl FnMut(&mut [bool]) -> Result<Next>,
@@ -78,11 +84,14 @@ pub fn run_watching(
                 _ => {}
             }
         }
-        let timeout = match next {
+        let mut timeout = match next {
             Next::Done => return Ok(Ending::Done),
             Next::Wait => Duration::MAX,
             Next::WaitUntil(t) => t.saturating_duration_since(Instant::now()),
         };
+        if watched.contains(&false) {
+            timeout = timeout.min(UNWATCHED_READ_PERIOD);
+        }
         if !timeout.is_zero() && guards.iter().all(Option::is_none) {
             // A WaitSet cannot wait on nothing: sleep to the deadline.
             if timeout == Duration::MAX {

@@ -154,7 +154,10 @@ pub enum PairWake {
     /// Only the first can: it is computed from the second's message of the
     /// same tick, and a send delivers to every subscriber at once, so that
     /// message is here before the first's sender could even read it. Not
-    /// waking on the second saves a wake-up per tick.
+    /// waking on the second saves a wake-up per tick (measured with the
+    /// plant's watch on the attitude command: a tick's round trip 57–73 →
+    /// 47–55 µs); the second is still read at least every
+    /// [`event_loop::UNWATCHED_READ_PERIOD`].
     First,
 }
 
@@ -184,11 +187,9 @@ impl Service {
         );
         let mut join = checks::Join::<A, B>::default();
         let (mut seq, mut last_tick) = (0, 0);
-        let listeners = match wake {
-            PairWake::Either => vec![first.listener(), second.listener(), control.listener()],
-            PairWake::First => vec![first.listener(), control.listener()],
-        };
-        event_loop::run(&listeners, || {
+        let listeners = [first.listener(), second.listener(), control.listener()];
+        event_loop::run_watching(&listeners, |watched| {
+            watched[1] = wake == PairWake::Either;
             while let Some(a) = first.receive()? {
                 match check_a.check(&a) {
                     Ok(()) => join.put_a(a),

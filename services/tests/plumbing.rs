@@ -114,7 +114,7 @@ fn the_longest_namespace_still_opens_listeners() {
 }
 
 #[test]
-fn a_listener_not_watched_does_not_wake_the_loop_until_watched_again() {
+fn a_listener_not_watched_is_read_periodically_and_wakes_the_loop_once_watched() {
     let scratch = Scratch::new("plumb-watch");
     let node = namespace::node(&scratch.0, "test").unwrap();
     let out = Outbox::<Tick>::open(&node, &TICK).unwrap();
@@ -124,24 +124,26 @@ fn a_listener_not_watched_does_not_wake_the_loop_until_watched_again() {
         last: 0,
         _reserved: 0,
     };
-    // Pass 0 mutes the listener and sends; pass 1 must come from the
-    // deadline, not the send; it watches again, and the pending
-    // notification wakes pass 2 at once.
-    let (mut passes, mut woke) = (0, Vec::new());
+    let far = Duration::from_secs(5);
+    let (mut woke, mut got) = (Vec::new(), Vec::new());
     let started = Instant::now();
-    let deadline = Duration::from_millis(300);
     let ending = event_loop::run_watching(&[inbox.listener()], |watched| {
         woke.push(started.elapsed());
-        passes += 1;
-        match passes {
+        while let Some(t) = inbox.receive()? {
+            got.push((woke.len(), t.stamp.tick));
+        }
+        match woke.len() {
+            // Muted: the send must not wake the loop; the read period does.
             1 => {
                 watched[0] = false;
                 out.send(tick(1))?;
-                Ok(Next::WaitUntil(started + deadline))
+                Ok(Next::WaitUntil(started + far))
             }
+            // Watched again: this send wakes it long before the deadline.
             2 => {
                 watched[0] = true;
-                Ok(Next::WaitUntil(Instant::now() + Duration::from_secs(5)))
+                out.send(tick(2))?;
+                Ok(Next::WaitUntil(Instant::now() + far))
             }
             _ => Ok(Next::Done),
         }
@@ -149,12 +151,9 @@ fn a_listener_not_watched_does_not_wake_the_loop_until_watched_again() {
     .unwrap();
     assert_eq!(ending, Ending::Done);
     assert!(
-        woke[1] >= deadline,
-        "the muted send woke the loop: {woke:?}"
+        woke[1] >= event_loop::UNWATCHED_READ_PERIOD && woke[1] < far,
+        "{woke:?}"
     );
-    assert!(
-        woke[2] - woke[1] < Duration::from_secs(4),
-        "the pending notification did not wake the loop once watched: {woke:?}"
-    );
-    assert_eq!(inbox.receive().unwrap().map(|t| t.stamp.tick), Some(1));
+    assert!(woke[2] - woke[1] < far - Duration::from_secs(1), "{woke:?}");
+    assert_eq!(got, [(2, 1), (3, 2)]);
 }

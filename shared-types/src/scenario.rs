@@ -396,8 +396,8 @@ pub struct GraphSettings {
     pub stop_grace_ms: u64,
     /// Flights flown at the same time, each in its own namespace.
     pub parallel_flights: u32,
-    /// A flight's services share one CPU (the n-th flight flying at once
-    /// the n-th CPU the launcher may use). The loop is a chain, so they
+    /// A flight's services share one CPU (flights flying at once take the
+    /// launcher's allowed CPUs in turn, from the one it runs on). The loop is a chain, so they
     /// would not run in parallel anyway, and a hop between two processes on
     /// one CPU is a context switch where one to another CPU must wake it
     /// (on a VM an idle virtual CPU: ~40 µs against ~4 µs measured here).

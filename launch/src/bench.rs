@@ -213,9 +213,7 @@ pub fn solves(scenario: &Scenario, effort: Effort) -> Result<Vec<BenchSolve>> {
             let (out, qps) = counting_qp_solves(|| fresh.step(&cmd, est));
             cold_t.push(t0.elapsed().as_secs_f64() * 1e6);
             cold_it.push(f64::from(out.iterations));
-            cold_qps.unconstrained += qps.unconstrained;
-            cold_qps.active_set += qps.active_set;
-            cold_qps.interior_point += qps.interior_point;
+            cold_qps += qps;
         }
         rows.push(row(false, &cold_t, &cold_it, cold_qps));
     }

@@ -337,6 +337,14 @@ pub struct BenchQpSolves {
     pub interior_point: u64,
 }
 
+impl std::ops::AddAssign for BenchQpSolves {
+    fn add_assign(&mut self, o: Self) {
+        self.unconstrained += o.unconstrained;
+        self.active_set += o.active_set;
+        self.interior_point += o.interior_point;
+    }
+}
+
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct BenchScaling {
     pub controller: String,

@@ -84,8 +84,8 @@ pub fn run_url(run: &str) -> String {
 }
 
 /// `GET` path (relative to the page) of a flight's telemetry CSV: the
-/// `{flight}` segment is the telemetry file's stem (the flight name with '/'
-/// as '_'), so it needs no escaping.
+/// `{flight}` segment is the telemetry file's stem, which needs no escaping
+/// (see [`crate::outputs::telemetry_file`]).
 pub fn telemetry_url(run: &str, flight: &str) -> String {
     format!("api/runs/{run}/telemetry/{}", telemetry_stem(flight))
 }

@@ -167,8 +167,8 @@ pub struct HorizonSettings {
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TrackingMetrics {
-    /// Flight name, `<experiment>/<trajectory>/<controller>[/...]`; the
-    /// telemetry file is `telemetry/<flight with '/' as '_'>.csv`.
+    /// Flight name, `<experiment>/<trajectory>/<controller>[/...]`; its
+    /// telemetry file is [`telemetry_file`] of it.
     pub flight: String,
     pub trajectory: String,
     pub controller: String,
@@ -398,9 +398,47 @@ pub struct BenchTarget {
     pub met: bool,
 }
 
-/// File name of a flight's telemetry, relative to the run directory.
+/// File name of a flight's telemetry, relative to the run directory:
+/// `telemetry/<stem>.csv`, the stem an injective, readable encoding of the
+/// name, so two flights never share a file. '/' becomes '_'; letters,
+/// digits, '-', '=' and '.' stay (a '.' only where it cannot start a stem or
+/// make ".."); every other byte, '_' and '~' included, is `~XX` (hex). The
+/// stem is one path component, safe in a URL segment as it is:
+/// `tracking/circle/lmpc/sigma=0.02` → `tracking_circle_lmpc_sigma=0.02`.
 pub fn telemetry_file(flight: &str) -> String {
-    format!("telemetry/{}.csv", flight.replace('/', "_"))
+    let mut stem = String::with_capacity(flight.len());
+    let mut prev = None;
+    for b in flight.bytes() {
+        match b {
+            b'/' => stem.push('_'),
+            b'.' if prev.is_some_and(|p| p != b'.' && p != b'/') => stem.push('.'),
+            b if b.is_ascii_alphanumeric() || b == b'-' || b == b'=' => stem.push(b as char),
+            b => stem.push_str(&format!("~{b:02X}")),
+        }
+        prev = Some(b);
+    }
+    format!("telemetry/{stem}.csv")
+}
+
+/// The flight name a telemetry stem encodes (the inverse of
+/// [`telemetry_file`]); `None` for a string that is no such stem.
+pub fn flight_of_telemetry_stem(stem: &str) -> Option<String> {
+    let mut bytes = Vec::with_capacity(stem.len());
+    let mut rest = stem.as_bytes();
+    while let Some((&b, tail)) = rest.split_first() {
+        match b {
+            b'_' => bytes.push(b'/'),
+            b'~' => {
+                let hex = std::str::from_utf8(tail.get(..2)?).ok()?;
+                bytes.push(u8::from_str_radix(hex, 16).ok()?);
+                rest = &tail[2..];
+                continue;
+            }
+            b => bytes.push(b),
+        }
+        rest = tail;
+    }
+    String::from_utf8(bytes).ok()
 }
 
 /// `t` as an RFC 3339 UTC timestamp with second resolution
@@ -431,7 +469,74 @@ pub fn rfc3339_utc(t: std::time::SystemTime) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
     use std::time::{Duration, UNIX_EPOCH};
+
+    #[test]
+    fn a_usual_flight_name_keeps_a_readable_file_name() {
+        assert_eq!(
+            telemetry_file("tracking/circle/lmpc/sigma=0.02/ff"),
+            "telemetry/tracking_circle_lmpc_sigma=0.02_ff.csv"
+        );
+        assert_eq!(
+            telemetry_file("attitude-thesis/step/fbl-lmpc"),
+            "telemetry/attitude-thesis_step_fbl-lmpc.csv"
+        );
+    }
+
+    #[test]
+    fn names_that_differ_in_slash_or_underscore_get_their_own_files() {
+        assert_ne!(
+            telemetry_file("x/circle_fast/lmpc"),
+            telemetry_file("x_circle/fast/lmpc")
+        );
+    }
+
+    #[test]
+    fn a_telemetry_file_name_is_one_plain_path_component() {
+        for name in [
+            "../../etc/passwd",
+            ".hidden/x/lmpc",
+            "a\0b/c",
+            "a..b/c/d",
+            "~/x",
+        ] {
+            let file = telemetry_file(name);
+            let stem = file
+                .strip_prefix("telemetry/")
+                .and_then(|f| f.strip_suffix(".csv"))
+                .unwrap();
+            assert!(
+                !stem.contains('/') && !stem.contains("..") && !stem.starts_with('.'),
+                "{name:?} -> {file}"
+            );
+            assert!(
+                stem.bytes().all(|b| b.is_ascii_graphic()),
+                "{name:?} -> {file}"
+            );
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn distinct_flight_names_give_distinct_telemetry_files(
+            // A small alphabet of the characters that need care, so that
+            // near-collisions ('_' against '/', escapes against literals) are common.
+            a in r"[a_/]{1,4}|[a_/.~=\x00\u{e9}]{0,8}",
+            b in r"[a_/]{1,4}|[a_/.~=\x00\u{e9}]{0,8}",
+        ) {
+            prop_assume!(a != b);
+            prop_assert_ne!(telemetry_file(&a), telemetry_file(&b));
+        }
+
+
+        #[test]
+        fn a_telemetry_file_decodes_back_to_its_flight_name(name in any::<String>()) {
+            let file = telemetry_file(&name);
+            let stem = file.strip_prefix("telemetry/").unwrap().strip_suffix(".csv").unwrap();
+            prop_assert_eq!(flight_of_telemetry_stem(stem), Some(name));
+        }
+    }
 
     #[test]
     fn rfc3339_of_known_instants() {

@@ -725,9 +725,154 @@ fn location(line: Option<usize>, column: Option<usize>) -> String {
     }
 }
 
+/// Largest scenario file read: far above any real scenario (the thesis
+/// matrix is 4 KiB), and small enough that junk is refused at once.
+pub const MAX_SCENARIO_BYTES: usize = 1 << 20;
+
+/// Longest experiment or trajectory name, in characters: names become
+/// parts of flight names, telemetry file names and log directories.
+pub const MAX_NAME_CHARS: usize = 64;
+
+/// Most control ticks of one flight. The launcher keeps a flight's telemetry
+/// rows in memory until it ends, so this bounds that memory.
+pub const MAX_FLIGHT_TICKS: u64 = 1_000_000;
+
+/// Memory one control tick of telemetry takes while a flight flies (the row
+/// and its controller name), for the cost stated when a flight is too long.
+pub const TELEMETRY_BYTES_PER_TICK: u64 =
+    std::mem::size_of::<crate::outputs::TelemetryRow>() as u64 + 16;
+
+/// Most flights of one scenario.
+pub const MAX_FLIGHTS: usize = 10_000;
+
+/// Longest wait a `graph` setting may ask for, ms: every one of them is
+/// turned into a timer, and a longer one only hides a hung flight.
+pub const MAX_WAIT_MS: f64 = 60_000.0;
+
+/// Most flights flown at once (each is five processes).
+pub const MAX_PARALLEL_FLIGHTS: u32 = 64;
+
+/// Distance from the origin beyond which the plant declares a flight lost, m.
+pub const ENVELOPE_RADIUS_M: f64 = 1000.0;
+
+/// Something a scenario asks for that it may not get: a path the vehicle
+/// cannot follow, or one that leaves the flight envelope. Not an error; the
+/// flights fly, and the warning goes into the run's report.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}{key}: {message}", location(*.line, *.column))]
+pub struct ScenarioWarning {
+    pub key: String,
+    pub line: Option<usize>,
+    pub column: Option<usize>,
+    pub message: String,
+}
+
+/// Why `name` cannot be an experiment or trajectory name, if it cannot.
+fn name_problem(name: &str, max_chars: usize, one_segment: bool) -> Option<String> {
+    let chars = name.chars().count();
+    if name.is_empty() {
+        return Some("must not be empty".into());
+    }
+    if chars > max_chars {
+        return Some(format!(
+            "'{}' is {chars} characters long; at most {max_chars}",
+            shown(name)
+        ));
+    }
+    if let Some(c) = name.chars().find(|c| c.is_control()) {
+        return Some(format!(
+            "'{}' contains the control character {}",
+            shown(name),
+            c.escape_unicode()
+        ));
+    }
+    if one_segment && name.starts_with('.') {
+        return Some(format!(
+            "'{}' must not start with '.' (its files would be hidden)",
+            shown(name)
+        ));
+    }
+    if one_segment && name.contains('/') {
+        return Some(format!(
+            "'{}' must not contain '/', which separates the parts of a flight name",
+            shown(name)
+        ));
+    }
+    None
+}
+
+/// A name as it can be printed: escaped, and cut short if long.
+fn shown(name: &str) -> String {
+    let escaped: String = name.escape_debug().collect();
+    match escaped.char_indices().nth(40) {
+        Some((i, _)) => format!("{}…", &escaped[..i]),
+        None => escaped,
+    }
+}
+
+/// A byte count for a message: "440 MB".
+fn bytes(n: f64) -> String {
+    let units = ["B", "kB", "MB", "GB", "TB", "PB", "EB"];
+    let mut v = n;
+    let mut unit = 0;
+    while v >= 1000.0 && unit + 1 < units.len() {
+        v /= 1000.0;
+        unit += 1;
+    }
+    format!("{} {}", short(v), units[unit])
+}
+
+/// A number for a message, with at most three significant decimals.
+fn short(v: f64) -> String {
+    if v.abs() >= 1e7 {
+        format!("{v:.0e}")
+    } else {
+        format!("{}", (v * 1000.0).round() / 1000.0)
+    }
+}
+
+/// Where in the scenario a flight comes from: its experiment and the index
+/// in each list that was expanded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FlightSource {
+    experiment: usize,
+    reference: usize,
+    sigma: usize,
+    /// `None` when the experiment has no `position_feedforward` list.
+    feedforward: Option<usize>,
+    controller: usize,
+}
+
+impl FlightSource {
+    fn entries(&self, kind: ExperimentKind) -> [(&'static str, Option<usize>); 4] {
+        let reference = match kind {
+            ExperimentKind::Tracking => "trajectories",
+            ExperimentKind::Attitude => "tests",
+        };
+        [
+            (reference, Some(self.reference)),
+            ("disturbance_sigma_rad", Some(self.sigma)),
+            ("position_feedforward", self.feedforward),
+            ("controllers", Some(self.controller)),
+        ]
+    }
+
+    fn describe(&self, kind: ExperimentKind) -> String {
+        let parts: Vec<String> = self
+            .entries(kind)
+            .iter()
+            .filter_map(|(list, i)| i.map(|i| format!("{list}[{i}]")))
+            .collect();
+        format!("experiments[{}] ({})", self.experiment, parts.join(", "))
+    }
+}
+
 impl Scenario {
     /// Parses and validates a scenario.
     pub fn parse(src: &str) -> Result<Self, ScenarioError> {
+        if src.len() > MAX_SCENARIO_BYTES {
+            return Err(too_large(src.len() as u64));
+        }
         let scenario: Scenario = toml::from_str(src).map_err(|e| from_toml_error(src, &e))?;
         if let Err((key, message)) = scenario.validate() {
             let (line, column) = locate(src, &key);
@@ -758,8 +903,13 @@ impl Scenario {
 
     /// Every flight of the scenario, in the order they are flown.
     pub fn flights(&self) -> Vec<FlightPlan> {
-        let mut out = Vec::new();
-        for exp in &self.experiments {
+        self.expand().into_iter().map(|(plan, _)| plan).collect()
+    }
+
+    /// The flights with where each comes from.
+    fn expand(&self) -> Vec<(FlightPlan, FlightSource)> {
+        let mut out: Vec<(FlightPlan, FlightSource)> = Vec::new();
+        for (ei, exp) in self.experiments.iter().enumerate() {
             let refs: Vec<FlightReference> = match exp.kind {
                 ExperimentKind::Tracking => exp
                     .trajectories
@@ -777,19 +927,19 @@ impl Scenario {
                     .map(|t| FlightReference::Attitude(*t))
                     .collect(),
             };
-            let feedforward = if exp.position_feedforward.is_empty() {
-                vec![self.position.feedforward]
+            let (feedforward, ff_listed) = if exp.position_feedforward.is_empty() {
+                (vec![self.position.feedforward], false)
             } else {
-                exp.position_feedforward.clone()
+                (exp.position_feedforward.clone(), true)
             };
             let duration = exp.duration_s.unwrap_or(match exp.kind {
                 ExperimentKind::Tracking => self.reference.duration_s,
                 ExperimentKind::Attitude => self.attitude_tests.duration_s,
             });
-            for reference in &refs {
-                for &sigma in &exp.disturbance_sigma_rad {
-                    for &ff in &feedforward {
-                        for &controller in &exp.controllers {
+            for (ri, reference) in refs.iter().enumerate() {
+                for (si, &sigma) in exp.disturbance_sigma_rad.iter().enumerate() {
+                    for (fi, &ff) in feedforward.iter().enumerate() {
+                        for (ci, &controller) in exp.controllers.iter().enumerate() {
                             let Some(base) = self.controllers.get(controller) else {
                                 continue;
                             };
@@ -804,7 +954,14 @@ impl Scenario {
                             if ff {
                                 name.push_str("/ff");
                             }
-                            out.push(FlightPlan {
+                            let source = FlightSource {
+                                experiment: ei,
+                                reference: ri,
+                                sigma: si,
+                                feedforward: ff_listed.then_some(fi),
+                                controller: ci,
+                            };
+                            let plan = FlightPlan {
                                 index: out.len(),
                                 name,
                                 experiment: exp.name.clone(),
@@ -816,7 +973,8 @@ impl Scenario {
                                 disturbance_sigma_rad: sigma,
                                 duration_s: duration,
                                 events: exp.events.clone(),
-                            });
+                            };
+                            out.push((plan, source));
                         }
                     }
                 }
@@ -828,6 +986,9 @@ impl Scenario {
     /// Physical and logical checks; `Err((dotted key, message))`.
     pub fn validate(&self) -> Result<(), (String, String)> {
         let err = |k: &str, m: String| Err((k.to_string(), m));
+        if let Some(why) = name_problem(&self.name, 2 * MAX_NAME_CHARS, false) {
+            return err("name", why);
+        }
         if let Err((field, why)) = self.vehicle.validate() {
             return err(&format!("vehicle.{field}"), why);
         }
@@ -922,17 +1083,36 @@ impl Scenario {
             return err("controllers.fallback.damping", "must be > 0".into());
         }
         let g = &self.graph;
-        if !(g.tick_timeout_ms.is_finite() && g.tick_timeout_ms > 0.0) {
+        // Below 0.1 ms no service could ever answer in time.
+        if !(g.tick_timeout_ms.is_finite() && (0.1..=MAX_WAIT_MS).contains(&g.tick_timeout_ms)) {
             return err(
                 "graph.tick_timeout_ms",
-                format!("must be > 0, got {}", g.tick_timeout_ms),
+                format!(
+                    "must be within [0.1, {MAX_WAIT_MS}] ms, got {}",
+                    g.tick_timeout_ms
+                ),
+            );
+        }
+        if g.stop_grace_ms as f64 > MAX_WAIT_MS {
+            return err(
+                "graph.stop_grace_ms",
+                format!(
+                    "must be within [0, {MAX_WAIT_MS}] ms, got {}",
+                    g.stop_grace_ms
+                ),
             );
         }
         if g.handover_on_time_ticks == 0 {
             return err("graph.handover_on_time_ticks", "must be at least 1".into());
         }
-        if g.parallel_flights == 0 {
-            return err("graph.parallel_flights", "must be at least 1".into());
+        if !(1..=MAX_PARALLEL_FLIGHTS).contains(&g.parallel_flights) {
+            return err(
+                "graph.parallel_flights",
+                format!(
+                    "must be within [1, {MAX_PARALLEL_FLIGHTS}] (each flight is five processes), got {}",
+                    g.parallel_flights
+                ),
+            );
         }
         let r = &self.reference;
         for (name, v) in [
@@ -977,6 +1157,9 @@ impl Scenario {
             return err("attitude_tests.duration_s", "must be > 0".into());
         }
         for (name, spec) in &self.trajectories {
+            if let Some(why) = name_problem(name, MAX_NAME_CHARS, true) {
+                return err(&format!("trajectories.{name}"), why);
+            }
             check_trajectory(&format!("trajectories.{name}"), spec)?;
         }
         if self.experiments.is_empty() {
@@ -988,7 +1171,10 @@ impl Scenario {
         let mut names = std::collections::BTreeSet::new();
         for (i, e) in self.experiments.iter().enumerate() {
             let key = format!("experiments[{i}]");
-            if e.name.is_empty() || !names.insert(e.name.clone()) {
+            if let Some(why) = name_problem(&e.name, MAX_NAME_CHARS, true) {
+                return err(&format!("{key}.name"), format!("an experiment name {why}"));
+            }
+            if !names.insert(e.name.clone()) {
                 return err(
                     &format!("{key}.name"),
                     format!(
@@ -1066,6 +1252,30 @@ impl Scenario {
             for kind in &e.controllers {
                 let s = apply_override(self.controllers.get(*kind).expect("MPC"), &e.horizon);
                 check_mpc(&format!("{key}.horizon"), &s, step)?;
+                let ticks = duration / s.ts_s;
+                if ticks > MAX_FLIGHT_TICKS as f64 {
+                    let from = match (e.duration_s, e.kind) {
+                        (Some(_), _) => format!("{key}.duration_s"),
+                        (None, ExperimentKind::Tracking) => "reference.duration_s".into(),
+                        (None, ExperimentKind::Attitude) => "attitude_tests.duration_s".into(),
+                    };
+                    let per_tick = TELEMETRY_BYTES_PER_TICK as f64;
+                    return err(
+                        &from,
+                        format!(
+                            "duration_s = {} s is {} ticks of {} at ts_s = {} s, \
+                             ≈ {} of telemetry kept in memory while it flies; the limit is \
+                             {MAX_FLIGHT_TICKS} ticks (≈ {}, {} s at this ts_s)",
+                            short(duration),
+                            short(ticks.round()),
+                            kind.name(),
+                            s.ts_s,
+                            bytes(ticks * per_tick),
+                            bytes(MAX_FLIGHT_TICKS as f64 * per_tick),
+                            short(MAX_FLIGHT_TICKS as f64 * s.ts_s)
+                        ),
+                    );
+                }
                 if s.ts_s > duration {
                     return err(
                         &format!("{key}.horizon"),
@@ -1126,7 +1336,196 @@ impl Scenario {
                 }
             }
         }
+        self.check_flights()
+    }
+
+    /// The expanded flights: not too many, and each with its own name (the
+    /// telemetry file and log directory are named after it).
+    fn check_flights(&self) -> Result<(), (String, String)> {
+        let mut total = 0usize;
+        for (i, e) in self.experiments.iter().enumerate() {
+            let references = match e.kind {
+                ExperimentKind::Tracking => e.trajectories.len(),
+                ExperimentKind::Attitude => e.tests.len(),
+            };
+            let n = [
+                references,
+                e.disturbance_sigma_rad.len(),
+                e.position_feedforward.len().max(1),
+                e.controllers.len(),
+            ]
+            .iter()
+            .fold(1usize, |acc, n| acc.saturating_mul(*n));
+            total = total.saturating_add(n);
+            if total > MAX_FLIGHTS {
+                return Err((
+                    format!("experiments[{i}]"),
+                    format!(
+                        "the scenario expands to {} flights with this experiment's {n}; the limit is {MAX_FLIGHTS}",
+                        short(total as f64)
+                    ),
+                ));
+            }
+        }
+        let mut seen: std::collections::HashMap<String, FlightSource> =
+            std::collections::HashMap::new();
+        for (plan, source) in self.expand() {
+            let kind = self.experiments[source.experiment].kind;
+            let file = crate::outputs::telemetry_file(&plan.name);
+            let file_name = file.trim_start_matches("telemetry/");
+            // The longest file name Linux file systems hold.
+            if file_name.len() > 255 {
+                return Err((
+                    format!("experiments[{}].name", source.experiment),
+                    format!(
+                        "flight '{}' would be written to a telemetry file name of {} bytes; at most 255: shorten the names",
+                        shown(&plan.name),
+                        file_name.len()
+                    ),
+                ));
+            }
+            if let Some(first) = seen.get(&plan.name) {
+                let key = if first.experiment == source.experiment {
+                    // The list in which the two flights differ names the repeated entry.
+                    let ours = source.entries(kind);
+                    let (list, index) = ours
+                        .iter()
+                        .zip(first.entries(kind))
+                        .find(|(a, b)| a.1 != b.1)
+                        .map_or(ours[3], |(a, _)| *a);
+                    format!(
+                        "experiments[{}].{list}[{}]",
+                        source.experiment,
+                        index.unwrap_or(0)
+                    )
+                } else {
+                    format!("experiments[{}].name", source.experiment)
+                };
+                return Err((
+                    key,
+                    format!(
+                        "flight '{}' comes twice, from {} and from {}: its telemetry would overwrite the other's; list each entry once",
+                        shown(&plan.name),
+                        first.describe(kind),
+                        source.describe(kind)
+                    ),
+                ));
+            }
+            seen.insert(plan.name, source);
+        }
         Ok(())
+    }
+
+    /// What the scenario asks for that the vehicle will not do: waypoints
+    /// beyond the flight envelope, paths faster than the position loop's
+    /// speed limit. `src` is the scenario's text, for the lines.
+    pub fn warnings(&self, src: &str) -> Vec<ScenarioWarning> {
+        let mut out = Vec::new();
+        let mut warn = |key: String, message: String| {
+            let (line, column) = locate(src, &key);
+            out.push(ScenarioWarning {
+                key,
+                line,
+                column,
+                message,
+            });
+        };
+        let limit = self.position.speed_limit_m_s;
+        let too_fast = || {
+            format!(
+                "faster than the position loop's speed limit ({} m/s, position.speed_limit_m_s): the vehicle will fall behind",
+                short(limit)
+            )
+        };
+        for (name, spec) in &self.trajectories {
+            let key = format!("trajectories.{name}");
+            match spec {
+                TrajectorySpec::Waypoints { points } => {
+                    for (i, p) in points.iter().enumerate() {
+                        let d = p.position_m.iter().map(|v| v * v).sum::<f64>().sqrt();
+                        if d > ENVELOPE_RADIUS_M {
+                            warn(
+                                format!("{key}.points[{i}]"),
+                                format!(
+                                    "this waypoint is {} m from the origin, outside the flight envelope ({ENVELOPE_RADIUS_M} m): the flight will end as diverged on its way",
+                                    short(d)
+                                ),
+                            );
+                        }
+                        if i == 0 {
+                            continue;
+                        }
+                        let q = &points[i - 1];
+                        let dist = (0..3)
+                            .map(|k| (p.position_m[k] - q.position_m[k]).powi(2))
+                            .sum::<f64>()
+                            .sqrt();
+                        let speed = dist / (p.t_s - q.t_s);
+                        if speed > limit {
+                            warn(
+                                format!("{key}.points[{i}]"),
+                                format!(
+                                    "reaching this waypoint from points[{}] takes {} m/s on average, {}",
+                                    i - 1,
+                                    short(speed),
+                                    too_fast()
+                                ),
+                            );
+                        }
+                    }
+                }
+                TrajectorySpec::Circle {
+                    radius_m,
+                    rate_rad_s,
+                    ..
+                }
+                | TrajectorySpec::Helix {
+                    radius_m,
+                    rate_rad_s,
+                    ..
+                } => {
+                    let speed = radius_m * rate_rad_s.abs();
+                    if speed > limit {
+                        warn(
+                            format!("{key}.rate_rad_s"),
+                            format!("the path runs at {} m/s, {}", short(speed), too_fast()),
+                        );
+                    }
+                }
+                TrajectorySpec::FigureEight {
+                    amplitude_m,
+                    rate_rad_s,
+                    ..
+                } => {
+                    let speed = std::f64::consts::SQRT_2 * amplitude_m * rate_rad_s.abs();
+                    if speed > limit {
+                        warn(
+                            format!("{key}.rate_rad_s"),
+                            format!(
+                                "the path runs at up to {} m/s, {}",
+                                short(speed),
+                                too_fast()
+                            ),
+                        );
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The error for a scenario file of `len` bytes, over [`MAX_SCENARIO_BYTES`].
+pub fn too_large(len: u64) -> ScenarioError {
+    ScenarioError {
+        key: "(file)".into(),
+        line: None,
+        column: None,
+        message: format!(
+            "the file is {}, larger than any scenario can be (at most {} MiB): is it a scenario?",
+            bytes(len as f64),
+            MAX_SCENARIO_BYTES >> 20
+        ),
     }
 }
 
@@ -1498,6 +1897,182 @@ controllers = ["lmpc", "nmpc"]
             .unwrap()
             + 1;
         assert_eq!(e.line, Some(header), "{e}");
+    }
+
+    fn refused(src: &str) -> ScenarioError {
+        match Scenario::parse(src) {
+            Ok(_) => panic!("accepted:\n{src}"),
+            Err(e) => e,
+        }
+    }
+
+    #[test]
+    fn a_controller_listed_twice_is_refused_naming_both_entries() {
+        let src = MINIMAL.replace(r#"["lmpc", "nmpc"]"#, r#"["lmpc", "nmpc", "lmpc"]"#);
+        let e = refused(&src);
+        assert_eq!(e.key, "experiments[0].controllers[2]", "{e}");
+        assert!(
+            e.message.contains("track/circle/lmpc") && e.message.contains("controllers[0]"),
+            "{e}"
+        );
+        assert_eq!(e.line, Some(8), "{e}");
+    }
+
+    #[test]
+    fn a_sigma_listed_twice_is_refused_naming_both_entries() {
+        let src = format!("{MINIMAL}disturbance_sigma_rad = [0.02, 0.0, 0.020]\n");
+        let e = refused(&src);
+        assert_eq!(e.key, "experiments[0].disturbance_sigma_rad[2]", "{e}");
+        assert!(e.message.contains("disturbance_sigma_rad[0]"), "{e}");
+    }
+
+    #[test]
+    fn a_trajectory_listed_twice_is_refused() {
+        let src = MINIMAL.replace(r#"["circle"]"#, r#"["circle", "helix", "circle"]"#);
+        assert_eq!(refused(&src).key, "experiments[0].trajectories[2]");
+    }
+
+    #[test]
+    fn names_are_one_plain_segment_of_a_flight_name() {
+        let long = "x".repeat(300);
+        for (name, why) in [
+            ("a\u{0}b", "control character"),
+            ("tab\there", "control character"),
+            (long.as_str(), "at most"),
+            (".hidden", "'.'"),
+            ("x/circle", "'/'"),
+            ("", "empty"),
+        ] {
+            let escaped = toml::Value::String(name.to_string()).to_string();
+            let src = MINIMAL.replace(r#"name = "track""#, &format!("name = {escaped}"));
+            let e = refused(&src);
+            assert_eq!(e.key, "experiments[0].name", "{name:?}: {e}");
+            assert!(e.message.contains(why), "{name:?}: {e}");
+            assert_eq!(e.line, Some(5), "{name:?}: {e}");
+        }
+        let src = format!(
+            "{MINIMAL}\n[trajectories.\"fast\\u0000\"]\nkind = \"waypoints\"\npoints = [{{ t_s = 0.0, position_m = [0.0, 0.0, 1.0] }}]\n"
+        );
+        let e = refused(&src);
+        assert!(e.key.starts_with("trajectories."), "{e}");
+        assert!(e.message.contains("control character"), "{e}");
+    }
+
+    #[test]
+    fn settings_that_become_waits_are_bounded() {
+        for (table, key, bad) in [
+            ("graph", "tick_timeout_ms", "1e300"),
+            ("graph", "tick_timeout_ms", "1e-9"),
+            ("graph", "stop_grace_ms", "9223372036854775807"),
+        ] {
+            let src = format!("{MINIMAL}\n[{table}]\n{key} = {bad}\n");
+            let e = refused(&src);
+            assert_eq!(e.key, format!("{table}.{key}"), "{bad}: {e}");
+            assert!(e.message.contains("within"), "{bad}: {e}");
+            assert_eq!(e.line, Some(11), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_flight_too_long_to_keep_in_memory_is_refused_with_its_cost() {
+        let src = format!("{MINIMAL}\n[reference]\nduration_s = 1e9\n");
+        let e = refused(&src);
+        assert_eq!(e.key, "reference.duration_s", "{e}");
+        assert_eq!(e.line, Some(11), "{e}");
+        assert!(
+            e.message.starts_with("duration_s = 1e9 s is 1e11 ticks"),
+            "{e}"
+        );
+        assert!(e.message.contains("TB of telemetry"), "{e}");
+        assert!(e.message.contains("the limit is"), "{e}");
+        let src = format!("{MINIMAL}duration_s = 1e9\n");
+        assert_eq!(refused(&src).key, "experiments[0].duration_s");
+    }
+
+    #[test]
+    fn an_experiment_of_too_many_flights_is_refused() {
+        let sigmas: Vec<String> = (0..200)
+            .map(|i| format!("{}", f64::from(i) * 1e-3))
+            .collect();
+        let src = format!(
+            "{}disturbance_sigma_rad = [{}]\nposition_feedforward = [true, false]\n",
+            MINIMAL
+                .replace(r#"["lmpc", "nmpc"]"#, r#"["lmpc", "nmpc", "fbl-lmpc"]"#)
+                .replace(r#"["circle"]"#, r#"["circle", "helix", "figure-eight"]"#)
+                .replace("[[experiments]]", "[[experiments]]\nduration_s = 1.0"),
+            sigmas.join(", ")
+        );
+        let mut text = src.clone();
+        for i in 1..3 {
+            text.push_str(
+                &src[src.find("[[experiments]]").unwrap()..]
+                    .replace(r#"name = "track""#, &format!(r#"name = "track{i}""#)),
+            );
+        }
+        let e = refused(&text);
+        assert!(e.key.starts_with("experiments"), "{e}");
+        assert!(
+            e.message.contains("flights") && e.message.contains("limit"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_file_larger_than_the_cap_is_refused_before_parsing() {
+        let src = format!("{MINIMAL}#{}\n", "x".repeat(MAX_SCENARIO_BYTES));
+        let e = refused(&src);
+        assert_eq!(e.key, "(file)", "{e}");
+        assert!(e.message.contains("MiB"), "{e}");
+    }
+
+    #[test]
+    fn a_heading_beyond_half_a_turn_is_accepted() {
+        let src = format!(
+            "{}\n[trajectories.turn]\nkind = \"waypoints\"\npoints = [{{ t_s = 0.0, position_m = [0.0, 0.0, 1.0] }}, {{ t_s = 10.0, position_m = [0.0, 0.0, 1.0], yaw_rad = 6.28 }}]\n",
+            MINIMAL.replace(r#"["circle"]"#, r#"["turn"]"#)
+        );
+        let s = Scenario::parse(&src).unwrap();
+        assert!(s.warnings(&src).is_empty(), "{:?}", s.warnings(&src));
+    }
+
+    #[test]
+    fn waypoints_far_outside_the_envelope_or_too_fast_are_warnings() {
+        let with = |points: &str| {
+            format!(
+                "{}\n[trajectories.far]\nkind = \"waypoints\"\npoints = [{points}]\n",
+                MINIMAL.replace(r#"["circle"]"#, r#"["far"]"#)
+            )
+        };
+        let src = with(
+            "{ t_s = 0.0, position_m = [0.0, 0.0, 1.0] }, { t_s = 10.0, position_m = [5000.0, 0.0, 1.0] }",
+        );
+        let w = Scenario::parse(&src).unwrap().warnings(&src);
+        assert!(
+            w.iter()
+                .any(|w| w.key == "trajectories.far.points[1]" && w.message.contains("envelope")),
+            "{w:?}"
+        );
+        assert!(w.iter().any(|w| w.message.contains("m/s")), "{w:?}");
+        assert!(w.iter().all(|w| w.line == Some(12)), "{w:?}");
+        let src = with(
+            "{ t_s = 0.0, position_m = [0.0, 0.0, 1.0] }, { t_s = 1.0, position_m = [20.0, 0.0, 1.0] }",
+        );
+        let w = Scenario::parse(&src).unwrap().warnings(&src);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(w[0].message.contains("20 m/s"), "{w:?}");
+        assert!(w[0].to_string().starts_with("line 12, column "), "{}", w[0]);
+    }
+
+    #[test]
+    fn the_shipped_scenarios_give_no_warnings() {
+        for src in [
+            include_str!("../../scenarios/thesis.toml"),
+            include_str!("../../scenarios/circle.toml"),
+            include_str!("../../scenarios/swap-and-kill.toml"),
+        ] {
+            let s = Scenario::parse(src).unwrap();
+            assert!(s.warnings(src).is_empty(), "{:?}", s.warnings(src));
+        }
     }
 
     #[test]

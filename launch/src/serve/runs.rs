@@ -163,7 +163,12 @@ impl RunDir {
                 "'{flight}' is not a flight name"
             )));
         }
-        let stem = telemetry_stem(flight);
+        // A flight name has '/' in it; a stem never does.
+        let stem = if flight.contains('/') {
+            telemetry_stem(flight)
+        } else {
+            flight.to_string()
+        };
         let stem = stem.strip_suffix(".csv").unwrap_or(&stem);
         let wanted = format!("{stem}.csv");
         let dir = self.path.join("telemetry");

@@ -402,6 +402,9 @@ impl App {
                     format!("live run {run} ended; pick it from the list to see its metrics");
                 self.fetch_runs();
             }
+            LiveMessage::Unavailable { run, reason } => {
+                self.message = format!("live run {run}: {reason}");
+            }
         }
     }
 
@@ -851,6 +854,16 @@ async fn post_json(url: &str, body: &str) -> Result<String, String> {
     headers
         .set("content-type", "application/json")
         .map_err(js_error)?;
+    // A server that listens beyond loopback wants its token on a POST: the
+    // page was opened with it (`?token=...`) and passes it on.
+    let query = web_sys::window()
+        .and_then(|w| w.location().search().ok())
+        .unwrap_or_default();
+    if let Some(token) = query_value(&query, "token") {
+        headers
+            .set("authorization", &format!("Bearer {token}"))
+            .map_err(js_error)?;
+    }
     init.set_headers(&headers);
     request(url, &init).await
 }

@@ -49,12 +49,17 @@ enum Command {
         dir: PathBuf,
         #[arg(long, default_value_t = 8080)]
         port: u16,
-        /// Address to listen on; anything but loopback exposes the swap button to the network.
+        /// Address to listen on. Beyond loopback, POST /api/swap needs a
+        /// token: from --token-file, else `QUADMPC_SERVE_TOKEN`, else a fresh
+        /// one printed at start.
         #[arg(long, default_value = "127.0.0.1")]
         bind: std::net::IpAddr,
         /// The built page (default: `QUADMPC_WEB_DIR`, else dashboard/web/dist of this source tree).
         #[arg(long)]
         web: Option<PathBuf>,
+        /// File holding the token that POST requests must carry (on any bind).
+        #[arg(long)]
+        token_file: Option<PathBuf>,
     },
     /// Time each controller, the plant step, the IPC hop and a lock-step
     /// flight through the five processes; print a table beside the targets
@@ -98,7 +103,8 @@ fn main() -> ExitCode {
             port,
             bind,
             web,
-        } => quadmpc::serve::main(&dir, bind, port, web.as_deref()),
+            token_file,
+        } => quadmpc::serve::main(&dir, bind, port, web.as_deref(), token_file.as_deref()),
         Command::Bench {
             scenario,
             json,

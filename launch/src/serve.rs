@@ -1,4 +1,4 @@
-//! `quadmpc serve [DIR]`: the browser dashboard and its HTTP API (SPEC §7).
+//! `quadmpc serve [DIR]`: the browser dashboard and its HTTP API.
 //!
 //! - `GET /` and the page's files: the WebAssembly build of the dashboard
 //!   (`scripts/build-web.sh`), from the web directory;
@@ -10,8 +10,12 @@
 //!
 //! An unknown run or flight is 404, a malformed request 400. Paths of
 //! requests are only compared with directory entries that exist, never
-//! joined onto the disk, so nothing outside DIR and the web directory is served.
+//! joined onto the disk, and every file is read only if it resolves into the
+//! canonical DIR (or web directory): a symlink out of them is 403, so nothing
+//! outside is served. What [`guard`] refuses (a foreign Origin, a non-loopback
+//! Host on a loopback bind, a POST without the token) is 403 or 401.
 
+pub mod guard;
 mod live;
 pub mod runs;
 
@@ -23,8 +27,9 @@ use axum::extract::{Path as UrlPath, State};
 use axum::http::{StatusCode, Uri, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
+use guard::Guard;
 use live::{LiveHub, LiveReader};
-use runs::RunsDir;
+use runs::{RunsDir, Unreadable};
 use shared_types::ControllerKind;
 use shared_types::api::{LiveMessage, RunSummary, SwapBody};
 use std::net::{IpAddr, SocketAddr};
@@ -37,9 +42,11 @@ use tokio::sync::{Notify, broadcast};
 const DEFAULT_WEB_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../dashboard/web/dist");
 
 /// An HTTP error with a message that says what was wrong.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub enum ApiError {
     BadRequest(String),
+    /// Exists, but is not served (it leads outside the served directory).
+    Forbidden(String),
     NotFound(String),
     /// The request is fine but the server's state does not allow it (no live run).
     Conflict(String),
@@ -51,6 +58,7 @@ impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let (status, message) = match self {
             ApiError::BadRequest(m) => (StatusCode::BAD_REQUEST, m),
+            ApiError::Forbidden(m) => (StatusCode::FORBIDDEN, m),
             ApiError::NotFound(m) => (StatusCode::NOT_FOUND, m),
             ApiError::Conflict(m) => (StatusCode::CONFLICT, m),
             ApiError::Unavailable(m) => (StatusCode::SERVICE_UNAVAILABLE, m),
@@ -72,6 +80,9 @@ pub struct Config {
     pub runs_dir: PathBuf,
     /// The built page (`index.html`, `quadmpc_dashboard.js`, `quadmpc_dashboard_bg.wasm`).
     pub web_dir: PathBuf,
+    /// What every request that changes something must carry; required to
+    /// listen beyond loopback.
+    pub token: Option<String>,
 }
 
 impl Config {
@@ -80,6 +91,31 @@ impl Config {
         std::env::var_os("QUADMPC_WEB_DIR")
             .map(PathBuf::from)
             .unwrap_or_else(|| PathBuf::from(DEFAULT_WEB_DIR))
+    }
+
+    /// The token: from `token_file`, else `QUADMPC_SERVE_TOKEN`, else (only
+    /// when `bind` is not loopback) a fresh one. The flag says it was made here.
+    pub fn token_for(bind: IpAddr, token_file: Option<&Path>) -> Result<Option<(String, bool)>> {
+        let given = match token_file {
+            Some(file) => Some(
+                std::fs::read_to_string(file)
+                    .with_context(|| format!("cannot read the token file {}", file.display()))?
+                    .trim()
+                    .to_string(),
+            ),
+            None => std::env::var(guard::TOKEN_ENV).ok(),
+        };
+        if let Some(token) = given {
+            let from = token_file
+                .map_or_else(|| guard::TOKEN_ENV.to_string(), |f| f.display().to_string());
+            guard::validate_token(&token).map_err(|e| anyhow::anyhow!("{e} (from {from})"))?;
+            return Ok(Some((token, false)));
+        }
+        if bind.is_loopback() {
+            return Ok(None);
+        }
+        let token = guard::generate_token().context("cannot make a token from /dev/urandom")?;
+        Ok(Some((token, true)))
     }
 }
 
@@ -91,18 +127,26 @@ struct AppState {
 }
 
 /// `quadmpc serve`: binds, prints the address, serves until Ctrl-C or SIGTERM.
-pub fn main(dir: &Path, bind: IpAddr, port: u16, web_dir: Option<&Path>) -> Result<()> {
+pub fn main(
+    dir: &Path,
+    bind: IpAddr,
+    port: u16,
+    web_dir: Option<&Path>,
+    token_file: Option<&Path>,
+) -> Result<()> {
     if !dir.is_dir() {
         anyhow::bail!(
             "{} is not a directory (give a directory of runs, or one run directory)",
             dir.display()
         );
     }
+    let token = Config::token_for(bind, token_file)?;
     let config = Config {
         runs_dir: dir.to_path_buf(),
         web_dir: web_dir
             .map(Path::to_path_buf)
             .unwrap_or_else(Config::default_web_dir),
+        token: token.as_ref().map(|(t, _)| t.clone()),
     };
     if !config.web_dir.join("index.html").is_file() {
         eprintln!(
@@ -120,11 +164,19 @@ pub fn main(dir: &Path, bind: IpAddr, port: u16, web_dir: Option<&Path>) -> Resu
         let listener = TcpListener::bind(addr)
             .await
             .with_context(|| format!("cannot listen on {addr}"))?;
-        eprintln!(
-            "serve: runs under {} on http://{}/",
-            dir.display(),
-            listener.local_addr()?
-        );
+        let local = listener.local_addr()?;
+        eprintln!("serve: runs under {} on http://{local}/", dir.display());
+        match &token {
+            Some((token, true)) => eprintln!(
+                "serve: POST requests need this token; open the page as http://{local}/?{}={token}",
+                guard::TOKEN_PARAM
+            ),
+            Some((_, false)) => eprintln!(
+                "serve: POST requests need the given token; open the page as http://{local}/?{}=TOKEN",
+                guard::TOKEN_PARAM
+            ),
+            None => {}
+        }
         // Ctrl-C and SIGTERM end the server through the live reader: iceoryx2
         // owns those signals in a process that uses it.
         serve(listener, config, std::future::pending()).await
@@ -138,15 +190,27 @@ pub async fn serve(
     config: Config,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> Result<()> {
+    let loopback = listener.local_addr()?.ip().is_loopback();
+    if !loopback && config.token.is_none() {
+        anyhow::bail!(
+            "refusing to listen on {} without a token: anyone who reaches it could swap a live flight's controller",
+            listener.local_addr()?
+        );
+    }
+    let guard = Arc::new(Guard {
+        token: config.token.clone(),
+        loopback,
+    });
     let runs = RunsDir::new(config.runs_dir.clone());
     let reader_ended = Arc::new(Notify::new());
     let reader = LiveReader::spawn(runs.clone(), reader_ended.clone());
     let state = AppState {
         runs: Arc::new(runs),
-        web_dir: Arc::new(config.web_dir),
+        web_dir: Arc::new(config.web_dir.canonicalize().unwrap_or(config.web_dir)),
         live: reader.hub.clone(),
     };
-    let result = axum::serve(listener, router(state))
+    let app = router(state).layer(axum::middleware::from_fn_with_state(guard, guard::check));
+    let result = axum::serve(listener, app)
         .with_graceful_shutdown(async move {
             tokio::select! {
                 () = shutdown => {}
@@ -306,7 +370,16 @@ async fn page_file(State(s): State<AppState>, uri: Uri) -> Result<Response, ApiE
             }
             return Err(ApiError::NotFound(format!("no such page or file: /{relative}")));
         };
-        let bytes = std::fs::read(&file).map_err(|e| ApiError::Internal(format!("cannot read {}: {e}", file.display())))?;
+        let mut bytes = Vec::new();
+        match runs::open_inside(&s.web_dir, &file) {
+            Ok(mut f) => std::io::Read::read_to_end(&mut f, &mut bytes).map(|_| ()).map_err(Unreadable::Io),
+            Err(e) => Err(e),
+        }
+        .map_err(|e| match e {
+            Unreadable::NotFound => ApiError::NotFound(format!("no such page or file: /{relative}")),
+            Unreadable::Outside(_) => ApiError::Forbidden(format!("/{relative} leads outside the web directory")),
+            Unreadable::Io(e) => ApiError::Internal(format!("cannot read {}: {e}", file.display())),
+        })?;
         let content_type = match file.extension().and_then(|e| e.to_str()) {
             Some("html") => "text/html; charset=utf-8",
             Some("js") => "text/javascript; charset=utf-8",

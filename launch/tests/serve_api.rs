@@ -8,6 +8,7 @@ mod common;
 use common::*;
 use shared_types::api::{LIVE_FILE, LiveMessage, RunSummary};
 use shared_types::outputs::RunMetrics;
+use shared_types::services::MAX_READERS;
 use std::time::Duration;
 
 fn setup() -> (tempfile::TempDir, TestServer) {
@@ -350,4 +351,432 @@ fn swap_without_a_listening_launcher_is_503() {
             .then_some(())
     })
     .expect("the server noticed the run ended");
+}
+
+#[test]
+fn symlinks_that_lead_out_of_the_served_directory_are_not_followed() {
+    let (tmp, server) = setup();
+    let runs = tmp.path().join("runs");
+    let outside = tmp.path().join("outside");
+    let elsewhere = write_run(&outside, "elsewhere");
+    let secret_metrics = std::fs::read_to_string(elsewhere.join("metrics.json"))
+        .unwrap()
+        .replace("server test", "SECRET outside");
+    std::fs::write(elsewhere.join("metrics.json"), secret_metrics).unwrap();
+    let link = |target: &std::path::Path, at: &std::path::Path| {
+        std::os::unix::fs::symlink(target, at).unwrap();
+    };
+    // A run whose metrics.json leads outside.
+    std::fs::create_dir_all(runs.join("r3")).unwrap();
+    link(
+        &elsewhere.join("metrics.json"),
+        &runs.join("r3/metrics.json"),
+    );
+    // A run whose telemetry directory leads outside.
+    write_run(&runs, "r4");
+    std::fs::remove_dir_all(runs.join("r4/telemetry")).unwrap();
+    link(&elsewhere.join("telemetry"), &runs.join("r4/telemetry"));
+    // One telemetry file that leads outside, in a real telemetry directory.
+    link(
+        &elsewhere.join("telemetry/tracking_circle_lmpc.csv"),
+        &runs.join("r2/telemetry/leak.csv"),
+    );
+    // A run directory that is itself a link outside.
+    link(&elsewhere, &runs.join("r6"));
+    // A live record that leads outside: the run must not look live.
+    write_run(&runs, "r7");
+    write_live_record(&outside, "tnowhere", "tracking/circle/nmpc");
+    link(&outside.join(LIVE_FILE), &runs.join("r7").join(LIVE_FILE));
+    // A page file that leads outside the web directory.
+    link(
+        &tmp.path().join("secret.txt"),
+        &tmp.path().join("web/leak.html"),
+    );
+    // A link that stays inside is fine.
+    std::fs::create_dir_all(runs.join("r8")).unwrap();
+    link(
+        std::path::Path::new("../r1/metrics.json"),
+        &runs.join("r8/metrics.json"),
+    );
+
+    let r = get(server.addr, "/api/runs");
+    assert_eq!(r.status, 200);
+    assert!(!r.text().contains("SECRET"), "{}", r.text());
+    let listed: Vec<RunSummary> = serde_json::from_slice(&r.body).unwrap();
+    let ids: Vec<&str> = listed.iter().map(|r| r.id.as_str()).collect();
+    assert!(!ids.contains(&"r6"), "{ids:?}");
+    assert!(!ids.contains(&"r3"), "its metrics.json is outside: {ids:?}");
+    assert!(ids.contains(&"r8"), "{ids:?}");
+    assert!(
+        listed.iter().all(|r| !r.live),
+        "a live record outside makes no run live: {listed:?}"
+    );
+    for target in [
+        "/api/runs/r3",
+        "/api/runs/r6",
+        "/api/runs/r4/telemetry/tracking_circle_nmpc",
+        "/api/runs/r4/telemetry/attitude_step_nmpc.csv",
+        "/api/runs/r2/telemetry/leak",
+        "/api/runs/r6/telemetry/tracking_circle_nmpc",
+        "/leak.html",
+    ] {
+        let r = get(server.addr, target);
+        assert!(
+            r.status == 403 || r.status == 404,
+            "{target}: {} {}",
+            r.status,
+            r.text()
+        );
+        let text = r.text();
+        assert!(
+            !text.contains("SECRET") && !text.contains("tick,t_s") && !text.contains("secret"),
+            "{target}: {text}"
+        );
+    }
+    assert_eq!(get(server.addr, "/api/runs/r8").status, 200);
+    // The served directory may itself be a link: what is under it is inside.
+    let linked = tmp.path().join("runs-link");
+    link(&runs, &linked);
+    let via_link = TestServer::start(&linked, &tmp.path().join("web"));
+    assert_eq!(get(via_link.addr, "/api/runs/r1").status, 200);
+    assert_eq!(
+        get(via_link.addr, "/api/runs/r1/telemetry/tracking_circle_nmpc").status,
+        200
+    );
+    assert_eq!(get(via_link.addr, "/api/runs/r3").status, 404);
+}
+
+/// POST /api/swap from a server until it has found the live run.
+fn swap_when_found(server: std::net::SocketAddr) -> Reply {
+    wait_for(Duration::from_secs(20), || {
+        let r = http(
+            server,
+            "POST",
+            "/api/swap",
+            Some(r#"{"controller":"nmpc"}"#),
+        );
+        (r.status != 409).then_some(r)
+    })
+    .expect("the server found the live run")
+}
+
+#[test]
+fn viewers_beyond_the_limit_are_refused_clearly_and_never_take_the_loops_ports() {
+    let (tmp, first) = setup();
+    let runs = tmp.path().join("runs");
+    let web = tmp.path().join("web");
+    let run_dir = runs.join("crowded");
+    std::fs::create_dir_all(&run_dir).unwrap();
+    let ns = fresh_namespace("crowd");
+    let flight = FakeFlight::start(&ns, Duration::from_millis(5), true);
+    // One server more than may follow a flight, all waiting when it starts.
+    let mut servers = vec![first];
+    servers.extend((0..MAX_READERS).map(|_| TestServer::start(&runs, &web)));
+    write_live_record(&run_dir, &ns, "tracking/circle/nmpc");
+
+    let replies: Vec<Reply> = servers.iter().map(|s| swap_when_found(s.addr)).collect();
+    let all: Vec<String> = replies
+        .iter()
+        .map(|r| format!("{} {}", r.status, r.text().trim()))
+        .collect();
+    let following: Vec<usize> = (0..replies.len())
+        .filter(|i| replies[*i].status == 202)
+        .collect();
+    let refused: Vec<usize> = (0..replies.len())
+        .filter(|i| replies[*i].status == 503)
+        .collect();
+    assert_eq!(following.len(), MAX_READERS, "{all:#?}");
+    assert_eq!(refused.len(), 1, "{all:#?}");
+    let why = format!("{MAX_READERS} viewers already follow this run (the limit is {MAX_READERS})");
+    assert!(replies[refused[0]].text().contains(&why), "{all:#?}");
+    // Its browsers are told so, not left waiting.
+    let mut ws = connect(&servers[refused[0]]);
+    let (run, reason) = read_until(&mut ws, |m| match m {
+        LiveMessage::Unavailable { run, reason } => Some((run, reason)),
+        _ => None,
+    });
+    assert_eq!(run, "crowded");
+    assert!(reason.contains(&why), "{reason}");
+    drop(ws);
+
+    // Every port the loop's own processes open is still free.
+    let loop_ports = LoopPorts::open(&ns).expect("the loop attaches beside its viewers");
+    let before = flight.ticks_sent.load(std::sync::atomic::Ordering::Relaxed);
+    wait_for(Duration::from_secs(5), || {
+        (flight.ticks_sent.load(std::sync::atomic::Ordering::Relaxed) > before + 10).then_some(())
+    })
+    .expect("the flight flies on");
+
+    // A viewer leaves: the refused server takes its seat.
+    let late = servers.remove(refused[0]);
+    drop(servers.remove(0));
+    let r = wait_for(Duration::from_secs(10), || {
+        let r = http(
+            late.addr,
+            "POST",
+            "/api/swap",
+            Some(r#"{"controller":"nmpc"}"#),
+        );
+        (r.status == 202).then_some(r)
+    });
+    assert!(
+        r.is_some(),
+        "the refused server follows once a seat is free"
+    );
+    let mut ws = connect(&late);
+    read_until(&mut ws, |m| {
+        matches!(m, LiveMessage::Rows { .. }).then_some(())
+    });
+    drop(loop_ports);
+}
+
+/// A WebSocket handshake to `/ws/live` with these extra headers: the
+/// socket, or the HTTP status that refused it.
+fn connect_with(
+    addr: std::net::SocketAddr,
+    headers: &[(&str, &str)],
+) -> Result<tungstenite::WebSocket<std::net::TcpStream>, u16> {
+    use tungstenite::client::IntoClientRequest;
+    let stream = std::net::TcpStream::connect(addr).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_secs(20)))
+        .unwrap();
+    let mut request = format!("ws://{addr}/ws/live")
+        .into_client_request()
+        .unwrap();
+    for (k, v) in headers {
+        request.headers_mut().insert(
+            tungstenite::http::HeaderName::from_bytes(k.as_bytes()).unwrap(),
+            v.parse().unwrap(),
+        );
+    }
+    match tungstenite::client(request, stream) {
+        Ok((ws, _)) => Ok(ws),
+        Err(tungstenite::HandshakeError::Failure(tungstenite::Error::Http(r))) => {
+            Err(r.status().as_u16())
+        }
+        Err(e) => panic!("handshake: {e}"),
+    }
+}
+
+#[test]
+fn a_page_elsewhere_can_neither_drive_nor_read_the_live_run() {
+    let (tmp, server) = setup();
+    let run_dir = tmp.path().join("runs").join("live3");
+    std::fs::create_dir_all(&run_dir).unwrap();
+    let ns = fresh_namespace("origin");
+    let flight = FakeFlight::start(&ns, Duration::from_millis(5), true);
+    write_live_record(&run_dir, &ns, "tracking/circle/nmpc");
+    let addr = server.addr;
+    let port = addr.port();
+    let own = format!("http://{addr}");
+    let foreign = [
+        "http://evil.example".to_string(),
+        format!("http://evil.example:{port}"),
+        format!("http://127.0.0.1:{}", port.wrapping_add(1)),
+        format!("http://127.0.0.1.evil.example:{port}"),
+        "null".to_string(),
+        "file://".to_string(),
+        "not an origin".to_string(),
+    ];
+    let swap = r#"{"controller":"lmpc"}"#;
+    for origin in &foreign {
+        let h = [("Origin", origin.as_str())];
+        let r = http_with(addr, "POST", "/api/swap", &h, Some(swap));
+        assert_eq!(r.status, 403, "POST from {origin}: {}", r.text());
+        assert!(r.text().contains("Origin"), "{}", r.text());
+        assert_eq!(
+            connect_with(addr, &h).err(),
+            Some(403),
+            "socket from {origin}"
+        );
+        let r = http_with(addr, "GET", "/api/runs", &h, None);
+        assert_eq!(r.status, 403, "GET from {origin}: {}", r.text());
+    }
+    // A page served under a name that its DNS points at this machine.
+    let rebound = [
+        ("Host", format!("evil.example:{port}")),
+        ("Origin", format!("http://evil.example:{port}")),
+    ];
+    let h: Vec<(&str, &str)> = rebound.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    assert_eq!(
+        http_with(addr, "POST", "/api/swap", &h, Some(swap)).status,
+        403
+    );
+    assert_eq!(
+        http_with(addr, "GET", "/api/runs", &h[..1], None).status,
+        403
+    );
+    assert_eq!(connect_with(addr, &h[1..]).err(), Some(403));
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        flight.swaps.lock().unwrap().is_empty(),
+        "no refused request reached the launcher"
+    );
+
+    // The page's own origin, and clients that send none, are served.
+    let mine = [("Origin", own.as_str())];
+    let r = swap_when_found(addr);
+    assert_eq!(r.status, 202, "{}", r.text());
+    let r = http_with(addr, "POST", "/api/swap", &mine, Some(swap));
+    assert_eq!(r.status, 202, "{}", r.text());
+    let localhost = format!("localhost:{port}");
+    let by_name = [
+        ("Host", localhost.as_str()),
+        ("Origin", &format!("http://{localhost}")),
+    ];
+    let r = http_with(addr, "POST", "/api/swap", &by_name, Some(swap));
+    assert_eq!(r.status, 202, "{}", r.text());
+    let mut ws = connect_with(addr, &mine).expect("same-origin socket");
+    read_until(&mut ws, |m| {
+        matches!(m, LiveMessage::Rows { .. }).then_some(())
+    });
+    assert_eq!(http_with(addr, "GET", "/api/runs", &mine, None).status, 200);
+    // The server leaves the namespace before the fake graph removes it.
+    drop(ws);
+    drop(server);
+}
+
+#[test]
+fn beyond_loopback_the_swap_needs_the_token_printed_at_start() {
+    let tmp = tempfile::tempdir().unwrap();
+    let runs = tmp.path().join("runs");
+    write_run(&runs, "r1");
+    let run_dir = runs.join("live4");
+    std::fs::create_dir_all(&run_dir).unwrap();
+    let ns = fresh_namespace("token");
+    let flight = FakeFlight::start(&ns, Duration::from_millis(5), true);
+    write_live_record(&run_dir, &ns, "tracking/circle/nmpc");
+    let server = ServeProcess::start(
+        &runs,
+        &[
+            "--bind",
+            "0.0.0.0",
+            "--web",
+            &tmp.path().join("no-web").to_string_lossy(),
+        ],
+        &[],
+    )
+    .expect("serve starts");
+    let token = server.printed_token();
+    let swap = r#"{"controller":"lmpc"}"#;
+    // Reached on 127.0.0.1, the server still knows it listens beyond it.
+    let r = wait_for(Duration::from_secs(20), || {
+        let r = http(server.addr, "POST", "/api/swap", Some(swap));
+        (r.status != 409).then_some(r)
+    })
+    .expect("an answer");
+    assert_eq!(r.status, 401, "{}", r.text());
+    let token = token.expect("a token is printed at start");
+    assert!(token.len() >= 32, "{token}");
+    for wrong in [
+        "Bearer wrong".to_string(),
+        format!("Bearer {}", &token[..token.len() - 1]),
+        format!("Bearer {token}x"),
+        format!("Basic {token}"),
+        token.clone(),
+    ] {
+        let h = [("Authorization", wrong.as_str())];
+        let r = http_with(server.addr, "POST", "/api/swap", &h, Some(swap));
+        assert_eq!(r.status, 401, "{wrong}: {}", r.text());
+    }
+    let r = http(server.addr, "POST", "/api/swap?token=nope", Some(swap));
+    assert_eq!(r.status, 401, "{}", r.text());
+    assert!(flight.swaps.lock().unwrap().is_empty());
+    // Reads need no token.
+    assert_eq!(get(server.addr, "/api/runs").status, 200);
+
+    let bearer = format!("Bearer {token}");
+    let r = wait_for(Duration::from_secs(20), || {
+        let r = http_with(
+            server.addr,
+            "POST",
+            "/api/swap",
+            &[("Authorization", &bearer)],
+            Some(swap),
+        );
+        (r.status != 409).then_some(r)
+    })
+    .expect("an answer");
+    assert_eq!(r.status, 202, "{}", r.text());
+    let r = http(
+        server.addr,
+        "POST",
+        &format!("/api/swap?token={token}"),
+        Some(swap),
+    );
+    assert_eq!(r.status, 202, "{}", r.text());
+    let got = wait_for(Duration::from_secs(5), || {
+        let n = flight.swaps.lock().unwrap().len();
+        (n == 2).then_some(n)
+    });
+    assert_eq!(got, Some(2), "both accepted swaps reached the launcher");
+}
+
+#[test]
+fn the_server_will_not_listen_beyond_loopback_without_a_token() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let result = rt.block_on(async {
+        let listener = tokio::net::TcpListener::bind("0.0.0.0:0").await.unwrap();
+        let config = quadmpc::serve::Config {
+            runs_dir: tmp.path().to_path_buf(),
+            web_dir: tmp.path().join("web"),
+            token: None,
+        };
+        quadmpc::serve::serve(listener, config, async {}).await
+    });
+    let e = result.expect_err("refused");
+    assert!(format!("{e:#}").contains("without a token"), "{e:#}");
+}
+
+#[test]
+fn a_token_from_a_file_or_the_environment_is_required_on_any_bind_and_must_be_strong() {
+    let tmp = tempfile::tempdir().unwrap();
+    let runs = tmp.path().join("runs");
+    write_run(&runs, "r1");
+    let web = tmp.path().join("no-web");
+    let web = web.to_string_lossy();
+    let swap = r#"{"controller":"nmpc"}"#;
+    let file = tmp.path().join("token");
+    let token = "a-token-of-24-characters";
+    std::fs::write(&file, format!("{token}\n")).unwrap();
+    let file_arg = file.to_string_lossy();
+    for (args, env) in [
+        (vec!["--web", &web, "--token-file", &file_arg], vec![]),
+        (vec!["--web", &web], vec![("QUADMPC_SERVE_TOKEN", token)]),
+    ] {
+        let server = ServeProcess::start(&runs, &args, &env).expect("serve starts");
+        assert_eq!(server.printed_token(), None, "a given token is not printed");
+        let r = http(server.addr, "POST", "/api/swap", Some(swap));
+        assert_eq!(r.status, 401, "{args:?} {env:?}: {}", r.text());
+        let bearer = format!("Bearer {token}");
+        let h = [("Authorization", bearer.as_str())];
+        let r = http_with(server.addr, "POST", "/api/swap", &h, Some(swap));
+        assert_eq!(r.status, 409, "past the token, no live run: {}", r.text());
+    }
+    // Weak or unusable tokens stop the server before it listens.
+    for (content, why) in [
+        ("", "at least 16"),
+        ("short", "at least 16"),
+        ("has spaces in the middle of it", "contains ' '"),
+        ("0123456789abcdef&admin=1", "contains '&'"),
+    ] {
+        std::fs::write(&file, content).unwrap();
+        let log = ServeProcess::start(
+            &runs,
+            &["--bind", "0.0.0.0", "--token-file", &file_arg],
+            &[],
+        )
+        .err()
+        .unwrap_or_else(|| panic!("'{content}' was accepted"));
+        assert!(log.contains(why), "'{content}': {log}");
+    }
+    let log = ServeProcess::start(&runs, &["--token-file", "/no/such/file"], &[])
+        .err()
+        .expect("a missing token file is an error");
+    assert!(log.contains("cannot read the token file"), "{log}");
 }

@@ -1,4 +1,4 @@
-//! What `quadmpc serve` and the browser dashboard say to each other (SPEC §7),
+//! What `quadmpc serve` and the browser dashboard say to each other,
 //! and the record by which the launcher announces a live run to the server.
 //! Both ends use these types, so the JSON cannot drift apart.
 
@@ -120,6 +120,9 @@ pub enum LiveMessage {
     },
     /// The live run ended (or the launcher is gone).
     Ended { run: String },
+    /// The server cannot follow the live run (e.g. it has as many viewers
+    /// as it may have); `reason` says why and what to do.
+    Unavailable { run: String, reason: String },
 }
 
 #[cfg(test)]

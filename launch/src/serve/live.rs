@@ -7,17 +7,18 @@
 //! requests to the launcher (iceoryx2 ports cannot leave their thread).
 
 use super::ApiError;
-use super::runs::{RunDir, RunsDir, live_record};
+use super::runs::{RunDir, RunsDir};
 use crate::recorder::Recorder;
 use anyhow::Result;
-use iceoryx2::prelude::{CallbackProgression, SignalHandlingMode, WaitSetBuilder};
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::{CallbackProgression, Node, NodeState, SignalHandlingMode, WaitSetBuilder};
 use iceoryx2::waitset::WaitSetRunResult;
 use quadmpc_services::event_loop::{self, Ending, Next};
 use quadmpc_services::namespace;
 use quadmpc_services::topic::{Inbox, Ipc, Outbox};
 use shared_types::api::{LiveMessage, LiveRun};
 use shared_types::outputs::TelemetryRow;
-use shared_types::services::{RECORDER_BUFFER, SWAP_REQUEST, TICK};
+use shared_types::services::{MAX_READERS, RECORDER_BUFFER, SWAP_REQUEST, TICK};
 use shared_types::{ControllerKind, SwapRequest, Tick};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -38,8 +39,12 @@ const NEXT_FLIGHT_GRACE: Duration = Duration::from_secs(3);
 const BATCH_AGE: Duration = Duration::from_millis(50);
 /// Batches a client may fall behind before it loses some.
 const CLIENT_BACKLOG: usize = 256;
-/// The server's node name in a flight's namespace.
+/// The server's node name in a flight's namespace: readers count each
+/// other by it.
 const NODE_NAME: &str = "dashboard-server";
+/// How often a reader refused for want of a seat tries again (a viewer
+/// may have left).
+const SEAT_RETRY: Duration = Duration::from_secs(1);
 
 struct SwapJob {
     kind: ControllerKind,
@@ -84,6 +89,7 @@ impl LiveHub {
             LiveMessage::Flight { .. } => *current = vec![message.clone()],
             LiveMessage::Rows { .. } => current.push(message.clone()),
             LiveMessage::Ended { .. } => current.clear(),
+            LiveMessage::Unavailable { .. } => *current = vec![message.clone()],
         }
         // No receivers is fine: nobody is watching.
         let _ = self.events.send(message);
@@ -141,13 +147,15 @@ fn read_live_runs(
     jobs: &mpsc::Receiver<SwapJob>,
     stop: &AtomicBool,
 ) {
+    // The flight this reader was last refused on (said once, not every retry).
+    let mut refused: Option<LiveRun> = None;
     loop {
         let mut live = None;
         let found = idle(
             jobs,
             stop,
             None,
-            "no live run: start one with `quadmpc run`",
+            ApiError::Conflict("no live run: start one with `quadmpc run`".into()),
             || {
                 live = runs.live();
                 live.is_some()
@@ -159,18 +167,42 @@ fn read_live_runs(
         match follow(&run, &record, hub, jobs, stop) {
             Ok(Followed::Terminated) => return,
             Ok(Followed::FlightOver) => {}
+            Ok(Followed::Refused(reason)) => {
+                if refused.as_ref() != Some(&record) {
+                    eprintln!(
+                        "serve: not following flight {} of live run {}: {reason}",
+                        record.flight, run.id
+                    );
+                    refused = Some(record.clone());
+                    hub.publish(LiveMessage::Unavailable {
+                        run: run.id.clone(),
+                        reason: reason.clone(),
+                    });
+                }
+                // Try again soon: on this flight a seat may free up.
+                let changed = || run.live_record().is_none_or(|l| l != record);
+                let why = ApiError::Unavailable(reason);
+                match idle(jobs, stop, Some(SEAT_RETRY), why, changed) {
+                    Idle::Stopped => return,
+                    Idle::TimedOut => continue,
+                    // The flight moved on: as after one followed.
+                    Idle::Found => {}
+                }
+            }
             Err(e) => {
                 eprintln!(
                     "serve: cannot follow flight {} of live run {}: {e:#}",
                     record.flight, run.id
                 );
                 // Wait for the next flight rather than retrying this one in a loop.
-                let changed = || live_record(&run.path).is_none_or(|l| l != record);
+                let changed = || run.live_record().is_none_or(|l| l != record);
                 if idle(
                     jobs,
                     stop,
                     None,
-                    "the server cannot follow the live flight (see its log)",
+                    ApiError::Conflict(
+                        "the server cannot follow the live flight (see its log)".into(),
+                    ),
                     changed,
                 ) != Idle::Found
                 {
@@ -182,8 +214,8 @@ fn read_live_runs(
             jobs,
             stop,
             Some(NEXT_FLIGHT_GRACE),
-            "the live run is between flights: try again",
-            || live_record(&run.path).is_some(),
+            ApiError::Conflict("the live run is between flights: try again".into()),
+            || run.live_record().is_some(),
         ) {
             Idle::Found => {}
             Idle::TimedOut => hub.publish(LiveMessage::Ended {
@@ -210,7 +242,7 @@ fn idle(
     jobs: &mpsc::Receiver<SwapJob>,
     stop: &AtomicBool,
     timeout: Option<Duration>,
-    no_swap: &str,
+    no_swap: ApiError,
     mut found: impl FnMut() -> bool,
 ) -> Idle {
     let waitset = match WaitSetBuilder::new()
@@ -234,7 +266,7 @@ fn idle(
     let end = timeout.map(|t| Instant::now() + t);
     loop {
         while let Ok(job) = jobs.try_recv() {
-            let _ = job.reply.send(Err(ApiError::Conflict(no_swap.to_string())));
+            let _ = job.reply.send(Err(no_swap.clone()));
         }
         if stop.load(Ordering::Relaxed) {
             return Idle::Stopped;
@@ -260,6 +292,39 @@ fn idle(
 enum Followed {
     FlightOver,
     Terminated,
+    /// Not attached: the flight has its readers already (why, for the clients).
+    Refused(String),
+}
+
+/// Readers of the flight that came before this one: alive, or dead with
+/// their ports not yet cleaned up. Every reader orders the same nodes the
+/// same way (by creation time), so of readers that arrive together exactly
+/// the first [`MAX_READERS`] attach.
+fn readers_before(node: &Node<Ipc>, namespace: &str) -> Result<usize> {
+    let config = namespace::config(namespace)?;
+    let key = |id: &iceoryx2::identifiers::UniqueNodeId| {
+        let time = id.creation_time::<Ipc>().ok();
+        (time.map(|t| (t.seconds(), t.nanoseconds())), id.value())
+    };
+    let mine = key(node.id());
+    let mut before = 0;
+    Node::<Ipc>::list(&config, |state| {
+        let view = match &state {
+            NodeState::Alive(v) => Some((v.id(), v.details())),
+            NodeState::Dead(v) => Some((v.id(), v.details())),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => None,
+        };
+        if let Some((id, Some(details))) = view
+            && details.name().as_str() == NODE_NAME
+            && id != node.id()
+            && key(id) < mine
+        {
+            before += 1;
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| anyhow::anyhow!("cannot list the nodes of namespace '{namespace}': {e:?}"))?;
+    Ok(before)
 }
 
 /// Streams one flight until it is over (its last tick, or `live.json` moved on).
@@ -271,6 +336,13 @@ fn follow(
     stop: &AtomicBool,
 ) -> Result<Followed> {
     let node = namespace::node(&record.namespace, NODE_NAME)?;
+    // Count before taking any port: a reader too many must not take one the loop needs.
+    let before = readers_before(&node, &record.namespace)?;
+    if before >= MAX_READERS {
+        return Ok(Followed::Refused(format!(
+            "{before} viewers already follow this run (the limit is {MAX_READERS}): try again when one leaves"
+        )));
+    }
     let mut recorder = Recorder::open_without_file(&node)?;
     let ticks: Inbox<Tick> = Inbox::open(&node, &TICK, RECORDER_BUFFER)?;
     let swap_requests: Outbox<SwapRequest> = Outbox::open(&node, &SWAP_REQUEST)?;
@@ -325,7 +397,8 @@ fn follow(
         let now = Instant::now();
         if now >= next_poll {
             next_poll = now + FOLLOW_POLL;
-            over |= live_record(&run.path)
+            over |= run
+                .live_record()
                 .is_none_or(|l| l.flight != record.flight || l.namespace != record.namespace);
         }
         if over || stop.load(Ordering::Relaxed) {

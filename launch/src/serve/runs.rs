@@ -1,10 +1,16 @@
 //! The run directories under the served directory. Requests name runs and
 //! flights by id; ids are only ever compared with the directory entries that
-//! exist, never joined onto a path, so a request cannot reach outside.
+//! exist, never joined onto a path, so a request cannot reach outside. What
+//! is on the disk may: a file or directory under DIR can be a symlink to
+//! anywhere, so every file is read through [`open_inside`], which refuses
+//! what does not resolve into the canonical DIR.
 
 use super::ApiError;
 use shared_types::api::{LIVE_FILE, LiveRun, RunSummary, telemetry_stem, valid_run_id};
 use shared_types::outputs::RunMetrics;
+use std::fs::File;
+use std::io::Read;
+use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
 
 /// One run directory: `metrics.json`, `telemetry/*.csv`, and `live.json` while it flies.
@@ -12,6 +18,8 @@ use std::path::{Path, PathBuf};
 pub struct RunDir {
     pub id: String,
     pub path: PathBuf,
+    /// The canonical served directory, which everything read must be in.
+    root: PathBuf,
 }
 
 /// The served directory: a directory of runs, or one run directory itself.
@@ -20,13 +28,53 @@ pub struct RunsDir {
     root: PathBuf,
 }
 
-fn is_run_dir(path: &Path) -> bool {
-    path.join("metrics.json").is_file() || path.join(LIVE_FILE).is_file()
+fn is_run_dir(root: &Path, path: &Path) -> bool {
+    ["metrics.json", LIVE_FILE].iter().any(|f| {
+        open_inside(root, &path.join(f)).is_ok_and(|f| f.metadata().is_ok_and(|m| m.is_file()))
+    })
+}
+
+/// Why a file under DIR is not read.
+#[derive(Debug)]
+pub enum Unreadable {
+    NotFound,
+    /// It resolves (through a symlink) to somewhere outside DIR.
+    Outside(PathBuf),
+    Io(std::io::Error),
+}
+
+/// Opens `path` if what it resolves to is inside `root` (canonical). The
+/// check is on the file actually opened (its `/proc/self/fd` link), so a
+/// symlink swapped in between a check and the open cannot escape.
+pub fn open_inside(root: &Path, path: &Path) -> Result<File, Unreadable> {
+    let file = File::open(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => Unreadable::NotFound,
+        _ => Unreadable::Io(e),
+    })?;
+    let real = std::fs::read_link(format!("/proc/self/fd/{}", file.as_raw_fd()))
+        .map_err(Unreadable::Io)?;
+    if real.starts_with(root) {
+        Ok(file)
+    } else {
+        Err(Unreadable::Outside(real))
+    }
+}
+
+/// Text of `path`, if it is inside `root`.
+pub fn read_inside(root: &Path, path: &Path) -> Result<String, Unreadable> {
+    let mut text = String::new();
+    open_inside(root, path)?
+        .read_to_string(&mut text)
+        .map_err(Unreadable::Io)?;
+    Ok(text)
 }
 
 impl RunsDir {
+    /// `root` is resolved once: the real directory is what paths must stay in.
     pub fn new(root: PathBuf) -> Self {
-        Self { root }
+        Self {
+            root: root.canonicalize().unwrap_or(root),
+        }
     }
 
     pub fn root(&self) -> &Path {
@@ -37,29 +85,34 @@ impl RunsDir {
     /// subdirectory that is one and has a usable id, ordered by id.
     pub fn list(&self) -> Vec<RunDir> {
         let mut runs = Vec::new();
-        if is_run_dir(&self.root) {
+        if is_run_dir(&self.root, &self.root) {
             let name = self
                 .root
-                .canonicalize()
-                .ok()
-                .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()));
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned());
             let id = name
                 .filter(|n| valid_run_id(n))
                 .unwrap_or_else(|| "run".to_string());
             runs.push(RunDir {
                 id,
                 path: self.root.clone(),
+                root: self.root.clone(),
             });
         }
         let entries = std::fs::read_dir(&self.root)
             .into_iter()
             .flatten()
             .flatten();
+        // `file_type` does not follow symlinks: a linked run directory is not a run here.
         let mut subdirs: Vec<RunDir> = entries
             .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
             .filter_map(|e| {
                 let id = e.file_name().into_string().ok()?;
-                (valid_run_id(&id) && is_run_dir(&e.path())).then(|| RunDir { id, path: e.path() })
+                (valid_run_id(&id) && is_run_dir(&self.root, &e.path())).then(|| RunDir {
+                    id,
+                    path: e.path(),
+                    root: self.root.clone(),
+                })
             })
             .collect();
         subdirs.sort_by(|a, b| a.id.cmp(&b.id));
@@ -83,16 +136,8 @@ impl RunsDir {
     pub fn live(&self) -> Option<(RunDir, LiveRun)> {
         self.list()
             .into_iter()
-            .find_map(|r| live_record(&r.path).map(|l| (r, l)))
+            .find_map(|r| r.live_record().map(|l| (r, l)))
     }
-}
-
-/// `live.json` of a run directory, if it is there, readable and its launcher
-/// is alive (a launcher that died leaves a stale file behind).
-pub fn live_record(run: &Path) -> Option<LiveRun> {
-    let text = std::fs::read_to_string(run.join(LIVE_FILE)).ok()?;
-    let record: LiveRun = serde_json::from_str(&text).ok()?;
-    process_alive(record.launcher_pid).then_some(record)
 }
 
 fn process_alive(pid: u32) -> bool {
@@ -104,27 +149,54 @@ impl RunDir {
         self.path.join("metrics.json")
     }
 
+    /// `live.json` of the run, if it is there, readable, inside DIR and its
+    /// launcher is alive (a launcher that died leaves a stale file behind).
+    pub fn live_record(&self) -> Option<LiveRun> {
+        let text = read_inside(&self.root, &self.path.join(LIVE_FILE)).ok()?;
+        let record: LiveRun = serde_json::from_str(&text).ok()?;
+        process_alive(record.launcher_pid).then_some(record)
+    }
+
     /// Text of metrics.json; 404 while a live run has not written it yet.
     pub fn metrics_json(&self) -> Result<String, ApiError> {
         let path = self.metrics_path();
-        match std::fs::read_to_string(&path) {
+        match read_inside(&self.root, &path) {
             Ok(text) => Ok(text),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(ApiError::NotFound(format!(
+            Err(Unreadable::NotFound) => Err(ApiError::NotFound(format!(
                 "run '{}' has no metrics.json yet (it is still flying: follow it on /ws/live)",
                 self.id
             ))),
-            Err(e) => Err(ApiError::Internal(format!(
-                "cannot read {}: {e}",
-                path.display()
-            ))),
+            Err(e) => Err(self.refusal("metrics.json", e)),
+        }
+    }
+
+    /// The error for a file of this run that is there but not served.
+    fn refusal(&self, what: &str, e: Unreadable) -> ApiError {
+        match e {
+            Unreadable::NotFound => ApiError::NotFound(format!("run '{}' has no {what}", self.id)),
+            // Where it leads is for the server's operator, not the client.
+            Unreadable::Outside(real) => {
+                eprintln!(
+                    "serve: refused {what} of run '{}': it leads outside the served directory, to {}",
+                    self.id,
+                    real.display()
+                );
+                ApiError::Forbidden(format!(
+                    "{what} of run '{}' leads outside the served directory",
+                    self.id
+                ))
+            }
+            Unreadable::Io(e) => {
+                ApiError::Internal(format!("cannot read {what} of run '{}': {e}", self.id))
+            }
         }
     }
 
     pub fn summary(&self) -> RunSummary {
-        let metrics: Option<RunMetrics> = std::fs::read_to_string(self.metrics_path())
+        let metrics: Option<RunMetrics> = read_inside(&self.root, &self.metrics_path())
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok());
-        let live = live_record(&self.path);
+        let live = self.live_record();
         let m = metrics.unwrap_or_default();
         let flights = m
             .tracking
@@ -172,6 +244,12 @@ impl RunDir {
         let stem = stem.strip_suffix(".csv").unwrap_or(&stem);
         let wanted = format!("{stem}.csv");
         let dir = self.path.join("telemetry");
+        // A telemetry directory that leads outside is not even listed.
+        if let Ok(real) = dir.canonicalize()
+            && !real.starts_with(&self.root)
+        {
+            return Err(self.refusal("telemetry", Unreadable::Outside(real)));
+        }
         let found = std::fs::read_dir(&dir)
             .into_iter()
             .flatten()
@@ -181,9 +259,8 @@ impl RunDir {
                     && e.file_type().is_ok_and(|t| t.is_file())
             });
         match found {
-            Some(entry) => std::fs::read_to_string(entry.path()).map_err(|e| {
-                ApiError::Internal(format!("cannot read {}: {e}", entry.path().display()))
-            }),
+            Some(entry) => read_inside(&self.root, &entry.path())
+                .map_err(|e| self.refusal(&format!("telemetry/{wanted}"), e)),
             None => Err(ApiError::NotFound(format!(
                 "run '{}' has no telemetry for flight '{flight}'",
                 self.id

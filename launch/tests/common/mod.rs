@@ -134,6 +134,7 @@ impl TestServer {
         let config = Config {
             runs_dir: runs_dir.to_path_buf(),
             web_dir: web_dir.to_path_buf(),
+            token: None,
         };
         let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
         let (addr_tx, addr_rx) = std::sync::mpsc::channel();
@@ -195,12 +196,31 @@ impl Reply {
 
 /// One HTTP/1.1 request exactly as written (`target` is sent verbatim).
 pub fn http(addr: SocketAddr, method: &str, target: &str, body: Option<&str>) -> Reply {
+    http_with(addr, method, target, &[], body)
+}
+
+/// As [`http`], with extra header lines; a `Host` among them replaces the
+/// one the client would send.
+pub fn http_with(
+    addr: SocketAddr,
+    method: &str,
+    target: &str,
+    headers: &[(&str, &str)],
+    body: Option<&str>,
+) -> Reply {
     let mut s = TcpStream::connect(addr).unwrap();
     s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
     let body = body.unwrap_or("");
+    let mut head = format!("{method} {target} HTTP/1.1\r\n");
+    if !headers.iter().any(|(k, _)| k.eq_ignore_ascii_case("host")) {
+        head.push_str(&format!("Host: {addr}\r\n"));
+    }
+    for (k, v) in headers {
+        head.push_str(&format!("{k}: {v}\r\n"));
+    }
     write!(
         s,
-        "{method} {target} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        "{head}Connection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
         body.len()
     )
     .unwrap();
@@ -428,5 +448,235 @@ pub fn wait_for<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Optio
             return None;
         }
         std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// `quadmpc serve` as its own process (the command line, as a user runs
+/// it), on a free port; SIGTERM when dropped.
+pub struct ServeProcess {
+    child: std::process::Child,
+    /// Where to connect: the port it printed, on 127.0.0.1.
+    pub addr: SocketAddr,
+    /// What it printed on stderr so far.
+    pub log: Arc<std::sync::Mutex<Vec<String>>>,
+}
+
+impl ServeProcess {
+    /// Starts `quadmpc serve DIR --port 0 ARGS...`; its log as the error if
+    /// it exited before printing its address.
+    pub fn start(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Result<Self, String> {
+        use std::io::BufRead;
+        let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_quadmpc"));
+        command
+            .arg("serve")
+            .arg(dir)
+            .args(["--port", "0"])
+            .args(args)
+            .env_remove("QUADMPC_SERVE_TOKEN")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped());
+        for (k, v) in env {
+            command.env(k, v);
+        }
+        let mut child = command.spawn().expect("quadmpc serve starts");
+        let stderr = child.stderr.take().unwrap();
+        let log = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let (port_tx, port_rx) = std::sync::mpsc::channel();
+        {
+            let log = log.clone();
+            std::thread::spawn(move || {
+                for line in std::io::BufReader::new(stderr)
+                    .lines()
+                    .map_while(Result::ok)
+                {
+                    // "serve: runs under DIR on http://ADDR:PORT/"
+                    if let Some(port) = line
+                        .split_once(" on http://")
+                        .and_then(|(_, a)| a.trim_end_matches('/').rsplit(':').next())
+                        .and_then(|p| p.parse::<u16>().ok())
+                    {
+                        let _ = port_tx.send(port);
+                    }
+                    log.lock().unwrap().push(line);
+                }
+            });
+        }
+        match port_rx.recv_timeout(Duration::from_secs(30)) {
+            Ok(port) => Ok(Self {
+                child,
+                addr: SocketAddr::from(([127, 0, 0, 1], port)),
+                log,
+            }),
+            Err(_) => {
+                let _ = child.kill();
+                let _ = child.wait();
+                Err(log.lock().unwrap().join("\n"))
+            }
+        }
+    }
+
+    /// The token it printed (`...?token=TOKEN`), if it printed one.
+    pub fn printed_token(&self) -> Option<String> {
+        self.log.lock().unwrap().iter().find_map(|l| {
+            let (_, t) = l.split_once("?token=")?;
+            Some(t.split_whitespace().next()?.to_string())
+        })
+    }
+}
+
+impl Drop for ServeProcess {
+    fn drop(&mut self) {
+        // SIGTERM: the server leaves any namespace it joined.
+        unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
+        let end = std::time::Instant::now() + Duration::from_secs(10);
+        while std::time::Instant::now() < end {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// The ports the rest of a flight's graph holds beside [`FakeFlight`]'s
+/// publishers, in nodes named like its processes: every subscriber of the
+/// five services, the MPC with its shadow and a replacement (the most any
+/// topic sees at once), each service's status and control ports, and the
+/// launcher's recorder and supervision ports. Opening them after the
+/// readers attached shows that the readers left the loop's ports free.
+pub struct LoopPorts {
+    ports: Vec<Box<dyn std::any::Any>>,
+    nodes: Vec<iceoryx2::prelude::Node<quadmpc_services::topic::Ipc>>,
+}
+
+impl LoopPorts {
+    pub fn open(ns: &str) -> anyhow::Result<Self> {
+        use quadmpc_services::topic::Subscription;
+        use shared_types::services::{
+            CONTROL, HANDOVER, LOOP_BUFFER, MAX_MPC_INSTANCES, MAX_RESTARTS_AT_ONCE, SENSOR, STATUS,
+        };
+        use shared_types::{ControlMessage, Handover, SensorReading, ServiceStatus};
+        let mut ports: Vec<Box<dyn std::any::Any>> = Vec::new();
+        let mut nodes = Vec::new();
+        let mut service = |name: &str| -> anyhow::Result<_> {
+            let node = namespace::node(ns, name)?;
+            ports.push(Box::new(Outbox::<ServiceStatus>::open(&node, &STATUS)?));
+            ports.push(Box::new(Inbox::<ControlMessage>::open(
+                &node,
+                &CONTROL,
+                LOOP_BUFFER,
+            )?));
+            Ok(node)
+        };
+        let trajectory = service("trajectory")?;
+        let pid = service("position-pid")?;
+        let estimator = service("estimator")?;
+        let plant = service("plant")?;
+        let mpcs: Vec<_> = (0..MAX_MPC_INSTANCES + MAX_RESTARTS_AT_ONCE)
+            .map(|i| service(&format!("attitude-mpc-{i}")))
+            .collect::<anyhow::Result<_>>()?;
+        ports.push(Box::new(Inbox::<Tick>::open(
+            &trajectory,
+            &TICK,
+            LOOP_BUFFER,
+        )?));
+        ports.push(Box::new(Inbox::<Setpoint>::open(
+            &pid,
+            &SETPOINT,
+            LOOP_BUFFER,
+        )?));
+        ports.push(Box::new(Inbox::<StateEstimate>::open(
+            &pid,
+            &ESTIMATE,
+            LOOP_BUFFER,
+        )?));
+        ports.push(Box::new(Inbox::<SensorReading>::open(
+            &estimator,
+            &SENSOR,
+            LOOP_BUFFER,
+        )?));
+        ports.push(Box::new(Outbox::<SensorReading>::open(&plant, &SENSOR)?));
+        ports.push(Box::new(Inbox::<ActuatorCommand>::open(
+            &plant,
+            &ACTUATOR_COMMAND,
+            LOOP_BUFFER,
+        )?));
+        ports.push(Box::new(Inbox::<AttitudeCommand>::open(
+            &plant,
+            &ATTITUDE_COMMAND,
+            LOOP_BUFFER,
+        )?));
+        ports.push(Box::new(Inbox::<Handover>::open(
+            &plant,
+            &HANDOVER,
+            LOOP_BUFFER,
+        )?));
+        for (i, mpc) in mpcs.iter().enumerate() {
+            ports.push(Box::new(Inbox::<AttitudeCommand>::open(
+                mpc,
+                &ATTITUDE_COMMAND,
+                LOOP_BUFFER,
+            )?));
+            ports.push(Box::new(Inbox::<StateEstimate>::open(
+                mpc,
+                &ESTIMATE,
+                LOOP_BUFFER,
+            )?));
+            // The fake flight publishes as the first MPC.
+            if i > 0 {
+                ports.push(Box::new(Outbox::<ActuatorCommand>::open(
+                    mpc,
+                    &ACTUATOR_COMMAND,
+                )?));
+            }
+        }
+        let launcher = namespace::node(ns, "launcher")?;
+        ports.push(Box::new(Subscription::<TrueState>::open(
+            &launcher,
+            &TRUE_STATE,
+            RECORDER_BUFFER,
+        )?));
+        ports.push(Box::new(Subscription::<Setpoint>::open(
+            &launcher,
+            &SETPOINT,
+            RECORDER_BUFFER,
+        )?));
+        ports.push(Box::new(Subscription::<AttitudeCommand>::open(
+            &launcher,
+            &ATTITUDE_COMMAND,
+            RECORDER_BUFFER,
+        )?));
+        ports.push(Box::new(Subscription::<StateEstimate>::open(
+            &launcher,
+            &ESTIMATE,
+            RECORDER_BUFFER,
+        )?));
+        ports.push(Box::new(Subscription::<ActuatorCommand>::open(
+            &launcher,
+            &ACTUATOR_COMMAND,
+            RECORDER_BUFFER,
+        )?));
+        ports.push(Box::new(Inbox::<ServiceStatus>::open(
+            &launcher,
+            &STATUS,
+            RECORDER_BUFFER,
+        )?));
+        ports.push(Box::new(Outbox::<ControlMessage>::open(
+            &launcher, &CONTROL,
+        )?));
+        ports.push(Box::new(Outbox::<Handover>::open(&launcher, &HANDOVER)?));
+        nodes.extend([trajectory, pid, estimator, plant, launcher]);
+        nodes.extend(mpcs);
+        Ok(Self { ports, nodes })
+    }
+}
+
+impl Drop for LoopPorts {
+    fn drop(&mut self) {
+        // Ports before their nodes.
+        self.ports.clear();
+        self.nodes.clear();
     }
 }

@@ -399,6 +399,11 @@ fn symlinks_that_lead_out_of_the_served_directory_are_not_followed() {
         &runs.join("r8/metrics.json"),
     );
 
+    // A FIFO in place of metrics.json: opening it must not hang the server.
+    std::fs::create_dir_all(runs.join("r9")).unwrap();
+    let fifo = std::ffi::CString::new(runs.join("r9/metrics.json").to_str().unwrap()).unwrap();
+    assert_eq!(unsafe { libc::mkfifo(fifo.as_ptr(), 0o644) }, 0);
+
     let r = get(server.addr, "/api/runs");
     assert_eq!(r.status, 200);
     assert!(!r.text().contains("SECRET"), "{}", r.text());
@@ -418,6 +423,7 @@ fn symlinks_that_lead_out_of_the_served_directory_are_not_followed() {
         "/api/runs/r4/telemetry/attitude_step_nmpc.csv",
         "/api/runs/r2/telemetry/leak",
         "/api/runs/r6/telemetry/tracking_circle_nmpc",
+        "/api/runs/r9",
         "/leak.html",
     ] {
         let r = get(server.addr, target);

@@ -11,6 +11,7 @@ use shared_types::outputs::RunMetrics;
 use std::fs::File;
 use std::io::Read;
 use std::os::fd::AsRawFd;
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 
 /// One run directory: `metrics.json`, `telemetry/*.csv`, and `live.json` while it flies.
@@ -29,9 +30,9 @@ pub struct RunsDir {
 }
 
 fn is_run_dir(root: &Path, path: &Path) -> bool {
-    ["metrics.json", LIVE_FILE].iter().any(|f| {
-        open_inside(root, &path.join(f)).is_ok_and(|f| f.metadata().is_ok_and(|m| m.is_file()))
-    })
+    ["metrics.json", LIVE_FILE]
+        .iter()
+        .any(|f| open_inside(root, &path.join(f)).is_ok())
 }
 
 /// Why a file under DIR is not read.
@@ -43,21 +44,29 @@ pub enum Unreadable {
     Io(std::io::Error),
 }
 
-/// Opens `path` if what it resolves to is inside `root` (canonical). The
-/// check is on the file actually opened (its `/proc/self/fd` link), so a
-/// symlink swapped in between a check and the open cannot escape.
+/// Opens the regular file `path` if what it resolves to is inside `root`
+/// (canonical). The check is on the file actually opened (its
+/// `/proc/self/fd` link), so a symlink swapped in between a check and the
+/// open cannot escape. Non-blocking, so that a FIFO put in DIR cannot hang
+/// the request (it is then refused as not a regular file).
 pub fn open_inside(root: &Path, path: &Path) -> Result<File, Unreadable> {
-    let file = File::open(path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => Unreadable::NotFound,
-        _ => Unreadable::Io(e),
-    })?;
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
+        .open(path)
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => Unreadable::NotFound,
+            _ => Unreadable::Io(e),
+        })?;
     let real = std::fs::read_link(format!("/proc/self/fd/{}", file.as_raw_fd()))
         .map_err(Unreadable::Io)?;
-    if real.starts_with(root) {
-        Ok(file)
-    } else {
-        Err(Unreadable::Outside(real))
+    if !real.starts_with(root) {
+        return Err(Unreadable::Outside(real));
     }
+    if !file.metadata().map_err(Unreadable::Io)?.is_file() {
+        return Err(Unreadable::NotFound);
+    }
+    Ok(file)
 }
 
 /// Text of `path`, if it is inside `root`.

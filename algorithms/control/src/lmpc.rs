@@ -44,7 +44,7 @@ use crate::mpc::{
 use crate::qp::SparsePattern;
 use crate::{AttitudeController, ControlError, ControlOutput};
 use nalgebra::{DMatrix, DVector, Matrix6, Matrix6x3, Vector3, Vector6};
-use quadmpc_model::{AttitudeCoefficients, discretise_zoh, hover_linearisation};
+use quadmpc_model::{AttitudeCoefficients, discretise_zoh, hover_linearisation, wrap_angle};
 use shared_types::scenario::MpcSettings;
 use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
 
@@ -363,6 +363,12 @@ impl VelocityFormMpc {
             self.xa[6 + i] = x[row];
         }
         self.r_buf.copy_from(r);
+        // Yaw is a heading (the model does not depend on it): predict it
+        // from the current heading as 0 and aim the short way round, so a
+        // turn through ±π is like any other and the yaw limit bounds the turn
+        // over the horizon, not the heading.
+        self.xa[6 + 2] = 0.0;
+        self.r_buf[2] = wrap_angle(r[2] - x[ANGLE_ROWS[2]]);
         self.fx.gemv(1.0, &self.f_angles, &self.xa, 0.0);
         self.q_moves.gemv(1.0, &self.kx, &self.xa, 0.0);
         self.q_moves.gemv(1.0, &self.kr, &self.r_buf, 1.0);

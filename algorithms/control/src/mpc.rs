@@ -9,7 +9,8 @@ use shared_types::scenario::MpcSettings;
 use shared_types::{AttitudeCommand, SolveStatus, StateEstimate, VehicleParams};
 use std::f64::consts::{FRAC_PI_2, PI};
 
-/// |φ|, |θ| < π/2 and |ψ| < π (thesis eq. 4.34–4.36).
+/// |φ|, |θ| < π/2 and |ψ| < π (thesis eq. 4.34–4.36). The MPCs predict yaw
+/// from the current heading, so the last bounds the turn over a horizon.
 pub(crate) const ANGLE_LIMITS_RAD: [f64; 3] = [FRAC_PI_2, FRAC_PI_2, PI];
 
 /// Rows of the roll, pitch and yaw angles in the attitude state

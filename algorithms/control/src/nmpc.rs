@@ -46,7 +46,7 @@ use crate::mpc::{
 use crate::qp::SparsePattern;
 use crate::{AttitudeController, ControlError, ControlOutput};
 use nalgebra::{DMatrix, DVector, DVectorView, Matrix6, Matrix6x3, Vector3, Vector6};
-use quadmpc_model::{AttitudeCoefficients, attitude_dynamics, attitude_jacobians};
+use quadmpc_model::{AttitudeCoefficients, attitude_dynamics, attitude_jacobians, wrap_angle};
 use shared_types::scenario::{MpcSettings, NmpcMode};
 use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
 
@@ -364,9 +364,13 @@ impl AttitudeController for Nmpc {
     }
 
     fn step(&mut self, cmd: &AttitudeCommand, est: &StateEstimate) -> ControlOutput {
-        let x0 = attitude_state(est);
+        let mut x0 = attitude_state(est);
         let u_prev = applied_torques(est);
-        let r = reference(cmd);
+        let mut r = reference(cmd);
+        // Yaw is a heading the model does not depend on: predict it from
+        // the current one as 0 and aim the short way round (as the LMPC).
+        r[2] = wrap_angle(r[2] - x0[ANGLE_ROWS[2]]);
+        x0[ANGLE_ROWS[2]] = 0.0;
         self.plan.shift();
         self.plan
             .moves_from(&u_prev, self.problem.moves.as_mut_slice());

@@ -1,10 +1,10 @@
 //! The flight envelope: when a flight has diverged.
 
 use shared_types::VehicleState;
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// Farthest the vehicle may stray from the origin before a flight counts as lost, m.
-const MAX_DISTANCE_M: f64 = 1000.0;
+const MAX_DISTANCE_M: f64 = shared_types::scenario::ENVELOPE_RADIUS_M;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{quantity} = {value:.4} is outside the flight envelope (limit {limit})")]
@@ -14,8 +14,15 @@ pub struct Divergence {
     pub limit: f64,
 }
 
-/// `Err` when the state is non-finite or outside the angle limits of SPEC §2
-/// (|φ|, |θ| < π/2, |ψ| < π) or far away.
+/// `a` wrapped into (−π, π]: the same heading, the short way round from 0.
+pub fn wrap_angle(a: f64) -> f64 {
+    let w = (a + PI).rem_euclid(TAU) - PI;
+    if w == -PI { PI } else { w }
+}
+
+/// `Err` when the state is non-finite, tilted beyond |φ|, |θ| < π/2 or far
+/// away. Yaw is a heading: every value is inside (6.28 rad is 0.003 rad
+/// short of north), so a turn through ±π is no divergence.
 pub fn check_envelope(s: &VehicleState, attitude_only: bool) -> Result<(), Divergence> {
     let all = s
         .position
@@ -34,7 +41,6 @@ pub fn check_envelope(s: &VehicleState, attitude_only: bool) -> Result<(), Diver
     for (quantity, value, limit) in [
         ("roll", s.attitude[0], FRAC_PI_2),
         ("pitch", s.attitude[1], FRAC_PI_2),
-        ("yaw", s.attitude[2], PI),
     ] {
         if value.abs() >= limit {
             return Err(Divergence {
@@ -79,5 +85,25 @@ mod tests {
                 .quantity
                 .contains("non-finite")
         );
+    }
+
+    #[test]
+    fn a_heading_of_any_size_is_inside_the_envelope() {
+        for yaw in [PI, -PI, 3.2, 6.28, -40.0] {
+            let s = VehicleState {
+                attitude: [0.0, 0.0, yaw],
+                ..Default::default()
+            };
+            assert!(check_envelope(&s, false).is_ok(), "{yaw}");
+        }
+    }
+
+    #[test]
+    fn wrapped_angles_lie_in_the_half_open_circle() {
+        assert_eq!(wrap_angle(PI), PI);
+        assert_eq!(wrap_angle(-PI), PI);
+        assert!((wrap_angle(6.28) - (6.28 - TAU)).abs() < 1e-12);
+        assert!((wrap_angle(-4.0) - (TAU - 4.0)).abs() < 1e-12);
+        assert_eq!(wrap_angle(0.5), 0.5);
     }
 }

@@ -20,7 +20,7 @@ mod sensors;
 pub use attitude::{
     AttitudeCoefficients, attitude_dynamics, attitude_jacobians, hover_linearisation,
 };
-pub use envelope::{Divergence, check_envelope};
+pub use envelope::{Divergence, check_envelope, wrap_angle};
 pub use integrate::{discretise_zoh, rk4_step};
 pub use kinematics::{body_rate_matrix, euler_rate_matrix, rotation};
 pub use mixer::Mixer;

@@ -17,14 +17,27 @@ pub fn write(dir: &Path) -> Result<PathBuf> {
         .with_context(|| format!("cannot read {}", path.display()))?;
     let metrics: RunMetrics = serde_json::from_str(&text)
         .with_context(|| format!("{} is not a quadmpc metrics file", path.display()))?;
-    // The run's own scenario gives the vehicle the discussion speaks of.
-    let vehicle = std::fs::read_to_string(dir.join("scenario.toml"))
+    // The run's own scenario gives the vehicle the discussion speaks of, and
+    // what its check warned about.
+    let scenario = std::fs::read_to_string(dir.join("scenario.toml"))
         .ok()
-        .and_then(|src| shared_types::scenario::Scenario::parse(&src).ok())
-        .map(|s| AttitudeCoefficients::new(&s.vehicle));
+        .and_then(|src| {
+            let s = shared_types::scenario::Scenario::parse(&src).ok()?;
+            Some((s.warnings(&src), s))
+        });
+    let vehicle = scenario
+        .as_ref()
+        .map(|(_, s)| AttitudeCoefficients::new(&s.vehicle));
+    let warnings: Vec<String> = scenario
+        .iter()
+        .flat_map(|(w, _)| w.iter().map(ToString::to_string))
+        .collect();
+    let mut md = render(&metrics, vehicle.as_ref());
+    if !warnings.is_empty() {
+        md = with_warnings(&md, &warnings);
+    }
     let out = dir.join("report.md");
-    std::fs::write(&out, render(&metrics, vehicle.as_ref()))
-        .with_context(|| format!("cannot write {}", out.display()))?;
+    std::fs::write(&out, md).with_context(|| format!("cannot write {}", out.display()))?;
     Ok(out)
 }
 
@@ -57,6 +70,25 @@ fn experiment_of(flight: &str) -> &str {
 
 fn kind(name: &str) -> Option<ControllerKind> {
     ControllerKind::from_name(name)
+}
+
+/// The report with the scenario's warnings in its discussion: with them, an
+/// envelope that held is no longer the whole story.
+fn with_warnings(md: &str, warnings: &[String]) -> String {
+    let list: Vec<String> = warnings.iter().map(|w| format!("`{w}`")).collect();
+    let said = format!(
+        "- The scenario asks for what the vehicle may not do (warnings of `quadmpc check`): {}.",
+        list.join("; ")
+    );
+    let held = "- Every flight finished inside the flight envelope.";
+    if md.contains(held) {
+        md.replace(
+            held,
+            &format!("{said} Every flight still finished inside the flight envelope."),
+        )
+    } else {
+        format!("{}\n{said}\n", md.trim_end())
+    }
 }
 
 fn label(name: &str) -> String {

@@ -871,7 +871,7 @@ impl Scenario {
     /// Parses and validates a scenario.
     pub fn parse(src: &str) -> Result<Self, ScenarioError> {
         if src.len() > MAX_SCENARIO_BYTES {
-            return Err(too_large(src.len() as u64));
+            return Err(too_large(Some(src.len() as u64)));
         }
         let scenario: Scenario = toml::from_str(src).map_err(|e| from_toml_error(src, &e))?;
         if let Err((key, message)) = scenario.validate() {
@@ -1515,15 +1515,16 @@ impl Scenario {
     }
 }
 
-/// The error for a scenario file of `len` bytes, over [`MAX_SCENARIO_BYTES`].
-pub fn too_large(len: u64) -> ScenarioError {
+/// The error for a scenario over [`MAX_SCENARIO_BYTES`]: `len` bytes, or
+/// `None` for a stream of unknown length.
+pub fn too_large(len: Option<u64>) -> ScenarioError {
+    let size = len.map_or("more than that".into(), |n| bytes(n as f64));
     ScenarioError {
         key: "(file)".into(),
         line: None,
         column: None,
         message: format!(
-            "the file is {}, larger than any scenario can be (at most {} MiB): is it a scenario?",
-            bytes(len as f64),
+            "a scenario is at most {} MiB, this is {size}: is it a scenario?",
             MAX_SCENARIO_BYTES >> 20
         ),
     }

@@ -88,6 +88,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::approx_constant, reason = "6.28 is a heading as typed, not 2π")]
     fn a_heading_of_any_size_is_inside_the_envelope() {
         for yaw in [PI, -PI, 3.2, 6.28, -40.0] {
             let s = VehicleState {
@@ -99,6 +100,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::approx_constant, reason = "6.28 is a heading as typed, not 2π")]
     fn wrapped_angles_lie_in_the_half_open_circle() {
         assert_eq!(wrap_angle(PI), PI);
         assert_eq!(wrap_angle(-PI), PI);

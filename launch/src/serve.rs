@@ -93,9 +93,13 @@ impl Config {
             .unwrap_or_else(|| PathBuf::from(DEFAULT_WEB_DIR))
     }
 
-    /// The token: from `token_file`, else `QUADMPC_SERVE_TOKEN`, else (only
-    /// when `bind` is not loopback) a fresh one. The flag says it was made here.
-    pub fn token_for(bind: IpAddr, token_file: Option<&Path>) -> Result<Option<(String, bool)>> {
+    /// The token and where it came from: `token_file`, else
+    /// `QUADMPC_SERVE_TOKEN`, else (only when `bind` is not loopback) a fresh
+    /// one (`None`: made here).
+    pub fn token_for(
+        bind: IpAddr,
+        token_file: Option<&Path>,
+    ) -> Result<Option<(String, Option<String>)>> {
         let given = match token_file {
             Some(file) => Some(
                 std::fs::read_to_string(file)
@@ -109,13 +113,13 @@ impl Config {
             let from = token_file
                 .map_or_else(|| guard::TOKEN_ENV.to_string(), |f| f.display().to_string());
             guard::validate_token(&token).map_err(|e| anyhow::anyhow!("{e} (from {from})"))?;
-            return Ok(Some((token, false)));
+            return Ok(Some((token, Some(from))));
         }
         if bind.is_loopback() {
             return Ok(None);
         }
         let token = guard::generate_token().context("cannot make a token from /dev/urandom")?;
-        Ok(Some((token, true)))
+        Ok(Some((token, None)))
     }
 }
 
@@ -165,18 +169,19 @@ pub fn main(
             .await
             .with_context(|| format!("cannot listen on {addr}"))?;
         let local = listener.local_addr()?;
-        eprintln!("serve: runs under {} on http://{local}/", dir.display());
+        // Before the address line, which is what scripts wait for.
         match &token {
-            Some((token, true)) => eprintln!(
+            Some((token, None)) => eprintln!(
                 "serve: POST requests need this token; open the page as http://{local}/?{}={token}",
                 guard::TOKEN_PARAM
             ),
-            Some((_, false)) => eprintln!(
-                "serve: POST requests need the given token; open the page as http://{local}/?{}=TOKEN",
+            Some((_, Some(from))) => eprintln!(
+                "serve: POST requests need the token from {from}; the page takes it as its '{}' query parameter",
                 guard::TOKEN_PARAM
             ),
             None => {}
         }
+        eprintln!("serve: runs under {} on http://{local}/", dir.display());
         // Ctrl-C and SIGTERM end the server through the live reader: iceoryx2
         // owns those signals in a process that uses it.
         serve(listener, config, std::future::pending()).await
@@ -370,12 +375,7 @@ async fn page_file(State(s): State<AppState>, uri: Uri) -> Result<Response, ApiE
             }
             return Err(ApiError::NotFound(format!("no such page or file: /{relative}")));
         };
-        let mut bytes = Vec::new();
-        match runs::open_inside(&s.web_dir, &file) {
-            Ok(mut f) => std::io::Read::read_to_end(&mut f, &mut bytes).map(|_| ()).map_err(Unreadable::Io),
-            Err(e) => Err(e),
-        }
-        .map_err(|e| match e {
+        let bytes = runs::read_bytes_inside(&s.web_dir, &file).map_err(|e| match e {
             Unreadable::NotFound => ApiError::NotFound(format!("no such page or file: /{relative}")),
             Unreadable::Outside(_) => ApiError::Forbidden(format!("/{relative} leads outside the web directory")),
             Unreadable::Io(e) => ApiError::Internal(format!("cannot read {}: {e}", file.display())),

@@ -78,6 +78,15 @@ pub fn read_inside(root: &Path, path: &Path) -> Result<String, Unreadable> {
     Ok(text)
 }
 
+/// Bytes of `path`, if it is inside `root`.
+pub fn read_bytes_inside(root: &Path, path: &Path) -> Result<Vec<u8>, Unreadable> {
+    let mut bytes = Vec::new();
+    open_inside(root, path)?
+        .read_to_end(&mut bytes)
+        .map_err(Unreadable::Io)?;
+    Ok(bytes)
+}
+
 impl RunsDir {
     /// `root` is resolved once: the real directory is what paths must stay in.
     pub fn new(root: PathBuf) -> Self {

@@ -347,6 +347,7 @@ fn services(flight: &str, rows: &[TelemetryRow]) -> FlightServices {
                 messages: rows.len() as u64,
                 compute_us: pct(*f),
                 rejected: 0,
+                lost: 0,
             };
             (name.to_string(), m)
         })
@@ -356,6 +357,8 @@ fn services(flight: &str, rows: &[TelemetryRow]) -> FlightServices {
         services,
         ticks_per_s: 2500.0,
         ipc_share: 0.3,
+        placement: "CPU 0".into(),
+        ..Default::default()
     }
 }
 

@@ -390,7 +390,11 @@ fn fly_in(
         mode: "lock-step",
         started: &rfc3339_utc(SystemTime::now()),
         cancel: &cancel,
-        cpu: quadmpc_services::cpu::for_flights(&scenario.graph, 1)?[0],
+        cpu: crate::placement::Placer::new(
+            crate::placement::decide(&scenario.graph, false).policy,
+        )?
+        .place(),
+        checkpoint: &|_| {},
     };
     let o = flight::fly(&ctx)?;
     if o.interrupted || o.fatal || o.diverged || o.rows.len() as u64 != plan.ticks() {
@@ -540,19 +544,29 @@ fn targets(r: &BenchReport) -> Vec<BenchTarget> {
 
 /// Prints the report as a table.
 pub fn print_table(r: &BenchReport) {
-    println!(
+    crate::say!(
         "load average (1 min) {:.2} before, {:.2} after",
-        r.load_average[0], r.load_average[1]
+        r.load_average[0],
+        r.load_average[1]
     );
-    println!(
+    crate::say!(
         "\none solve per controller (µs; warm = closed loop with warm start, cold = fresh controller)"
     );
-    println!(
+    crate::say!(
         "{:<10} {:>6} {:>4} {:>4} {:>10} {:>5} {:>10} {:>10} {:>10} {:>6}  QPs: free / active set / clarabel",
-        "controller", "ts_s", "np", "nc", "mode", "warm", "median", "p99", "max", "iters"
+        "controller",
+        "ts_s",
+        "np",
+        "nc",
+        "mode",
+        "warm",
+        "median",
+        "p99",
+        "max",
+        "iters"
     );
     for s in &r.solves {
-        println!(
+        crate::say!(
             "{:<10} {:>6} {:>4} {:>4} {:>10} {:>5} {:>10.1} {:>10.1} {:>10.1} {:>6.1}  {} / {} / {}",
             s.controller,
             s.ts_s,
@@ -569,64 +583,84 @@ pub fn print_table(r: &BenchReport) {
             s.qp_solves.interior_point
         );
     }
-    println!("\nhorizon scaling (warm, µs median)");
+    crate::say!("\nhorizon scaling (warm, µs median)");
     for s in &r.horizon_scaling {
-        println!(
+        crate::say!(
             "{:<10} {:>10} np {:>3}: {:>10.1}",
-            s.controller, s.mode, s.np, s.solve_us.median
+            s.controller,
+            s.mode,
+            s.np,
+            s.solve_us.median
         );
     }
     for (k, v) in &r.horizon_order {
-        println!("  {k}: solve time grows as Np^{v:.2}");
+        crate::say!("  {k}: solve time grows as Np^{v:.2}");
     }
-    println!(
+    crate::say!(
         "\nFBL mapping: median {:.0} ns, p99 {:.0} ns",
-        r.fbl_mapping_ns.median, r.fbl_mapping_ns.p99
+        r.fbl_mapping_ns.median,
+        r.fbl_mapping_ns.p99
     );
-    println!(
+    crate::say!(
         "plant RK4 step (1 ms): median {:.0} ns, p99 {:.0} ns",
-        r.plant_rk4_step_ns.median, r.plant_rk4_step_ns.p99
+        r.plant_rk4_step_ns.median,
+        r.plant_rk4_step_ns.p99
     );
     for (h, cpus) in [
         (&r.ipc_hop_us, "one CPU"),
         (&r.ipc_hop_two_cpus_us, "two CPUs"),
     ] {
         if let Some(h) = h {
-            println!(
+            crate::say!(
                 "IPC hop (publish → event → receive between two processes on {cpus}, half a round trip, {} trips): median {:.1} µs, p99 {:.1} µs, max {:.1} µs",
-                r.ipc_hop_samples, h.median, h.p99, h.max
+                r.ipc_hop_samples,
+                h.median,
+                h.p99,
+                h.max
             );
         }
     }
     if let Some(f) = &r.flight {
-        println!("\nprocess graph: {} ({})", f.flight, f.source);
-        println!(
+        crate::say!("\nprocess graph: {} ({})", f.flight, f.source);
+        crate::say!(
             "  {} ticks, {:.1} s simulated in {:.2} s wall ({:.0} ticks/s, {:.1}× real time; {:.2} s with start-up and shutdown)",
-            f.ticks, f.sim_s, f.wall_s, f.ticks_per_s, f.realtime_factor, f.total_wall_s
+            f.ticks,
+            f.sim_s,
+            f.wall_s,
+            f.ticks_per_s,
+            f.realtime_factor,
+            f.total_wall_s
         );
-        println!(
+        crate::say!(
             "  per tick (mean): round trip {:.1} µs, compute on the critical path {:.1} µs, IPC share {:.1} %",
             f.tick_us,
             f.critical_compute_us,
             100.0 * f.ipc_share
         );
-        println!(
+        crate::say!(
             "  {:<13} {:>12} {:>12} {:>14} {:>10}",
-            "service", "compute med", "compute p99", "peak RSS KiB", "RSS KiB"
+            "service",
+            "compute med",
+            "compute p99",
+            "peak RSS KiB",
+            "RSS KiB"
         );
         for (svc, s) in &f.services {
-            println!(
+            crate::say!(
                 "  {svc:<13} {:>10.1}µs {:>10.1}µs {:>14} {:>10}",
-                s.compute_us.median, s.compute_us.p99, s.peak_rss_kib, s.rss_kib
+                s.compute_us.median,
+                s.compute_us.p99,
+                s.peak_rss_kib,
+                s.rss_kib
             );
         }
     }
     if let Some(e) = &r.process_graph_error {
-        println!("\nprocess graph: not measured: {e}");
+        crate::say!("\nprocess graph: not measured: {e}");
     }
-    println!("\ntargets (issue #8; a shared machine: read with the load average)");
+    crate::say!("\ntargets (issue #8; a shared machine: read with the load average)");
     for t in &r.targets {
-        println!(
+        crate::say!(
             "  {:<44} {:>24}  measured {:>16}  {}",
             t.what,
             t.target,
@@ -674,7 +708,7 @@ pub fn main(scenario: Option<&std::path::Path>, json: bool, quick: bool) -> Resu
     let effort = if quick { Effort::QUICK } else { Effort::FULL };
     let report = report(&scenario, effort, true)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        crate::say!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_table(&report);
     }

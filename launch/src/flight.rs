@@ -13,10 +13,12 @@
 //! return from the fallback after any other service was restarted.
 
 use crate::graph::{Binaries, Graph, Memory, describe_exit};
+use crate::placement::PinWatch;
 use crate::recorder::{Gaps, Recorder};
 use anyhow::{Context, Result, bail};
 use iceoryx2::prelude::Node;
 use indicatif::ProgressBar;
+use quadmpc_services::authority::FALLBACK_ID;
 use quadmpc_services::event_loop::{self, Ending, Next};
 use quadmpc_services::namespace;
 use quadmpc_services::topic::{Inbox, Ipc, Outbox};
@@ -26,11 +28,11 @@ use shared_types::outputs::{
 };
 use shared_types::scenario::{Event, FlightPlan, LoopMode, Scenario};
 use shared_types::services::{
-    CONTROL, HANDOVER, LOOP_BUFFER, RECORDER_BUFFER, STATUS, SWAP_REQUEST,
+    CONTROL, HANDOVER, LOOP_BUFFER, RECORDER_BUFFER, STATUS, SWAP_REPLY, SWAP_REQUEST,
 };
 use shared_types::{
     ControlMessage, ControllerKind, Handover, LoopControl, ServiceKind, ServiceState,
-    ServiceStatus, SwapRequest,
+    ServiceStatus, SwapReply, SwapRequest, SwapVerdict,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -47,6 +49,8 @@ const MAX_RESTARTS: u32 = 3;
 const DRAIN_TIMEOUT: Duration = Duration::from_secs(2);
 /// Missed ticks of an event are counted this far either side of it, s.
 const EVENT_WINDOW_S: f64 = 0.5;
+/// How often a flight in the air hands the run what it has so far.
+pub const CHECKPOINT_PERIOD: Duration = Duration::from_secs(1);
 
 pub struct FlightContext<'a> {
     pub scenario: &'a Scenario,
@@ -64,6 +68,9 @@ pub struct FlightContext<'a> {
     pub cancel: &'a AtomicBool,
     /// The CPU its services are pinned to (`graph.one_cpu_per_flight`).
     pub cpu: Option<usize>,
+    /// Takes what the flight has so far: at its start, then every
+    /// [`CHECKPOINT_PERIOD`] (the run keeps metrics.json current with it).
+    pub checkpoint: &'a dyn Fn(&FlightOutcome),
 }
 
 /// Everything one flight produced.
@@ -152,6 +159,7 @@ struct Flight<'a> {
     recorder: Recorder,
     control: Outbox<ControlMessage>,
     handover: Outbox<Handover>,
+    swap_replies: Outbox<SwapReply>,
     _node: Node<Ipc>,
     graph: Graph,
     control_seq: u64,
@@ -171,10 +179,14 @@ struct Flight<'a> {
     schedule: Vec<Event>,
     /// Lock-step: where the plant's clock is held for the next event.
     hold: Hold,
+    /// A swap waiting for the one under way to finish.
+    queued_swap: Option<ControllerKind>,
     /// What must have happened before a held clock may go on.
     resume_after: Vec<Resume>,
     restarts: BTreeMap<ServiceKind, u32>,
+    /// Running counts by pid, as the processes report them.
     rejected: BTreeMap<u32, u64>,
+    lost: BTreeMap<u32, u64>,
     plant_wall_ns: u64,
     memory: BTreeMap<String, Memory>,
     diverged: bool,
@@ -183,6 +195,12 @@ struct Flight<'a> {
     /// Newest tick seen and when it changed (stall watchdog, progress).
     progress: (u64, Instant),
     shown: Instant,
+    /// While the services are pinned: the load on their CPU.
+    pin_watch: Option<PinWatch>,
+    /// Where the services ran, in words (metrics.json).
+    placement: String,
+    started: Instant,
+    checkpointed: Instant,
 }
 
 /// Flies one flight. Errors are problems of the setup (a binary that does
@@ -216,6 +234,7 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
         recorder: Recorder::open(&node, &ctx.run_dir.join(&file))?,
         control: Outbox::open(&node, &CONTROL)?,
         handover: Outbox::open(&node, &HANDOVER)?,
+        swap_replies: Outbox::open(&node, &SWAP_REPLY)?,
         _node: node,
         graph,
         control_seq: 0,
@@ -231,9 +250,11 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
         open: Vec::new(),
         schedule,
         hold: Hold::None,
+        queued_swap: None,
         resume_after: Vec::new(),
         restarts: BTreeMap::new(),
         rejected: BTreeMap::new(),
+        lost: BTreeMap::new(),
         plant_wall_ns: 0,
         memory: BTreeMap::new(),
         diverged: false,
@@ -241,6 +262,10 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
         fatal: false,
         progress: (0, Instant::now()),
         shown: Instant::now(),
+        pin_watch: None,
+        placement: ctx.cpu.map_or("not pinned".into(), |c| format!("CPU {c}")),
+        started,
+        checkpointed: Instant::now(),
     };
     for kind in ServiceKind::ALL {
         let i = f.graph.spawn(
@@ -252,8 +277,12 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
             f.want = id;
         }
     }
+    f.pin_watch = ctx
+        .cpu
+        .and_then(|c| PinWatch::new(c, f.graph.procs.iter().map(|p| p.pid)));
     ctx.progress.set_length(plan.ticks());
     ctx.progress.set_position(0);
+    (ctx.checkpoint)(&f.snapshot());
     write_live(ctx)?;
 
     let ending = event_loop::run(&[status.listener(), swaps.listener()], || {
@@ -340,6 +369,7 @@ impl Flight<'_> {
         self.read_swap_requests(swaps)?;
         self.recorder.drain()?;
         self.supervise()?;
+        self.watch_cpu()?;
         let next_pass = Next::WaitUntil(Instant::now() + SUPERVISION_PERIOD);
         match self.stage {
             Stage::Starting { since } => {
@@ -367,9 +397,15 @@ impl Flight<'_> {
             Stage::Flying => {
                 self.recorder.emit(&self.names, false)?;
                 self.apply_events()?;
+                self.start_queued_swap()?;
                 self.hand_over()?;
                 self.resolve_events();
+                self.watch_liveness();
                 self.watch_progress();
+                if self.checkpointed.elapsed() >= CHECKPOINT_PERIOD {
+                    self.checkpointed = Instant::now();
+                    (self.ctx.checkpoint)(&self.snapshot());
+                }
                 if self.stage == Stage::Over {
                     self.stop()
                 } else {
@@ -393,6 +429,27 @@ impl Flight<'_> {
         }
     }
 
+    /// A pinned flight whose CPU other work fills moves off it: pinned, it
+    /// would get only what is left of that CPU, however idle the others are.
+    fn watch_cpu(&mut self) -> Result<()> {
+        let Some(watch) = &mut self.pin_watch else {
+            return Ok(());
+        };
+        let pids = self.graph.procs.iter().filter(|p| p.alive()).map(|p| p.pid);
+        if let Some(share) = watch.saturated(pids) {
+            let cpu = self.graph.cpu().map_or(String::new(), |c| c.to_string());
+            self.graph.unpin()?;
+            self.pin_watch = None;
+            self.placement = format!(
+                "CPU {cpu}, moved off at tick {} (other work took {:.0} % of it)",
+                self.tick(),
+                100.0 * share
+            );
+            eprintln!("flight {}: {}", self.ctx.plan.name, self.placement);
+        }
+        Ok(())
+    }
+
     fn stop(&mut self) -> Result<Next> {
         self.stage = Stage::Over;
         self.send_control(LoopControl::Stop)?;
@@ -409,10 +466,15 @@ impl Flight<'_> {
                 ServiceState::Ready => {
                     if let Some(i) = proc {
                         self.graph.procs[i].ready = true;
+                        self.graph.procs[i].ready_at = Some(Instant::now());
                     }
                 }
                 ServiceState::Rejected => {
                     let n = self.rejected.entry(s.pid).or_default();
+                    *n = (*n).max(s.detail);
+                }
+                ServiceState::Overflowed => {
+                    let n = self.lost.entry(s.pid).or_default();
                     *n = (*n).max(s.detail);
                 }
                 ServiceState::Done | ServiceState::Diverged
@@ -489,11 +551,8 @@ impl Flight<'_> {
                     self.graph.log_tail(i, 8)
                 );
             }
-            let record = if p.killed_by_event {
-                self.events
-                    .iter()
-                    .rposition(|e| e.kind == "kill" && e.from == label)
-                    .expect("recorded when sent")
+            let record = if let Some(record) = p.kill_record {
+                record
             } else {
                 self.events.push(EventRecord {
                     flight: self.ctx.plan.name.clone(),
@@ -575,35 +634,92 @@ impl Flight<'_> {
         Ok(())
     }
 
-    /// Live swap requests (`quadmpc serve`'s `/api/swap`) become swap events now.
+    /// Live swap requests (`quadmpc serve`'s `/api/swap`): each is answered,
+    /// and one that is accepted becomes a swap at the current sim time. One
+    /// swap at a time: a request while one is under way is refused (the
+    /// viewer may ask again), so no burst of requests can start more MPC
+    /// processes than the topics have ports for.
     fn read_swap_requests(&mut self, swaps: &Inbox<SwapRequest>) -> Result<()> {
         while let Some(r) = swaps.receive()? {
-            let kind = ControllerKind::from_u32(r.controller_kind)
-                .filter(|k| ControllerKind::MPC.contains(k));
-            let Some(kind) = kind.filter(|_| self.stage == Stage::Flying) else {
-                eprintln!(
-                    "launcher: ignored swap request {r:?} (not an MPC, or the flight is not flying)"
-                );
-                continue;
-            };
-            let same_rate = self
-                .ctx
-                .plan
-                .settings_for(self.ctx.scenario, kind)
-                .is_some_and(|s| s.ts_s == self.ctx.plan.mpc.ts_s);
-            if !same_rate {
-                eprintln!(
-                    "launcher: ignored swap request to {kind}: it runs at another sample time"
-                );
-                continue;
+            let verdict = self.judge_swap(r.controller_kind);
+            if verdict == SwapVerdict::Accepted {
+                let kind = ControllerKind::from_u32(r.controller_kind).expect("judged");
+                self.queued_swap = Some(kind);
+            } else {
+                eprintln!("launcher: swap request {r:?}: {}", verdict.describe());
             }
-            self.schedule.push(Event {
-                at: self.sim_time(),
-                swap: Some(kind),
-                kill: None,
-            });
+            self.swap_replies.send(SwapReply {
+                seq: r.seq,
+                requester: r.requester,
+                verdict: verdict as u32,
+            })?;
         }
         Ok(())
+    }
+
+    fn judge_swap(&self, kind: u32) -> SwapVerdict {
+        let Some(kind) = ControllerKind::from_u32(kind).filter(|k| ControllerKind::MPC.contains(k))
+        else {
+            return SwapVerdict::NotAnMpc;
+        };
+        if self.stage != Stage::Flying {
+            return SwapVerdict::NotFlying;
+        }
+        let same_rate = self
+            .ctx
+            .plan
+            .settings_for(self.ctx.scenario, kind)
+            .is_some_and(|s| s.ts_s == self.ctx.plan.mpc.ts_s);
+        if !same_rate {
+            return SwapVerdict::OtherSampleTime;
+        }
+        if self.swap_target() == Some(kind) {
+            return SwapVerdict::AlreadyFlying;
+        }
+        if self.swap_in_progress() || self.queued_swap.is_some() {
+            return SwapVerdict::InProgress;
+        }
+        SwapVerdict::Accepted
+    }
+
+    /// What flies once the swaps under way and waiting are done.
+    fn swap_target(&self) -> Option<ControllerKind> {
+        self.queued_swap.or(self.names.get(&self.want).copied())
+    }
+
+    /// A new MPC instance has not taken over yet, or an old one has not
+    /// exited yet (the fallback flying after a crash counts too).
+    fn swap_in_progress(&self) -> bool {
+        self.active() != Some(self.want)
+            || self
+                .graph
+                .procs
+                .iter()
+                .any(|p| p.alive() && p.controller.is_some_and(|(_, id)| id != self.want))
+    }
+
+    /// Starts the swap that waited for the one before it. Lock-step: as a
+    /// scenario event on the next tick, so the clock holds for it.
+    fn start_queued_swap(&mut self) -> Result<()> {
+        if self.swap_in_progress() {
+            return Ok(());
+        }
+        let Some(to) = self.queued_swap.take() else {
+            return Ok(());
+        };
+        let event = Event {
+            at: self.sim_time(),
+            swap: Some(to),
+            kill: None,
+            freeze: None,
+        };
+        if !self.lock_step() {
+            return self.apply(&event, self.sim_time());
+        }
+        let at = (self.tick() + 1) as f64 * self.ctx.plan.mpc.ts_s;
+        let later = self.schedule.partition_point(|e| e.at > at);
+        self.schedule.insert(later, Event { at, ..event });
+        self.request_hold()
     }
 
     /// Scenario events. Lock-step: the plant is asked to hold the clock
@@ -704,6 +820,33 @@ impl Flight<'_> {
     fn apply(&mut self, e: &Event, at_s: f64) -> Result<()> {
         let flight = self.ctx.plan.name.clone();
         if let Some(to) = e.swap {
+            if self.swap_target() == Some(to) {
+                self.events.push(EventRecord {
+                    flight,
+                    at_s,
+                    kind: "swap".into(),
+                    to: to.name().into(),
+                    detail: format!("not started: {to} flies already (or is next)"),
+                    ..Default::default()
+                });
+                return Ok(());
+            }
+            if self.swap_in_progress() {
+                // One swap at a time; of several waiting, the latest wins.
+                if let Some(before) = self.queued_swap.replace(to) {
+                    self.events.push(EventRecord {
+                        flight,
+                        at_s,
+                        kind: "swap".into(),
+                        to: before.name().into(),
+                        detail: format!(
+                            "not started: replaced by the swap to {to} while another swap was under way"
+                        ),
+                        ..Default::default()
+                    });
+                }
+                return Ok(());
+            }
             let from = self
                 .graph
                 .living(ServiceKind::AttitudeMpc, Some(self.want))
@@ -738,7 +881,7 @@ impl Flight<'_> {
             };
             let tick = (at_s / self.ctx.plan.mpc.ts_s).round() as u64;
             let p = &mut self.graph.procs[i];
-            p.killed_by_event = true;
+            p.kill_record = Some(self.events.len());
             self.events.push(EventRecord {
                 flight,
                 at_s,
@@ -749,8 +892,83 @@ impl Flight<'_> {
             });
             self.graph.kill(i);
             self.resume_after.push(Resume::Reaped(i));
+        } else if let Some(service) = e.freeze.as_deref().and_then(ServiceKind::from_name) {
+            let mpc = (service == ServiceKind::AttitudeMpc).then_some(self.want);
+            let Some(i) = self.graph.living(service, mpc) else {
+                self.note(format!(
+                    "freeze {} at {at_s:.2} s: no such process alive",
+                    service.name()
+                ));
+                return Ok(());
+            };
+            let tick = (at_s / self.ctx.plan.mpc.ts_s).round() as u64;
+            let p = &self.graph.procs[i];
+            self.events.push(EventRecord {
+                flight,
+                at_s,
+                kind: "freeze".into(),
+                from: p.describe(),
+                detail: format!("SIGSTOP to pid {} at tick {tick}", p.pid),
+                ..Default::default()
+            });
+            self.graph.freeze(i);
         }
         Ok(())
+    }
+
+    /// A loop service that has not answered for `graph.dead_after_s` of
+    /// wall time while the plant's fallback flies is declared dead: killed,
+    /// and then restarted as a crash is. Without this a hung process makes
+    /// every lock-step tick wait its full timeout, for ever. Upstream
+    /// services go first: a silent estimator silences the controllers too.
+    fn watch_liveness(&mut self) {
+        let fallback_flies = self.active() == Some(FALLBACK_ID) && self.tick() > 0;
+        if !fallback_flies || matches!(self.hold, Hold::Held { .. }) {
+            return;
+        }
+        let dead_after = Duration::from_secs_f64(self.ctx.scenario.graph.dead_after_s);
+        let a = &self.recorder.answers;
+        let chain = [
+            (ServiceKind::Trajectory, None, a.setpoint),
+            (ServiceKind::Estimator, None, a.estimate),
+            (ServiceKind::PositionPid, None, a.attitude_command),
+            (
+                ServiceKind::AttitudeMpc,
+                Some(self.want),
+                a.actuator.get(&self.want).copied(),
+            ),
+        ];
+        for (kind, mpc, answer) in chain {
+            let Some(i) = self.graph.living(kind, mpc) else {
+                continue;
+            };
+            let p = &self.graph.procs[i];
+            let Some(ready_at) = p.ready_at.filter(|_| p.kill_record.is_none()) else {
+                continue;
+            };
+            let last = answer.map_or(ready_at, |(_, at)| at.max(ready_at));
+            if last.elapsed() < dead_after {
+                continue;
+            }
+            let record = self.events.len();
+            self.events.push(EventRecord {
+                flight: self.ctx.plan.name.clone(),
+                at_s: self.sim_time(),
+                kind: "unresponsive".into(),
+                from: p.describe(),
+                detail: format!(
+                    "no answer for {:.1} s of wall time while the fallback flew (last answered tick {}); SIGKILL to pid {} at tick {}",
+                    last.elapsed().as_secs_f64(),
+                    answer.map_or("none".to_string(), |(t, _)| t.to_string()),
+                    p.pid,
+                    self.tick()
+                ),
+                ..Default::default()
+            });
+            self.graph.procs[i].kill_record = Some(record);
+            self.graph.kill(i);
+            return;
+        }
     }
 
     /// Asks the plant to apply the wanted MPC once it is ready; retires the
@@ -876,8 +1094,11 @@ impl Flight<'_> {
             push_detail(e, "not recovered before the flight ended".to_string());
         }
         let rows = std::mem::take(&mut self.recorder.rows);
+        self.events
+            .extend(fallback_episodes(&self.ctx.plan.name, &rows, &self.names));
         for e in &mut self.events {
-            e.missed_ticks = missed_at(&rows, e.at_s + EVENT_WINDOW_S)
+            let until = e.until_s.unwrap_or(e.at_s);
+            e.missed_ticks = missed_at(&rows, until + EVENT_WINDOW_S)
                 .saturating_sub(missed_at(&rows, e.at_s - EVENT_WINDOW_S));
         }
         let services = self.services(&rows);
@@ -903,6 +1124,32 @@ impl Flight<'_> {
         })
     }
 
+    /// What the flight has so far, as the outcome of a flight that has not
+    /// finished: what a killed launcher leaves in metrics.json.
+    fn snapshot(&self) -> FlightOutcome {
+        let rows = self.recorder.rows.clone();
+        let mut diagnosis = self.diagnosis.clone().map_or(String::new(), |d| d + "; ");
+        diagnosis.push_str(&format!(
+            "in the air at tick {} of {} when this was written (the telemetry CSV may hold more)",
+            self.tick(),
+            self.ctx.plan.ticks()
+        ));
+        FlightOutcome {
+            services: self.services(&rows),
+            events: self.events.clone(),
+            diverged: self.diverged,
+            diagnosis: Some(diagnosis),
+            interrupted: false,
+            cancelled: false,
+            fatal: false,
+            wall_s: self.started.elapsed().as_secs_f64(),
+            gaps: self.recorder.gaps.clone(),
+            leftovers: Vec::new(),
+            memory: self.memory.clone(),
+            rows,
+        }
+    }
+
     /// Per process: pid, messages, compute time, rejections; and the
     /// throughput of the graph from the plant's own clock.
     fn services(&self, rows: &[TelemetryRow]) -> FlightServices {
@@ -921,6 +1168,7 @@ impl Flight<'_> {
                     messages: timing.messages,
                     compute_us: quadmpc_metrics::percentiles(&timing.compute_us),
                     rejected: self.rejected.get(&p.pid).copied().unwrap_or(0),
+                    lost: self.lost.get(&p.pid).copied().unwrap_or(0),
                 },
             );
         }
@@ -930,6 +1178,9 @@ impl Flight<'_> {
             services,
             ticks_per_s,
             ipc_share,
+            placement: self.placement.clone(),
+            answer_latency_us: quadmpc_metrics::percentiles(&self.recorder.answer_latency_us),
+            late_ticks: self.recorder.late_ticks.clone(),
         }
     }
 }
@@ -977,6 +1228,53 @@ fn remove_live(ctx: &FlightContext) {
     if live.is_some_and(|l| l.namespace == ctx.namespace) {
         let _ = std::fs::remove_file(path);
     }
+}
+
+/// The runs of ticks the plant's fallback flew, each as a "fallback" event:
+/// from the controller before it to the one after it (nothing after it:
+/// the flight ended in the fallback).
+fn fallback_episodes(
+    flight: &str,
+    rows: &[TelemetryRow],
+    names: &BTreeMap<u32, ControllerKind>,
+) -> Vec<EventRecord> {
+    let describe = |r: Option<&TelemetryRow>| {
+        r.map_or(String::new(), |r| match names.get(&r.controller_id) {
+            Some(c) => format!("attitude-mpc ({c} #{})", r.controller_id),
+            None => r.controller.clone(),
+        })
+    };
+    let mut episodes = Vec::new();
+    let mut k = 0;
+    while k < rows.len() {
+        if rows[k].controller_id != FALLBACK_ID {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k < rows.len() && rows[k].controller_id == FALLBACK_ID {
+            k += 1;
+        }
+        let (first, last) = (&rows[start], &rows[k - 1]);
+        episodes.push(EventRecord {
+            flight: flight.to_string(),
+            at_s: first.t_s,
+            kind: "fallback".into(),
+            from: describe(start.checked_sub(1).map(|i| &rows[i])),
+            to: describe(rows.get(k)),
+            recovered: k < rows.len(),
+            detail: format!(
+                "fallback-pd flew ticks {}..={} ({} ticks)",
+                first.tick,
+                last.tick,
+                k - start
+            ),
+            until_s: Some(last.t_s),
+            ticks: Some((k - start) as u64),
+            ..Default::default()
+        });
+    }
+    episodes
 }
 
 /// Cumulative missed ticks at sim time `t` (0 before the first row).

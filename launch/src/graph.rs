@@ -79,10 +79,13 @@ pub struct Process {
     pub log: PathBuf,
     pub started: Instant,
     pub ready: bool,
+    /// When it reported Ready.
+    pub ready_at: Option<Instant>,
     /// Asked to stop by the launcher: its exit is expected.
     pub retiring: bool,
-    /// SIGKILLed by a scenario event.
-    pub killed_by_event: bool,
+    /// Killed on purpose (a scenario event, or declared dead): the event
+    /// record its exit belongs to.
+    pub kill_record: Option<usize>,
     pub exit: Option<ExitStatus>,
     child: Child,
 }
@@ -297,8 +300,9 @@ impl Graph {
             log,
             started: Instant::now(),
             ready: false,
+            ready_at: None,
             retiring: false,
-            killed_by_event: false,
+            kill_record: None,
             exit: None,
             child,
         });
@@ -330,8 +334,28 @@ impl Graph {
         })
     }
 
+    /// The CPU the flight's services are pinned to, if any.
+    pub fn cpu(&self) -> Option<usize> {
+        self.cpu
+    }
+
+    /// Lets every living process (and those started later) use all allowed
+    /// CPUs: a pinned flight that cannot get ahead on its CPU moves off it.
+    pub fn unpin(&mut self) -> Result<()> {
+        self.cpu = None;
+        for p in self.procs.iter().filter(|p| p.alive()) {
+            cpu::unpin(p.pid)?;
+        }
+        Ok(())
+    }
+
     pub fn kill(&mut self, i: usize) {
         self.procs[i].signal(libc::SIGKILL);
+    }
+
+    /// SIGSTOP: the process lives on but does nothing (a hung service).
+    pub fn freeze(&mut self, i: usize) {
+        self.procs[i].signal(libc::SIGSTOP);
     }
 
     /// Asks a process to stop (SIGTERM); its exit is then expected.

@@ -23,6 +23,9 @@ enum Command {
         scenario: Option<PathBuf>,
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Do not pin a flight's services to one CPU: the kernel places them.
+        #[arg(long)]
+        no_pin: bool,
     },
     /// Fly a scenario in one process (same step functions, no IPC): fast checks and sweeps.
     Sim {
@@ -84,7 +87,11 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { scenario, out } => quadmpc::run::main(scenario.as_deref(), out.as_deref()),
+        Command::Run {
+            scenario,
+            out,
+            no_pin,
+        } => quadmpc::run::main(scenario.as_deref(), out.as_deref(), no_pin),
         Command::Sim {
             scenario,
             out,

@@ -11,7 +11,7 @@
 use anyhow::{Context, Result};
 use iceoryx2::prelude::Node;
 use quadmpc_services::topic::{Ipc, Subscription};
-use shared_types::outputs::TelemetryRow;
+use shared_types::outputs::{LateTick, MAX_LATE_TICKS, TelemetryRow};
 use shared_types::services::{
     ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, RECORDER_BUFFER, SETPOINT, TRUE_STATE,
 };
@@ -21,6 +21,7 @@ use shared_types::{
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::Path;
+use std::time::Instant;
 
 /// A row is written once the plant is this many ticks further, so that
 /// answers still in flight on other topics have arrived.
@@ -33,6 +34,43 @@ struct Parts {
     attitude: Option<AttitudeCommand>,
     estimate: Option<StateEstimate>,
     actuators: Vec<ActuatorCommand>,
+    sent: SentAt,
+}
+
+/// When each part was sent (`monotonic_ns` of its sender), 0 if it did not come.
+#[derive(Debug, Default, Clone)]
+struct SentAt {
+    truth: u64,
+    setpoint: u64,
+    attitude: u64,
+    estimate: u64,
+    /// By MPC instance id.
+    actuators: Vec<(u32, u64)>,
+}
+
+impl SentAt {
+    /// Each hop of tick k's chain, ms ([`LateTick::hops_ms`]); `answer`:
+    /// the MPC instance whose answer counts.
+    fn hops_ms(&self, answer: Option<u32>) -> [Option<f64>; 4] {
+        let at = |ns: u64| (ns > 0).then_some(ns);
+        let after =
+            |end: Option<u64>, start: Option<u64>| Some(end?.saturating_sub(start?) as f64 / 1e6);
+        let truth = at(self.truth);
+        let (setpoint, estimate, attitude) =
+            (at(self.setpoint), at(self.estimate), at(self.attitude));
+        let mpc = self
+            .actuators
+            .iter()
+            .filter(|(id, _)| answer.is_none_or(|a| a == *id))
+            .map(|(_, ns)| *ns)
+            .max();
+        [
+            after(setpoint, truth),
+            after(estimate, truth),
+            after(attitude, setpoint.max(estimate)),
+            after(mpc, attitude.max(estimate)),
+        ]
+    }
 }
 
 /// Ticks whose parts were missing, by topic.
@@ -45,6 +83,8 @@ pub struct Gaps {
     pub estimate: u64,
     /// Messages dropped because they held a non-finite number.
     pub rejected: u64,
+    /// Messages overwritten in the recorder's buffers before it read them.
+    pub overflowed: u64,
 }
 
 impl Gaps {
@@ -57,9 +97,31 @@ impl std::fmt::Display for Gaps {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} ticks lost; held from the previous tick: setpoint {}, attitude command {}, estimate {}; {} non-finite messages dropped",
-            self.lost_ticks, self.setpoint, self.attitude_command, self.estimate, self.rejected
+            "{} ticks lost; held from the previous tick: setpoint {}, attitude command {}, estimate {}; {} non-finite messages dropped; {} messages lost to a full buffer",
+            self.lost_ticks,
+            self.setpoint,
+            self.attitude_command,
+            self.estimate,
+            self.rejected,
+            self.overflowed
         )
+    }
+}
+
+/// The newest tick each loop service has answered, and when that answer
+/// was drained (wall clock): what the launcher's liveness watch reads.
+#[derive(Debug, Default, Clone)]
+pub struct Answers {
+    pub setpoint: Option<(u64, Instant)>,
+    pub estimate: Option<(u64, Instant)>,
+    pub attitude_command: Option<(u64, Instant)>,
+    /// Actuator commands, by MPC instance id.
+    pub actuator: BTreeMap<u32, (u64, Instant)>,
+}
+
+fn advance(slot: &mut Option<(u64, Instant)>, tick: u64) {
+    if slot.is_none_or(|(t, _)| tick > t) {
+        *slot = Some((tick, Instant::now()));
     }
 }
 
@@ -86,6 +148,11 @@ pub struct Recorder {
     /// By publisher pid.
     pub timing: BTreeMap<u32, ProcessTiming>,
     pub latest: Option<TrueState>,
+    pub answers: Answers,
+    /// Per row: from the plant's publish to the flying MPC's answer, µs.
+    pub answer_latency_us: Vec<f64>,
+    /// The first [`MAX_LATE_TICKS`] missed ticks, with their hops.
+    pub late_ticks: Vec<LateTick>,
 }
 
 /// The part if it came, else the last one that did (counted as a gap).
@@ -128,6 +195,9 @@ impl Recorder {
             gaps: Gaps::default(),
             timing: BTreeMap::new(),
             latest: None,
+            answers: Answers::default(),
+            answer_latency_us: Vec::new(),
+            late_ticks: Vec::new(),
         })
     }
 
@@ -141,7 +211,7 @@ impl Recorder {
     /// the plant waited for before publishing it is then already queued on
     /// the other topics.
     pub fn drain(&mut self) -> Result<()> {
-        while let Some(m) = self.truth.receive()? {
+        while let Some((m, sent)) = self.truth.receive_sent()? {
             if !self.fit(&m) {
                 continue;
             }
@@ -152,37 +222,56 @@ impl Recorder {
             if self.latest.is_none_or(|l| m.stamp.tick >= l.stamp.tick) {
                 self.latest = Some(m);
             }
-            self.parts.entry(m.stamp.tick).or_default().truth = Some(m);
+            let part = self.parts.entry(m.stamp.tick).or_default();
+            part.truth = Some(m);
+            part.sent.truth = sent;
         }
-        while let Some(m) = self.setpoints.receive()? {
+        while let Some((m, sent)) = self.setpoints.receive_sent()? {
             if self.fit(&m) {
                 self.count(m.stamp.pid, m.stamp.compute_ns);
-                self.parts.entry(m.stamp.tick).or_default().setpoint = Some(m);
+                advance(&mut self.answers.setpoint, m.stamp.tick);
+                let part = self.parts.entry(m.stamp.tick).or_default();
+                part.setpoint = Some(m);
+                part.sent.setpoint = sent;
             }
         }
-        while let Some(m) = self.attitude.receive()? {
+        while let Some((m, sent)) = self.attitude.receive_sent()? {
             if self.fit(&m) {
                 self.count(m.stamp.pid, m.stamp.compute_ns);
-                self.parts.entry(m.stamp.tick).or_default().attitude = Some(m);
+                advance(&mut self.answers.attitude_command, m.stamp.tick);
+                let part = self.parts.entry(m.stamp.tick).or_default();
+                part.attitude = Some(m);
+                part.sent.attitude = sent;
             }
         }
-        while let Some(m) = self.estimates.receive()? {
+        while let Some((m, sent)) = self.estimates.receive_sent()? {
             if self.fit(&m) {
                 self.count(m.stamp.pid, m.stamp.compute_ns);
-                self.parts.entry(m.stamp.tick).or_default().estimate = Some(m);
+                advance(&mut self.answers.estimate, m.stamp.tick);
+                let part = self.parts.entry(m.stamp.tick).or_default();
+                part.estimate = Some(m);
+                part.sent.estimate = sent;
             }
         }
-        while let Some(m) = self.actuators.receive()? {
+        while let Some((m, sent)) = self.actuators.receive_sent()? {
             // Id 0 is the plant's own fallback, which publishes no commands.
             if self.fit(&m) && m.controller_id != 0 {
                 self.count(m.stamp.pid, m.stamp.compute_ns);
-                self.parts
-                    .entry(m.stamp.tick)
-                    .or_default()
-                    .actuators
-                    .push(m);
+                let mut slot = self.answers.actuator.get(&m.controller_id).copied();
+                advance(&mut slot, m.stamp.tick);
+                self.answers
+                    .actuator
+                    .extend(slot.map(|s| (m.controller_id, s)));
+                let part = self.parts.entry(m.stamp.tick).or_default();
+                part.actuators.push(m);
+                part.sent.actuators.push((m.controller_id, sent));
             }
         }
+        self.gaps.overflowed = self.truth.lost()
+            + self.setpoints.lost()
+            + self.attitude.lost()
+            + self.estimates.lost()
+            + self.actuators.lost();
         Ok(())
     }
 
@@ -208,6 +297,7 @@ impl Recorder {
             let parts = self.parts.remove(&k).unwrap_or_default();
             match (parts.truth, self.parts.get(&(k + 1)).and_then(|p| p.truth)) {
                 (Some(truth), Some(after)) => {
+                    self.time_tick(k, &truth, &parts, &after);
                     let row = self.row(k, &truth, &parts, &after, names);
                     if let Some(w) = &mut self.writer {
                         w.serialize(&row).context("cannot write telemetry")?;
@@ -223,6 +313,38 @@ impl Recorder {
             w.flush().context("cannot write telemetry")?;
         }
         Ok(())
+    }
+
+    /// The chain's latency of tick k, and where a missed tick's time went.
+    fn time_tick(&mut self, k: u64, truth: &TrueState, parts: &Parts, after: &TrueState) {
+        let flew = after.active_controller;
+        let hops = parts.sent.hops_ms((flew != 0).then_some(flew));
+        if flew != 0
+            && let Some(ns) = parts
+                .sent
+                .actuators
+                .iter()
+                .find(|(id, _)| *id == flew)
+                .map(|(_, ns)| ns.saturating_sub(parts.sent.truth))
+        {
+            self.answer_latency_us.push(ns as f64 / 1000.0);
+        }
+        let missed_here = after.missed_ticks > truth.missed_ticks;
+        if !missed_here || self.late_ticks.len() >= MAX_LATE_TICKS {
+            return;
+        }
+        let silent = hops.iter().position(Option::is_none);
+        let slowest = hops
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.unwrap_or(0.0).total_cmp(&b.1.unwrap_or(0.0)))
+            .map_or(0, |(i, _)| i);
+        self.late_ticks.push(LateTick {
+            tick: k,
+            t_s: truth.stamp.sim_time_s,
+            service: LateTick::CHAIN[silent.unwrap_or(slowest)].to_string(),
+            hops_ms: hops,
+        });
     }
 
     fn row(

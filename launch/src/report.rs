@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 pub fn main(dir: &Path) -> Result<()> {
     // report.md first: it needs no GPU, so a renderer that fails cannot cost it.
     let md = crate::report_md::write(dir)?;
-    println!("wrote {}", md.display());
+    crate::say!("wrote {}", md.display());
     images(dir)?;
     Ok(())
 }
@@ -20,7 +20,7 @@ pub fn images(dir: &Path) -> Result<Vec<PathBuf>> {
     let pages = quadmpc_dashboard::render_report(dir)
         .with_context(|| format!("cannot render the dashboard of {}", dir.display()))?;
     for p in &pages {
-        println!("wrote {} ({:.1} s)", p.path.display(), p.seconds);
+        crate::say!("wrote {} ({:.1} s)", p.path.display(), p.seconds);
     }
     Ok(pages.into_iter().map(|p| p.path).collect())
 }

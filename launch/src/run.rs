@@ -11,6 +11,7 @@
 
 use crate::flight::{self, FlightContext, FlightOutcome};
 use crate::graph::{self, Binaries};
+use crate::placement::{self, Placer};
 use crate::scenario_file;
 use anyhow::{Context, Result, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
@@ -24,24 +25,37 @@ use std::time::{Instant, SystemTime};
 /// Runs started by this process, for unique namespaces.
 static RUNS: AtomicU32 = AtomicU32::new(0);
 
-/// `quadmpc run`.
-pub fn main(scenario: Option<&Path>, out: Option<&Path>) -> Result<()> {
+/// `quadmpc run`; `no_pin`: leave every process to the kernel's placement.
+pub fn main(scenario: Option<&Path>, out: Option<&Path>, no_pin: bool) -> Result<()> {
+    hang_up_is_terminate();
     let (scenario, src) = scenario_file::load(scenario)?;
     // Found before anything is written: a missing binary leaves no run directory.
     let bins = Binaries::locate()?;
     let dir = create_run_dir(out)?;
-    println!("run directory: {}", dir.display());
+    crate::say!("run directory: {}", dir.display());
     let swept = graph::sweep_dead_runs();
     if !swept.is_empty() {
-        println!(
+        crate::say!(
             "removed {} shared-memory files of runs whose launcher was killed",
             swept.len()
         );
     }
-    let metrics = fly_all(&scenario, &src, &dir, &bins)?;
+    let metrics = fly_all(&scenario, &src, &dir, &bins, no_pin)?;
     print_summary(&metrics);
     render_reports(&dir)?;
     Ok(())
+}
+
+/// A hang-up (the terminal closed, `kill -HUP`) stops the run as SIGTERM
+/// does: the graph stopped in order, what was recorded kept. Its default
+/// would end the launcher on the spot.
+fn hang_up_is_terminate() {
+    extern "C" fn on_hang_up(_: libc::c_int) {
+        // SAFETY: getpid and kill are async-signal-safe.
+        unsafe { libc::kill(libc::getpid(), libc::SIGTERM) };
+    }
+    // SAFETY: installs a handler that only sends a signal.
+    unsafe { libc::signal(libc::SIGHUP, on_hang_up as *const () as libc::sighandler_t) };
 }
 
 /// Creates `out` (or `runs/<UTC time>`); refuses a directory that holds files.
@@ -81,7 +95,13 @@ fn create_run_dir(out: Option<&Path>) -> Result<PathBuf> {
 /// a complete run; an interrupted or failed run is an error (its metrics
 /// are on disk, marked incomplete). `graph.parallel_flights` flights fly at
 /// once, each in its own namespace; the first failure stops the others.
-pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> Result<RunMetrics> {
+pub fn fly_all(
+    scenario: &Scenario,
+    src: &str,
+    dir: &Path,
+    bins: &Binaries,
+    no_pin: bool,
+) -> Result<RunMetrics> {
     let scenario_file = dir.join("scenario.toml");
     std::fs::write(&scenario_file, src)
         .with_context(|| format!("cannot write {}", scenario_file.display()))?;
@@ -97,27 +117,40 @@ pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> R
     let flights = scenario.flights();
     let workers = (scenario.graph.parallel_flights.max(1) as usize).min(flights.len());
     let bars = MultiProgress::new();
-    // In flight order, whatever order they finish in.
-    let outcomes: Mutex<Vec<Option<FlightOutcome>>> =
-        Mutex::new(flights.iter().map(|_| None).collect());
+    // Each flight's part of metrics.json as last known (in the air or
+    // finished), in flight order whatever order they finish in: the file is
+    // rewritten from these whenever one changes, so a killed launcher leaves
+    // every flight it started listed.
+    let parts: Mutex<Vec<Option<RunMetrics>>> = Mutex::new(flights.iter().map(|_| None).collect());
     let failure: Mutex<Option<String>> = Mutex::new(None);
     let fail = |why: String| {
         failure.lock().expect("not poisoned").get_or_insert(why);
     };
     let next = AtomicUsize::new(0);
     let cancel = AtomicBool::new(false);
-    let cpus = quadmpc_services::cpu::for_flights(&scenario.graph, workers)?;
-    let worker = AtomicUsize::new(0);
+    let placement = placement::decide(&scenario.graph, no_pin);
+    crate::say!("placement: {}", placement.why);
+    let placer = Placer::new(placement.policy)?;
     std::thread::scope(|threads| {
         for _ in 0..workers {
             threads.spawn(|| {
-                let cpu = cpus[worker.fetch_add(1, Ordering::Relaxed)];
                 while !cancel.load(Ordering::Relaxed) {
                     let Some(plan) = flights.get(next.fetch_add(1, Ordering::Relaxed)) else {
                         break;
                     };
                     let namespace = graph::flight_namespace(run, plan.index);
                     let progress = bars.add(progress_bar(plan, flights.len()));
+                    let cpu = placer.place();
+                    let update = |o: &FlightOutcome| {
+                        let mut all = parts.lock().expect("not poisoned");
+                        all[plan.index] = Some(part(scenario, plan, o));
+                        let mut metrics = assemble(&base, &all);
+                        metrics.wall_s = started.elapsed().as_secs_f64();
+                        if let Err(e) = write_metrics(dir, &metrics) {
+                            fail(format!("{e:#}"));
+                            cancel.store(true, Ordering::Relaxed);
+                        }
+                    };
                     let ctx = FlightContext {
                         scenario,
                         plan,
@@ -130,8 +163,11 @@ pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> R
                         started: &base.started,
                         cancel: &cancel,
                         cpu,
+                        checkpoint: &update,
                     };
-                    let outcome = match flight::fly(&ctx) {
+                    let flown = flight::fly(&ctx);
+                    placer.release(cpu);
+                    let outcome = match flown {
                         Ok(o) => o,
                         Err(e) => {
                             progress.abandon_with_message("failed");
@@ -149,24 +185,12 @@ pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> R
                         ));
                         cancel.store(true, Ordering::Relaxed);
                     }
-                    let mut all = outcomes.lock().expect("not poisoned");
-                    all[plan.index] = Some(outcome);
-                    let mut metrics = assemble(&base, scenario, &flights, &all);
-                    metrics.wall_s = started.elapsed().as_secs_f64();
-                    if let Err(e) = write_metrics(dir, &metrics) {
-                        fail(format!("{e:#}"));
-                        cancel.store(true, Ordering::Relaxed);
-                    }
+                    update(&outcome);
                 }
             });
         }
     });
-    let mut metrics = assemble(
-        &base,
-        scenario,
-        &flights,
-        &outcomes.into_inner().expect("not poisoned"),
-    );
+    let mut metrics = assemble(&base, &parts.into_inner().expect("not poisoned"));
     metrics.wall_s = started.elapsed().as_secs_f64();
     let failure = failure.into_inner().expect("not poisoned");
     metrics.complete = failure.is_none();
@@ -180,19 +204,22 @@ pub fn fly_all(scenario: &Scenario, src: &str, dir: &Path, bins: &Binaries) -> R
     }
 }
 
-/// The run's metrics from the flights flown so far, in flight order.
-fn assemble(
-    base: &RunMetrics,
-    scenario: &Scenario,
-    flights: &[FlightPlan],
-    outcomes: &[Option<FlightOutcome>],
-) -> RunMetrics {
+/// The run's metrics from each flight's part, in flight order.
+fn assemble(base: &RunMetrics, parts: &[Option<RunMetrics>]) -> RunMetrics {
     let mut metrics = base.clone();
-    for (plan, o) in flights.iter().zip(outcomes) {
-        if let Some(o) = o {
-            record(&mut metrics, scenario, plan, o);
-        }
+    for p in parts.iter().flatten() {
+        metrics.tracking.extend(p.tracking.iter().cloned());
+        metrics.attitude.extend(p.attitude.iter().cloned());
+        metrics.services.extend(p.services.iter().cloned());
+        metrics.events.extend(p.events.iter().cloned());
     }
+    metrics
+}
+
+/// One flight's results (finished or so far) as its part of the run's metrics.
+fn part(scenario: &Scenario, plan: &FlightPlan, o: &FlightOutcome) -> RunMetrics {
+    let mut metrics = RunMetrics::default();
+    record(&mut metrics, scenario, plan, o);
     metrics
 }
 
@@ -274,13 +301,19 @@ fn summary_line(o: &FlightOutcome) -> String {
 /// The tables of the run on the terminal.
 fn print_summary(m: &RunMetrics) {
     if !m.tracking.is_empty() {
-        println!(
+        crate::say!(
             "\n{:<44} {:<9} {:>8} {:>8} {:>8} {:>8} {:>6}",
-            "tracking flight", "ctrl", "rmse x", "rmse y", "rmse z", "max err", "missed"
+            "tracking flight",
+            "ctrl",
+            "rmse x",
+            "rmse y",
+            "rmse z",
+            "max err",
+            "missed"
         );
         for t in &m.tracking {
             let max = t.max_err_m.x.max(t.max_err_m.y).max(t.max_err_m.z);
-            println!(
+            crate::say!(
                 "{:<44} {:<9} {:>7.4}m {:>7.4}m {:>7.4}m {:>7.3}m {:>6}{}",
                 t.flight,
                 t.controller,
@@ -294,13 +327,16 @@ fn print_summary(m: &RunMetrics) {
         }
     }
     if !m.attitude.is_empty() {
-        println!(
+        crate::say!(
             "\n{:<44} {:<9} {:>22} {:>24}",
-            "attitude flight", "ctrl", "overshoot r/p/y %", "settling r/p/y s"
+            "attitude flight",
+            "ctrl",
+            "overshoot r/p/y %",
+            "settling r/p/y s"
         );
         let settle = |s: Option<f64>| s.map_or("-".to_string(), |v| format!("{v:.2}"));
         for a in &m.attitude {
-            println!(
+            crate::say!(
                 "{:<44} {:<9} {:>6.1}/{:>6.1}/{:>6.1}    {:>6}/{:>6}/{:>6}{}",
                 a.flight,
                 a.controller,
@@ -315,15 +351,18 @@ fn print_summary(m: &RunMetrics) {
         }
     }
     if !m.services.is_empty() {
-        println!(
+        crate::say!(
             "\n{:<44} {:>9} {:>10} {:>22}",
-            "graph", "ticks/s", "IPC share", "attitude-mpc µs p50/p99"
+            "graph",
+            "ticks/s",
+            "IPC share",
+            "attitude-mpc µs p50/p99"
         );
         for s in &m.services {
             let mpc = s.services.get("attitude-mpc").map_or("-".to_string(), |m| {
                 format!("{:.0}/{:.0}", m.compute_us.median, m.compute_us.p99)
             });
-            println!(
+            crate::say!(
                 "{:<44} {:>9.0} {:>9.1}% {:>22}",
                 s.flight,
                 s.ticks_per_s,
@@ -332,8 +371,11 @@ fn print_summary(m: &RunMetrics) {
             );
         }
     }
+    for s in &m.services {
+        print_lateness(s, m.mode == "real-time");
+    }
     for e in &m.events {
-        println!(
+        crate::say!(
             "event {} at {:.2} s: {} {} -> {}, missed {}, recovered {}, handover {} — {}",
             e.flight,
             e.at_s,
@@ -345,6 +387,45 @@ fn print_summary(m: &RunMetrics) {
             e.handover_ms
                 .map_or("-".to_string(), |h| format!("{h:.1} ms")),
             e.detail
+        );
+    }
+}
+
+/// A flight's margin and its late ticks, where they went.
+fn print_lateness(s: &shared_types::outputs::FlightServices, real_time: bool) {
+    let l = &s.answer_latency_us;
+    if real_time && l.max > 0.0 {
+        crate::say!(
+            "{}: the MPC's answer came {:.2} ms (median) / {:.2} ms (p99) / {:.2} ms (max) after the plant's tick",
+            s.flight,
+            l.median / 1000.0,
+            l.p99 / 1000.0,
+            l.max / 1000.0
+        );
+    }
+    for t in s.late_ticks.iter().take(5) {
+        let hops: Vec<String> = shared_types::outputs::LateTick::CHAIN
+            .iter()
+            .zip(&t.hops_ms)
+            .map(|(name, h)| match h {
+                Some(ms) => format!("{name} {ms:.2} ms"),
+                None => format!("{name} no answer"),
+            })
+            .collect();
+        crate::say!(
+            "{}: tick {} ({:.2} s) missed: late {} ({})",
+            s.flight,
+            t.tick,
+            t.t_s,
+            t.service,
+            hops.join(", ")
+        );
+    }
+    if s.late_ticks.len() > 5 {
+        crate::say!(
+            "{}: … {} more late ticks in metrics.json",
+            s.flight,
+            s.late_ticks.len() - 5
         );
     }
 }

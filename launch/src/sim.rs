@@ -49,7 +49,7 @@ pub fn main_with(
     let mut run = RunMetrics::new(&scenario.name, "in-process");
     run.started = rfc3339_utc(SystemTime::now());
     let width = flights.iter().map(|f| f.name.len()).max().unwrap_or(0);
-    println!(
+    crate::say!(
         "{:<width$} {:<12} {:>8} {:>8} {:>8} {:>8}  {:>17}  {:>6}",
         "flight",
         "controller",
@@ -78,7 +78,7 @@ pub fn main_with(
         let path = dir.join("metrics.json");
         let json = serde_json::to_string_pretty(&run)?;
         std::fs::write(&path, json).with_context(|| format!("cannot write {}", path.display()))?;
-        println!("wrote {}", dir.display());
+        crate::say!("wrote {}", dir.display());
     }
     Ok(())
 }
@@ -92,7 +92,7 @@ fn print_row(r: &FlightResult, width: usize) {
         FlightMetrics::Tracking(m) => {
             let max = m.max_err_m.x.max(m.max_err_m.y).max(m.max_err_m.z);
             let sat = m.torque_sat_frac;
-            println!(
+            crate::say!(
                 "{:<width$} {:<12} {:>7.4}m {:>7.4}m {:>7.4}m {:>7.3}m  {:>4.0}%/{:>3.0}%/{:>3.0}%  {:>6.2}{status}",
                 m.flight,
                 m.controller,
@@ -108,7 +108,7 @@ fn print_row(r: &FlightResult, width: usize) {
         }
         FlightMetrics::Attitude(m) => {
             let settle = |s: Option<f64>| s.map_or("never".to_string(), |v| format!("{v:.2}s"));
-            println!(
+            crate::say!(
                 "{:<width$} {:<12} rmse {:.3}/{:.3}/{:.3} rad, overshoot {:.1}/{:.1}/{:.1} %, settling {}/{}/{}  {:>6.2}{status}",
                 m.flight,
                 m.controller,
@@ -164,6 +164,7 @@ fn services(r: &FlightResult) -> FlightServices {
                 messages: ticks,
                 compute_us: quadmpc_metrics::percentiles(&samples),
                 rejected: 0,
+                lost: 0,
             };
             (name.to_string(), m)
         })
@@ -182,5 +183,7 @@ fn services(r: &FlightResult) -> FlightServices {
         } else {
             0.0
         },
+        placement: "in-process".into(),
+        ..Default::default()
     }
 }

@@ -1,11 +1,12 @@
-//! Where processes run: a lock-step flight's services share one CPU
-//! (`graph.one_cpu_per_flight`), and the benches time an IPC hop on one CPU
-//! and across two.
+//! Where processes run: the mechanics (which CPUs are allowed, how busy
+//! each is, pinning a process and letting it go again) under the launcher's
+//! placement of a flight's services, and the benches' hop on one CPU and
+//! across two.
 
 use anyhow::{Context, Result};
-use shared_types::scenario::GraphSettings;
 use std::os::unix::process::CommandExt;
 use std::process::Command;
+use std::time::Duration;
 
 fn set_of(cpus: &[usize]) -> libc::cpu_set_t {
     // SAFETY: a zeroed cpu_set_t is an empty set; CPU_SET stays inside it.
@@ -38,28 +39,94 @@ pub fn allowed() -> Result<Vec<usize>> {
         .collect())
 }
 
-/// The CPUs of `flights` flights flying at once when
-/// `graph.one_cpu_per_flight` is set (`None` each when not): the allowed
-/// CPUs in turn, starting from the one this thread runs on. The kernel
-/// starts a new launcher on a CPU that is not busy, so two runs at once do
-/// not both pile their flights onto the first CPU.
-pub fn for_flights(settings: &GraphSettings, flights: usize) -> Result<Vec<Option<usize>>> {
-    if !settings.one_cpu_per_flight {
-        return Ok(vec![None; flights]);
+/// Share of time each CPU in `cpus` was busy (not idle, not waiting for
+/// I/O) over `window`, from `/proc/stat`, in the order given: the load of
+/// everything on the machine, ours included. `None` without `/proc/stat`.
+pub fn busy(cpus: &[usize], window: Duration) -> Option<Vec<f64>> {
+    let before = times()?;
+    std::thread::sleep(window);
+    let after = times()?;
+    Some(
+        cpus.iter()
+            .map(|c| {
+                let (Some(a), Some(b)) = (before.get(c), after.get(c)) else {
+                    return 0.0;
+                };
+                let (total, busy) = a.until(b);
+                if total == 0 {
+                    0.0
+                } else {
+                    busy as f64 / total as f64
+                }
+            })
+            .collect(),
+    )
+}
+
+/// What `/proc/stat` counts of one CPU, in clock ticks (`USER_HZ`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CpuTimes {
+    pub total: u64,
+    /// Idle or waiting for I/O.
+    pub idle: u64,
+}
+
+impl CpuTimes {
+    /// Clock ticks (all, busy) from `self` until `later`.
+    pub fn until(&self, later: &CpuTimes) -> (u64, u64) {
+        let total = later.total.saturating_sub(self.total);
+        (
+            total,
+            total.saturating_sub(later.idle.saturating_sub(self.idle)),
+        )
     }
-    let cpus = allowed()?;
-    if cpus.is_empty() {
-        return Ok(vec![None; flights]);
+}
+
+/// Clock ticks a process has run (user + system), from `/proc/<pid>/stat`.
+pub fn process_ticks(pid: u32) -> Option<u64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // `pid (comm) state ...`: utime and stime are the 12th and 13th fields after ')'.
+    let mut fields = stat.rsplit_once(')')?.1.split_whitespace().skip(11);
+    Some(fields.next()?.parse::<u64>().ok()? + fields.next()?.parse::<u64>().ok()?)
+}
+
+/// Every CPU's counters now.
+pub fn times() -> Option<std::collections::BTreeMap<usize, CpuTimes>> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    Some(
+        stat.lines()
+            .filter_map(|l| {
+                let rest = l.strip_prefix("cpu")?;
+                let (id, fields) = rest.split_once(' ')?;
+                let id: usize = id.parse().ok()?;
+                let v: Vec<u64> = fields
+                    .split_whitespace()
+                    .filter_map(|f| f.parse().ok())
+                    .collect();
+                // user nice system idle iowait irq softirq steal
+                let total = v.iter().take(8).sum();
+                let idle = v.get(3).copied().unwrap_or(0) + v.get(4).copied().unwrap_or(0);
+                Some((id, CpuTimes { total, idle }))
+            })
+            .collect(),
+    )
+}
+
+/// Lets a running process use every CPU this thread may use again.
+pub fn unpin(pid: u32) -> Result<()> {
+    let set = set_of(&allowed()?);
+    // SAFETY: a valid set of the size given, for a pid we started.
+    match unsafe {
+        libc::sched_setaffinity(
+            pid as libc::pid_t,
+            std::mem::size_of::<libc::cpu_set_t>(),
+            &set,
+        )
+    } {
+        0 => Ok(()),
+        _ => Err(std::io::Error::last_os_error())
+            .with_context(|| format!("cannot unpin process {pid}")),
     }
-    // SAFETY: no arguments; -1 on failure.
-    let here = unsafe { libc::sched_getcpu() };
-    let start = cpus
-        .iter()
-        .position(|&c| c as i64 == i64::from(here))
-        .unwrap_or(0);
-    Ok((0..flights)
-        .map(|w| Some(cpus[(start + w) % cpus.len()]))
-        .collect())
 }
 
 /// The process `cmd` starts runs on `cpu` only.
@@ -118,22 +185,38 @@ mod tests {
     }
 
     #[test]
-    fn flights_take_the_allowed_cpus_in_turn_or_none() {
+    fn a_busy_loop_shows_as_a_busy_cpu_and_an_unpinned_process_may_use_all() {
         let cpus = allowed().unwrap();
-        let mut settings = GraphSettings::default();
-        assert!(settings.one_cpu_per_flight, "the default");
-        let n = cpus.len();
-        let got: Vec<usize> = for_flights(&settings, 2 * n)
-            .unwrap()
-            .into_iter()
-            .map(Option::unwrap)
-            .collect();
-        // Each allowed CPU once in the first n flights, then again in turn.
-        let mut first: Vec<usize> = got[..n].to_vec();
-        first.sort_unstable();
-        assert_eq!(first, cpus);
-        assert_eq!(got[n..], got[..n]);
-        settings.one_cpu_per_flight = false;
-        assert_eq!(for_flights(&settings, 2).unwrap(), [None, None]);
+        let last = *cpus.last().unwrap();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let spin = {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                on_cpu(last, || {
+                    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                        std::hint::spin_loop();
+                    }
+                })
+            })
+        };
+        let load = busy(&[last], Duration::from_millis(200)).unwrap();
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        spin.join().unwrap().unwrap();
+        assert!(
+            load[0] > 0.8,
+            "CPU {last} was {:.0} % busy",
+            100.0 * load[0]
+        );
+
+        let mut cmd = Command::new("sleep");
+        cmd.arg("5");
+        pin(&mut cmd, last);
+        let mut child = cmd.spawn().unwrap();
+        unpin(child.id()).unwrap();
+        let list = allowed_list(child.id());
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let whole = allowed_list(std::process::id());
+        assert_eq!(list, whole);
     }
 }

@@ -89,6 +89,7 @@ pub struct Service {
     status: Outbox<ServiceStatus>,
     controller_id: u32,
     rejected: u64,
+    lost: u64,
 }
 
 impl Service {
@@ -118,6 +119,7 @@ impl Service {
             status,
             controller_id,
             rejected: 0,
+            lost: 0,
         })
     }
 
@@ -143,6 +145,21 @@ impl Service {
         self.rejected += 1;
         eprintln!("{}: rejected: {why}", self.kind.name());
         self.report(ServiceState::Rejected, why.tick(), self.rejected)
+    }
+
+    /// Reports samples lost to full inboxes when `lost`, the inboxes'
+    /// total so far ([`topic::Subscription::lost`]), has grown.
+    pub fn count_lost(&mut self, lost: u64, tick: u64) -> Result<()> {
+        if lost <= self.lost {
+            return Ok(());
+        }
+        eprintln!(
+            "{}: {} sample(s) lost to a full inbox by tick {tick}",
+            self.kind.name(),
+            lost - self.lost
+        );
+        self.lost = lost;
+        self.report(ServiceState::Overflowed, tick, lost)
     }
 }
 
@@ -202,6 +219,7 @@ impl Service {
                     Err(why) => self.reject(&why)?,
                 }
             }
+            self.count_lost(first.lost() + second.lost(), last_tick)?;
             if let Some((a, b)) = join.take() {
                 last_tick = a.tick();
                 answer(self, a, b)?;

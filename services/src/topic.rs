@@ -4,14 +4,24 @@
 //! A notify costs a system call per listener of the topic, so a reader
 //! that need not be woken holds a [`Subscription`] without one.
 //! Both are opened with the settings of [`shared_types::services`] only.
+//!
+//! Every sample carries its publisher's send count and send time
+//! ([`SampleHeader`], the user header), so a receiver counts the samples its
+//! full buffer overwrote unread ([`Subscription::lost`]) — safe overflow
+//! keeps a stalled reader from blocking the loop, this keeps the loss from
+//! being silent — and can tell how long a message took
+//! ([`Subscription::receive_sent`]).
 
 use anyhow::{Context, Result};
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use shared_types::SampleHeader;
 use shared_types::services::{MAX_NODES, Topic};
+use std::cell::{Cell, RefCell};
 use std::fmt::Debug;
 
 pub type Ipc = ipc::Service;
@@ -28,9 +38,10 @@ fn service_name(topic: &Topic) -> Result<ServiceName> {
 fn open_pubsub<T: Message>(
     node: &Node<Ipc>,
     topic: &Topic,
-) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>> {
+) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, SampleHeader>> {
     node.service_builder(&service_name(topic)?)
         .publish_subscribe::<T>()
+        .user_header::<SampleHeader>()
         .max_publishers(topic.max_publishers)
         .max_subscribers(topic.max_subscribers)
         .subscriber_max_buffer_size(topic.max_buffer)
@@ -54,13 +65,26 @@ fn open_event(
         .with_context(|| format!("cannot open topic '{}' (event)", topic.name))
 }
 
+/// `CLOCK_MONOTONIC` now, ns: comparable across the processes of a machine
+/// (`Instant` is the same clock, but opaque).
+pub fn monotonic_ns() -> u64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes the timespec it is given.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut t) };
+    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
+}
+
 /// Sending end of a topic. A receiver gets a sample only while its
 /// publisher is alive: a process keeps its outboxes open until what it sent
 /// has been read (the plant stays until the launcher's Stop for this reason).
 pub struct Outbox<T: Message> {
-    publisher: Publisher<Ipc, T, ()>,
+    publisher: Publisher<Ipc, T, SampleHeader>,
     notifier: Notifier<Ipc>,
     name: &'static str,
+    sent: Cell<u64>,
 }
 
 impl<T: Message> Outbox<T> {
@@ -77,6 +101,7 @@ impl<T: Message> Outbox<T> {
             publisher,
             notifier,
             name: topic.name,
+            sent: Cell::new(0),
         })
     }
 
@@ -88,10 +113,16 @@ impl<T: Message> Outbox<T> {
 
     /// As [`Outbox::send`]; returns how many subscribers received it.
     pub fn send_counted(&self, message: T) -> Result<usize> {
-        let sample = self
+        let mut sample = self
             .publisher
             .loan_uninit()
             .with_context(|| format!("cannot loan a sample on '{}'", self.name))?;
+        let seq = self.sent.get() + 1;
+        self.sent.set(seq);
+        *sample.user_header_mut() = SampleHeader {
+            seq,
+            sent_ns: monotonic_ns(),
+        };
         let reached = sample
             .write_payload(message)
             .send()
@@ -107,8 +138,12 @@ impl<T: Message> Outbox<T> {
 /// listener, so a send neither notifies nor wakes it (the recorder drains
 /// its subscriptions on the launcher's supervision period).
 pub struct Subscription<T: Message> {
-    subscriber: Subscriber<Ipc, T, ()>,
+    subscriber: Subscriber<Ipc, T, SampleHeader>,
     name: &'static str,
+    /// Last send count seen of each publisher, as many as the topic may have
+    /// (reserved at open: receiving never allocates).
+    senders: RefCell<Vec<(UniquePublisherId, u64)>>,
+    lost: Cell<u64>,
 }
 
 impl<T: Message> Subscription<T> {
@@ -123,16 +158,54 @@ impl<T: Message> Subscription<T> {
         Ok(Self {
             subscriber,
             name: topic.name,
+            senders: RefCell::new(Vec::with_capacity(topic.max_publishers)),
+            lost: Cell::new(0),
         })
     }
 
     /// The oldest message not yet received, copied out of shared memory.
     pub fn receive(&self) -> Result<Option<T>> {
+        Ok(self.receive_sent()?.map(|(m, _)| m))
+    }
+
+    /// As [`Subscription::receive`], with the message's send time
+    /// ([`monotonic_ns`] of the sender).
+    pub fn receive_sent(&self) -> Result<Option<(T, u64)>> {
         let sample = self
             .subscriber
             .receive()
             .with_context(|| format!("cannot receive on '{}'", self.name))?;
-        Ok(sample.map(|s| *s.payload()))
+        Ok(sample.map(|s| {
+            let header = *s.user_header();
+            self.count_gap(s.header().publisher_id(), header.seq);
+            (*s.payload(), header.sent_ns)
+        }))
+    }
+
+    /// Samples of the topic's publishers that were overwritten in this
+    /// receiver's buffer before it read them, since it opened.
+    pub fn lost(&self) -> u64 {
+        self.lost.get()
+    }
+
+    /// A publisher's first sample here sets where it stands: what it sent
+    /// before this receiver connected was never meant for it.
+    fn count_gap(&self, publisher: UniquePublisherId, seq: u64) {
+        let mut senders = self.senders.borrow_mut();
+        match senders.iter_mut().find(|(id, _)| *id == publisher) {
+            Some((_, last)) => {
+                self.lost
+                    .set(self.lost.get() + seq.saturating_sub(*last + 1));
+                *last = seq;
+            }
+            None => {
+                // Gone publishers leave their entries: the oldest makes room.
+                if senders.len() == senders.capacity() && !senders.is_empty() {
+                    senders.remove(0);
+                }
+                senders.push((publisher, seq));
+            }
+        }
     }
 
     pub fn name(&self) -> &'static str {
@@ -164,6 +237,11 @@ impl<T: Message> Inbox<T> {
     /// The oldest message not yet received, copied out of shared memory.
     pub fn receive(&self) -> Result<Option<T>> {
         self.subscription.receive()
+    }
+
+    /// As [`Subscription::lost`].
+    pub fn lost(&self) -> u64 {
+        self.subscription.lost()
     }
 
     /// The listener to block on ([`crate::event_loop`]).

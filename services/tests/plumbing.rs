@@ -157,3 +157,44 @@ fn a_listener_not_watched_is_read_periodically_and_wakes_the_loop_once_watched()
     assert!(woke[2] - woke[1] < far - Duration::from_secs(1), "{woke:?}");
     assert_eq!(got, [(2, 1), (3, 2)]);
 }
+
+#[test]
+fn samples_overwritten_in_a_full_inbox_are_counted_as_lost() {
+    let scratch = Scratch::new("plumb-overflow");
+    let node = namespace::node(&scratch.0, "test").unwrap();
+    let inbox = Inbox::<Tick>::open(&node, &TICK, LOOP_BUFFER).unwrap();
+    let tick = |k| Tick {
+        stamp: Stamp::new(k, 0.0),
+        last: 0,
+        _reserved: 0,
+    };
+    // Two publishers, as during a restart: each one's gaps are its own.
+    let (a, b) = (
+        Outbox::<Tick>::open(&node, &TICK).unwrap(),
+        Outbox::<Tick>::open(&node, &TICK).unwrap(),
+    );
+    a.send(tick(0)).unwrap();
+    assert_eq!(inbox.receive().unwrap().map(|t| t.stamp.tick), Some(0));
+    let burst = 3 * LOOP_BUFFER as u64;
+    for k in 1..=burst {
+        a.send(tick(k)).unwrap();
+    }
+    b.send(tick(1000)).unwrap();
+    let mut got = Vec::new();
+    while let Some(t) = inbox.receive().unwrap() {
+        got.push(t.stamp.tick);
+    }
+    // The oldest were overwritten (iceoryx2 may keep one more than the
+    // buffer); what is read plus what is counted is all.
+    assert!(
+        (LOOP_BUFFER..=LOOP_BUFFER + 1).contains(&got.len()),
+        "{got:?}"
+    );
+    assert_eq!(got.last(), Some(&1000));
+    assert_eq!(inbox.lost() + got.len() as u64, burst + 1);
+    // Read in time, nothing more is counted.
+    a.send(tick(burst + 1)).unwrap();
+    b.send(tick(1001)).unwrap();
+    while inbox.receive().unwrap().is_some() {}
+    assert_eq!(inbox.lost() + got.len() as u64, burst + 1);
+}

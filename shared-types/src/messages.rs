@@ -261,21 +261,44 @@ pub enum ServiceState {
     /// Lock-step: the plant holds the clock before publishing `tick` (after
     /// [`LoopControl::Hold`]) until the next [`LoopControl::Go`].
     Held = 5,
+    /// Samples lost to a full inbox (overwritten unread); `detail` carries
+    /// the running count of this process.
+    Overflowed = 6,
 }
 
 impl ServiceState {
-    pub const ALL: [ServiceState; 6] = [
+    pub const ALL: [ServiceState; 7] = [
         Self::Ready,
         Self::Done,
         Self::Failed,
         Self::Rejected,
         Self::Diverged,
         Self::Held,
+        Self::Overflowed,
     ];
 
     pub fn from_u32(v: u32) -> Option<Self> {
         Self::ALL.into_iter().find(|s| *s as u32 == v)
     }
+}
+
+/// Transport header of every sample (iceoryx2's user header): the
+/// publisher's running count of samples it sent on the topic, and when it
+/// sent this one. A subscriber whose buffer overflowed sees a gap in the
+/// count, so a sample overwritten unread is counted as lost instead of
+/// vanishing; the send times say which hop of a late tick was late.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::SampleHeader")
+)]
+pub struct SampleHeader {
+    pub seq: u64,
+    /// `CLOCK_MONOTONIC` at the send, ns: one clock for every process of
+    /// the machine.
+    pub sent_ns: u64,
 }
 
 /// Status reports from services to the launcher.
@@ -293,7 +316,8 @@ pub struct ServiceStatus {
     /// Controller instance id for `attitude-mpc`, else 0.
     pub controller_id: u32,
     pub tick: u64,
-    /// `Rejected`: rejections so far by this process; `Done` from the plant:
+    /// `Rejected` / `Overflowed`: rejected / lost samples so far by this
+    /// process; `Done` from the plant:
     /// wall-clock ns from its first to its last tick, holds not counted.
     /// The words of a failure or divergence go to the service's stderr (the
     /// launcher keeps a log).
@@ -354,7 +378,7 @@ pub struct Handover {
 
 /// Asks the launcher of a live flight to swap its MPC (from `quadmpc serve`'s
 /// `/api/swap`); the launcher treats it like a scenario `swap` event at the
-/// current sim time.
+/// current sim time, or refuses it, and answers with a [`SwapReply`].
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(
@@ -367,7 +391,73 @@ pub struct SwapRequest {
     pub seq: u64,
     /// [`crate::ControllerKind`] as `u32` (order of declaration); one of the MPCs.
     pub controller_kind: u32,
-    pub _reserved: u32,
+    /// Process id of the requester: whose `seq` a reply answers.
+    pub requester: u32,
+}
+
+/// The launcher's answer to a [`SwapRequest`].
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("quadmpc::SwapReply"))]
+pub struct SwapReply {
+    /// The request's `seq` and `requester`.
+    pub seq: u64,
+    pub requester: u32,
+    /// [`SwapVerdict`] as `u32`.
+    pub verdict: u32,
+}
+
+/// What the launcher did with a swap request.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SwapVerdict {
+    /// The new MPC is starting; it takes over after its handover.
+    Accepted = 0,
+    /// That controller flies already (or is being swapped to).
+    AlreadyFlying = 1,
+    /// Another swap (or the return from the fallback) is under way: one at a time.
+    InProgress = 2,
+    /// The flight is not in the air.
+    NotFlying = 3,
+    /// That controller runs at another sample time than the flight.
+    OtherSampleTime = 4,
+    /// Not one of the MPCs.
+    NotAnMpc = 5,
+}
+
+impl SwapVerdict {
+    pub const ALL: [SwapVerdict; 6] = [
+        Self::Accepted,
+        Self::AlreadyFlying,
+        Self::InProgress,
+        Self::NotFlying,
+        Self::OtherSampleTime,
+        Self::NotAnMpc,
+    ];
+
+    pub fn from_u32(v: u32) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| *s as u32 == v)
+    }
+
+    /// In words, for the requester.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::Accepted => {
+                "accepted: the new controller starts and takes over after its handover"
+            }
+            Self::AlreadyFlying => {
+                "refused: that controller flies already (or is being swapped to)"
+            }
+            Self::InProgress => {
+                "refused: another swap is under way; try again once it has taken over"
+            }
+            Self::NotFlying => "refused: the flight is not in the air",
+            Self::OtherSampleTime => {
+                "refused: that controller runs at another sample time than this flight"
+            }
+            Self::NotAnMpc => "refused: not one of the MPCs (lmpc, fbl-lmpc, nmpc)",
+        }
+    }
 }
 
 /// Anything that can be checked for finite numbers before it is used.

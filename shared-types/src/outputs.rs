@@ -226,6 +226,9 @@ pub struct ServiceMetrics {
     /// Messages received and rejected (non-finite, out of order, wrong id).
     #[serde(default)]
     pub rejected: u64,
+    /// Messages overwritten in a full inbox before this process read them.
+    #[serde(default)]
+    pub lost: u64,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -237,22 +240,67 @@ pub struct FlightServices {
     pub ticks_per_s: f64,
     /// Share of a tick's wall time not spent computing in a service.
     pub ipc_share: f64,
+    /// Where the services ran: "CPU 1", "not pinned", or how they moved.
+    #[serde(default)]
+    pub placement: String,
+    /// From the plant's publish of a tick to the flying MPC's answer, µs:
+    /// what is left of a real-time tick (Ts) is its margin.
+    #[serde(default)]
+    pub answer_latency_us: Percentiles,
+    /// Missed ticks and where their time went (the first
+    /// [`MAX_LATE_TICKS`]; the flight's metrics count them all).
+    #[serde(default)]
+    pub late_ticks: Vec<LateTick>,
+}
+
+/// Late ticks kept per flight in [`FlightServices::late_ticks`].
+pub const MAX_LATE_TICKS: usize = 100;
+
+/// A tick whose answer did not reach the plant in time, and where its time
+/// went, from the messages' send times.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LateTick {
+    pub tick: u64,
+    pub t_s: f64,
+    /// The first service of the chain that never answered, else the one
+    /// whose hop took longest.
+    pub service: String,
+    /// Each hop, ms, in chain order: trajectory and estimator from the
+    /// plant's publish, the position loop from the later of their answers,
+    /// the attitude MPC from the later of the position loop's and the
+    /// estimator's (`None`: no answer for this tick).
+    pub hops_ms: [Option<f64>; 4],
+}
+
+impl LateTick {
+    /// The services of [`LateTick::hops_ms`], in order.
+    pub const CHAIN: [&'static str; 4] =
+        ["trajectory", "estimator", "position-pid", "attitude-mpc"];
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct EventRecord {
     pub flight: String,
     pub at_s: f64,
-    /// "swap" | "kill" | "crash" | "interrupt".
+    /// "swap" | "kill" | "freeze" | "crash" | "unresponsive" (declared
+    /// dead after `graph.dead_after_s` without an answer) | "fallback" (an
+    /// episode of the plant's fallback controller) | "interrupt".
     pub kind: String,
     pub from: String,
     pub to: String,
-    /// Missed ticks within ±0.5 s of the event.
+    /// Missed ticks within ±0.5 s of the event (of a fallback episode: from
+    /// 0.5 s before it to 0.5 s after it).
     pub missed_ticks: u64,
     pub recovered: bool,
     pub handover_ms: Option<f64>,
     #[serde(default)]
     pub detail: String,
+    /// A fallback episode: sim time of its last tick, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub until_s: Option<f64>,
+    /// A fallback episode: ticks the fallback flew.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ticks: Option<u64>,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

@@ -272,7 +272,8 @@ pub struct MpcSettings {
     pub q: [f64; 3],
     /// Weights on input moves `[ΔU2, ΔU3, ΔU4]` (or Δv for FBL).
     pub r: [f64; 3],
-    /// Keep |φ|,|θ| < π/2 and |ψ| < π over the horizon (soft, with slack).
+    /// Keep |φ|,|θ| < π/2 over the horizon, and turn less than half a turn
+    /// in yaw from the current heading (soft, with slack).
     pub angle_limits: bool,
     /// Weight of the angle-limit slack.
     pub slack_weight: f64,
@@ -397,11 +398,14 @@ pub struct GraphSettings {
     /// Flights flown at the same time, each in its own namespace.
     pub parallel_flights: u32,
     /// A flight's services share one CPU (flights flying at once take the
-    /// launcher's allowed CPUs in turn, from the one it runs on). The loop is a chain, so they
-    /// would not run in parallel anyway, and a hop between two processes on
-    /// one CPU is a context switch where one to another CPU must wake it
-    /// (on a VM an idle virtual CPU: ~40 µs against ~4 µs measured here).
+    /// least busy allowed CPU), when a short probe of the machine finds a
+    /// hop on one CPU cheaper than across two; `false` never pins.
     pub one_cpu_per_flight: bool,
+    /// A loop service that has not answered for this long (wall clock) while
+    /// the plant's fallback flies is declared dead: killed and restarted as
+    /// a crash is. Long enough that a loaded machine's late ticks do not
+    /// kill a healthy service, s.
+    pub dead_after_s: f64,
 }
 
 impl Default for GraphSettings {
@@ -414,6 +418,7 @@ impl Default for GraphSettings {
             stop_grace_ms: 1000,
             parallel_flights: 1,
             one_cpu_per_flight: true,
+            dead_after_s: 2.0,
         }
     }
 }
@@ -591,7 +596,7 @@ pub struct HorizonOverride {
     pub nc: Option<u32>,
 }
 
-/// A timed event: exactly one of `swap` or `kill`.
+/// A timed event: exactly one of `swap`, `kill` or `freeze`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Event {
@@ -604,6 +609,10 @@ pub struct Event {
     /// `plant`, `estimator`).
     #[serde(default)]
     pub kill: Option<String>,
+    /// SIGSTOP this service: it lives but never answers again (a hung
+    /// process), until the launcher declares it dead (`graph.dead_after_s`).
+    #[serde(default)]
+    pub freeze: Option<String>,
 }
 
 /// An experiment expands to the product of its lists.
@@ -754,6 +763,17 @@ pub const MAX_PARALLEL_FLIGHTS: u32 = 64;
 
 /// Distance from the origin beyond which the plant declares a flight lost, m.
 pub const ENVELOPE_RADIUS_M: f64 = 1000.0;
+
+/// Largest size or coordinate of a path, m: far beyond the envelope, and
+/// small enough that no error of a flight's metrics overflows when squared.
+pub const MAX_PATH_EXTENT_M: f64 = 1.0e6;
+
+/// Largest rate of a path or test signal, rad/s (ten turns a tick at 100 Hz
+/// would be a typo, not a study).
+pub const MAX_RATE_RAD_S: f64 = 100.0;
+
+/// Most plant (RK4) steps of one flight: at ≈ 0.3 µs a step, minutes.
+pub const MAX_PLANT_STEPS: f64 = 1.0e9;
 
 /// Something a scenario asks for that it may not get: a path the vehicle
 /// cannot follow, or one that leaves the flight envelope. Not an error; the
@@ -1114,6 +1134,14 @@ impl Scenario {
                 ),
             );
         }
+        // Above the stall watchdog's 10 s a frozen service would end the
+        // flight before it could be replaced.
+        if !(g.dead_after_s.is_finite() && (0.1..=10.0).contains(&g.dead_after_s)) {
+            return err(
+                "graph.dead_after_s",
+                format!("must be within [0.1, 10] s, got {}", g.dead_after_s),
+            );
+        }
         let r = &self.reference;
         for (name, v) in [
             ("reference.duration_s", r.duration_s),
@@ -1141,6 +1169,21 @@ impl Scenario {
         if !r.yaw_rad.is_finite() {
             return err("reference.yaw_rad", "must be finite".into());
         }
+        if r.smooth_entry && r.smooth_entry_s <= 0.0 {
+            return err(
+                "reference.smooth_entry_s",
+                "must be > 0 when smooth_entry is on".into(),
+            );
+        }
+        if r.sample_s > 0.0 && r.sample_s < step {
+            return err(
+                "reference.sample_s",
+                format!(
+                    "must be 0 (continuous) or at least the plant step {step} s, got {}",
+                    r.sample_s
+                ),
+            );
+        }
         let a = &self.attitude_tests;
         for (name, v) in [
             ("attitude_tests.duration_s", a.duration_s),
@@ -1155,6 +1198,26 @@ impl Scenario {
         }
         if a.duration_s <= 0.0 {
             return err("attitude_tests.duration_s", "must be > 0".into());
+        }
+        for (name, v) in [
+            ("attitude_tests.step_rad", a.step_rad),
+            ("attitude_tests.sine_amplitude_rad", a.sine_amplitude_rad),
+        ] {
+            if v.abs() > std::f64::consts::PI {
+                return err(
+                    name,
+                    format!("an attitude test turns at most half a turn (π rad), got {v}"),
+                );
+            }
+        }
+        if a.sine_rate_rad_s.abs() > MAX_RATE_RAD_S {
+            return err(
+                "attitude_tests.sine_rate_rad_s",
+                format!(
+                    "must be within ±{MAX_RATE_RAD_S} rad/s, got {}",
+                    a.sine_rate_rad_s
+                ),
+            );
         }
         for (name, spec) in &self.trajectories {
             if let Some(why) = name_problem(name, MAX_NAME_CHARS, true) {
@@ -1276,6 +1339,17 @@ impl Scenario {
                         ),
                     );
                 }
+                let plant_steps = duration / step;
+                if plant_steps > MAX_PLANT_STEPS {
+                    return err(
+                        "plant.step_s",
+                        format!(
+                            "a plant step of {step} s makes {} steps of {key}'s {duration} s flight; the limit is {} (minutes of integration)",
+                            short(plant_steps.round()),
+                            short(MAX_PLANT_STEPS)
+                        ),
+                    );
+                }
                 if s.ts_s > duration {
                     return err(
                         &format!("{key}.horizon"),
@@ -1295,19 +1369,25 @@ impl Scenario {
                         format!("must be within the flight [0, {duration}) s, got {}", ev.at),
                     );
                 }
-                match (&ev.swap, &ev.kill) {
-                    (Some(_), None) => {}
-                    (None, Some(service)) => {
+                match (&ev.swap, &ev.kill, &ev.freeze) {
+                    (Some(_), None, None) => {}
+                    (None, Some(service), None) | (None, None, Some(service)) => {
                         if crate::ServiceKind::from_name(service).is_none() {
+                            let field = if ev.kill.is_some() { "kill" } else { "freeze" };
                             return err(
-                                &format!("{ek}.kill"),
+                                &format!("{ek}.{field}"),
                                 format!(
                                     "unknown service '{service}' (trajectory, position-pid, attitude-mpc, plant, estimator)"
                                 ),
                             );
                         }
                     }
-                    _ => return err(&ek, "an event needs exactly one of `swap` or `kill`".into()),
+                    _ => {
+                        return err(
+                            &ek,
+                            "an event needs exactly one of `swap`, `kill` or `freeze`".into(),
+                        );
+                    }
                 }
                 if let Some(to) = ev.swap {
                     if to == ControllerKind::FallbackPd {
@@ -1601,10 +1681,19 @@ fn check_mpc(key: &str, s: &MpcSettings, plant_step: f64) -> Result<(), (String,
 
 fn check_trajectory(key: &str, spec: &TrajectorySpec) -> Result<(), (String, String)> {
     let err = |k: &str, m: String| Err((format!("{key}.{k}"), m));
+    // Finite, and lengths (`_m`, `_m_s`) and rates (`_rad_s`) within bounds.
     let finite = |vals: &[(&str, f64)]| -> Result<(), (String, String)> {
         for (k, v) in vals {
             if !v.is_finite() {
                 return err(k, format!("must be finite, got {v}"));
+            }
+            let (limit, unit) = if k.ends_with("_rad_s") {
+                (MAX_RATE_RAD_S, "rad/s")
+            } else {
+                (MAX_PATH_EXTENT_M, "m (m/s)")
+            };
+            if v.abs() > limit {
+                return err(k, format!("must be within ±{limit} {unit}, got {v}"));
             }
         }
         Ok(())
@@ -1620,7 +1709,8 @@ fn check_trajectory(key: &str, spec: &TrajectorySpec) -> Result<(), (String, Str
                 ("radius_m", *radius_m),
                 ("rate_rad_s", *rate_rad_s),
                 ("height_m", *height_m),
-                ("centre_m", centre_m[0] + centre_m[1]),
+                ("centre_m", centre_m[0]),
+                ("centre_m", centre_m[1]),
             ])?;
             if *radius_m <= 0.0 {
                 return err("radius_m", "must be > 0".into());
@@ -1641,7 +1731,8 @@ fn check_trajectory(key: &str, spec: &TrajectorySpec) -> Result<(), (String, Str
                 ("rate_rad_s", *rate_rad_s),
                 ("climb_m_s", *climb_m_s),
                 ("start_height_m", *start_height_m),
-                ("centre_m", centre_m[0] + centre_m[1]),
+                ("centre_m", centre_m[0]),
+                ("centre_m", centre_m[1]),
             ])?;
             if *radius_m <= 0.0 {
                 return err("radius_m", "must be > 0".into());
@@ -1678,6 +1769,15 @@ fn check_trajectory(key: &str, spec: &TrajectorySpec) -> Result<(), (String, Str
                     && p.yaw_rad.is_finite())
                 {
                     return err(&format!("points[{i}]"), "must be finite".into());
+                }
+                if p.position_m.iter().any(|v| v.abs() > MAX_PATH_EXTENT_M) {
+                    return err(
+                        &format!("points[{i}]"),
+                        format!(
+                            "coordinates must be within ±{MAX_PATH_EXTENT_M} m, got {:?}",
+                            p.position_m
+                        ),
+                    );
                 }
                 if p.t_s <= last {
                     return err(
@@ -2024,6 +2124,71 @@ controllers = ["lmpc", "nmpc"]
         let e = refused(&src);
         assert_eq!(e.key, "(file)", "{e}");
         assert!(e.message.contains("MiB"), "{e}");
+    }
+
+    #[test]
+    fn what_the_flight_would_fail_on_or_record_as_infinity_is_refused() {
+        let circle = |body: &str| {
+            format!(
+                "{}\n[trajectories.c]\nkind = \"circle\"\n{body}\n",
+                MINIMAL.replace(r#"["circle"]"#, r#"["c"]"#)
+            )
+        };
+        let good = "radius_m = 1.0\nrate_rad_s = 0.5\nheight_m = 1.0\ncentre_m = [0.0, 0.0]";
+        assert!(Scenario::parse(&circle(good)).is_ok());
+        for (src, key) in [
+            (
+                format!("{MINIMAL}\n[reference]\nsmooth_entry = true\nsmooth_entry_s = 0.0\n"),
+                "reference.smooth_entry_s",
+            ),
+            (
+                format!("{MINIMAL}\n[reference]\nsample_s = 1e-300\n"),
+                "reference.sample_s",
+            ),
+            (
+                format!("{MINIMAL}\n[attitude_tests]\nstep_rad = 1e300\n"),
+                "attitude_tests.step_rad",
+            ),
+            (
+                format!("{MINIMAL}\n[attitude_tests]\nsine_amplitude_rad = -1e300\n"),
+                "attitude_tests.sine_amplitude_rad",
+            ),
+            (
+                format!("{MINIMAL}\n[attitude_tests]\nsine_rate_rad_s = 1e300\n"),
+                "attitude_tests.sine_rate_rad_s",
+            ),
+            (
+                circle(&good.replace("radius_m = 1.0", "radius_m = 1e300")),
+                "trajectories.c.radius_m",
+            ),
+            (
+                circle(&good.replace("rate_rad_s = 0.5", "rate_rad_s = 1e300")),
+                "trajectories.c.rate_rad_s",
+            ),
+            (
+                circle(&good.replace("[0.0, 0.0]", "[1e300, 0.0]")),
+                "trajectories.c.centre_m",
+            ),
+            (
+                circle(&good.replace("height_m = 1.0", "height_m = 1e300")),
+                "trajectories.c.height_m",
+            ),
+            (
+                format!(
+                    "{}\n[trajectories.w]\nkind = \"waypoints\"\npoints = [{{ t_s = 0.0, position_m = [1e300, 0.0, 1.0] }}]\n",
+                    MINIMAL.replace(r#"["circle"]"#, r#"["w"]"#)
+                ),
+                "trajectories.w.points[0]",
+            ),
+            (
+                format!("{MINIMAL}\n[plant]\nstep_s = 1e-9\n"),
+                "plant.step_s",
+            ),
+        ] {
+            let e = refused(&src);
+            assert_eq!(e.key, key, "{e}");
+            assert!(e.line.is_some(), "{e}");
+        }
     }
 
     #[test]

@@ -130,8 +130,10 @@ pub const HANDOVER: Topic = topic("quadmpc/handover", side(0, 1, 0), side(1, 0, 
 /// Live swap requests to the launcher (publisher: `quadmpc serve`). No
 /// history: a request is for now, not for a launcher that connects later.
 pub const SWAP_REQUEST: Topic = topic("quadmpc/swap-request", side(0, 0, 1), side(0, 1, 0), 0);
+/// The launcher's answers to swap requests (publisher: the launcher).
+pub const SWAP_REPLY: Topic = topic("quadmpc/swap-reply", side(0, 1, 0), side(0, 0, 1), 0);
 
-pub const ALL: [Topic; 11] = [
+pub const ALL: [Topic; 12] = [
     TICK,
     SETPOINT,
     SENSOR,
@@ -143,6 +145,7 @@ pub const ALL: [Topic; 11] = [
     CONTROL,
     HANDOVER,
     SWAP_REQUEST,
+    SWAP_REPLY,
 ];
 
 /// iceoryx2 prefix of a run's namespace: processes of different runs (and

@@ -113,6 +113,8 @@ impl Run {
         let child = command
             .arg("--out")
             .arg(dir.path().join("run"))
+            // Its own placement probe: nothing cached by other runs.
+            .env("QUADMPC_CACHE_DIR", dir.path().join("cache"))
             .stdout(out)
             .stderr(err)
             .spawn()

@@ -67,9 +67,10 @@ fn killed_loop_services_are_restarted_and_the_flight_goes_on() {
     done.expect_success();
     let m = done.metrics();
     assert!(m.complete);
+    let kills = m.events.iter().filter(|e| e.kind == "kill");
     for (service, (t, e)) in ["estimator", "trajectory", "position-pid"]
         .iter()
-        .zip(m.tracking.iter().zip(&m.events))
+        .zip(m.tracking.iter().zip(kills))
     {
         assert!(t.complete && !t.diverged, "{}: {:?}", t.flight, t.diagnosis);
         assert_eq!(t.ticks, 500);
@@ -167,7 +168,9 @@ fn ctrl_c_stops_the_graph_and_keeps_what_was_recorded() {
 
 #[test]
 fn bad_messages_are_counted_and_never_applied() {
-    let run = Run::start(&scenario(60.0, &circle_with("inject", "")));
+    // Lock-step at full speed: 30 000 ticks leave seconds of flight for the
+    // burst, and more on a loaded machine, where the loop is slower.
+    let run = Run::start(&scenario(300.0, &circle_with("inject", "")));
     // In the air: every service has subscribed.
     run.wait_for(LIMIT, |dir| {
         std::fs::metadata(dir.join("telemetry/inject_circle_lmpc.csv"))
@@ -176,91 +179,140 @@ fn bad_messages_are_counted_and_never_applied() {
     let live: LiveRun =
         serde_json::from_str(&std::fs::read_to_string(run.run_dir().join("live.json")).unwrap())
             .unwrap();
-    {
-        let node = namespace::node(&live.namespace, "intruder").unwrap();
-        let commands = Outbox::<ActuatorCommand>::open(&node, &ACTUATOR_COMMAND).unwrap();
-        let setpoints = Outbox::<Setpoint>::open(&node, &SETPOINT).unwrap();
-        let estimates = Outbox::<StateEstimate>::open(&node, &ESTIMATE).unwrap();
-        for tick in 0..20 {
-            let stamp = Stamp::new(tick, 0.0);
-            // The active instance's id, a NaN torque: the plant must not fly it.
-            commands
-                .send(ActuatorCommand {
-                    stamp,
-                    controller_id: 1,
-                    u: [f64::NAN, 0.0, 0.0, 0.0],
-                    ..Default::default()
-                })
-                .unwrap();
-            // Id 0 is the plant's own fallback: nobody may speak for it.
-            commands
-                .send(ActuatorCommand {
-                    stamp,
-                    controller_id: 0,
-                    u: [15.0, 0.0, 0.0, 0.0],
-                    ..Default::default()
-                })
-                .unwrap();
-            setpoints
-                .send(Setpoint {
-                    stamp,
-                    position: [f64::INFINITY, 0.0, 3.0],
-                    ..Default::default()
-                })
-                .unwrap();
-            estimates
-                .send(StateEstimate {
-                    stamp,
-                    attitude: [f64::NAN, 0.0, 0.0],
-                    ..Default::default()
-                })
-                .unwrap();
-            std::thread::sleep(Duration::from_millis(2));
-        }
-        // A sample lives as long as its publisher: keep ours until every
-        // service has logged its rejections.
-        let rejected = |log: &str| {
-            let path = run.run_dir().join("logs/inject_circle_lmpc").join(log);
-            std::fs::read_to_string(path)
-                .unwrap_or_default()
-                .matches("rejected")
-                .count()
-        };
-        run.wait_for(LIMIT, |_| {
-            rejected("plant.log") >= 40
-                && rejected("position-pid.log") >= 20
-                && rejected("attitude-mpc.log") >= 20
-        });
+    const BURST: u64 = 20;
+    // A sample lives as long as its publisher: the intruder stays until the
+    // run is over, so every sample is either read (and rejected) or lost to
+    // a full inbox, and counted either way.
+    let node = namespace::node(&live.namespace, "intruder").unwrap();
+    let commands = Outbox::<ActuatorCommand>::open(&node, &ACTUATOR_COMMAND).unwrap();
+    let setpoints = Outbox::<Setpoint>::open(&node, &SETPOINT).unwrap();
+    let estimates = Outbox::<StateEstimate>::open(&node, &ESTIMATE).unwrap();
+    for tick in 0..BURST {
+        let stamp = Stamp::new(tick, 0.0);
+        // The active instance's id, a NaN torque: the plant must not fly it.
+        commands
+            .send(ActuatorCommand {
+                stamp,
+                controller_id: 1,
+                u: [f64::NAN, 0.0, 0.0, 0.0],
+                ..Default::default()
+            })
+            .unwrap();
+        // Id 0 is the plant's own fallback: nobody may speak for it.
+        commands
+            .send(ActuatorCommand {
+                stamp,
+                controller_id: 0,
+                u: [15.0, 0.0, 0.0, 0.0],
+                ..Default::default()
+            })
+            .unwrap();
+        setpoints
+            .send(Setpoint {
+                stamp,
+                position: [f64::INFINITY, 0.0, 3.0],
+                ..Default::default()
+            })
+            .unwrap();
+        estimates
+            .send(StateEstimate {
+                stamp,
+                attitude: [f64::NAN, 0.0, 0.0],
+                ..Default::default()
+            })
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(2));
     }
+    // Otherwise the burst met no loop and this test would prove nothing.
+    let still_flying = std::fs::read_to_string(run.run_dir().join("live.json"))
+        .is_ok_and(|t| t.contains(&live.namespace));
+    assert!(still_flying, "the flight ended before the burst was sent");
     let done = run.wait(LIMIT);
+    drop((commands, setpoints, estimates, node));
     done.expect_success();
     let m = done.metrics();
     let t = &m.tracking[0];
     assert!(t.complete && !t.diverged, "{:?}", t.diagnosis);
     assert_eq!(t.missed_ticks, 0);
     let s = &m.services[0].services;
-    assert!(
-        s["plant"].rejected >= 40,
-        "plant rejected {}",
-        s["plant"].rejected
-    );
-    assert!(
-        s["position-pid"].rejected >= 20,
-        "position-pid rejected {}",
-        s["position-pid"].rejected
-    );
-    assert!(
-        s["attitude-mpc"].rejected >= 20,
-        "attitude-mpc rejected {}",
-        s["attitude-mpc"].rejected
-    );
+    // Each bad sample reached each subscriber: rejected, or lost and counted.
+    for (service, sent) in [
+        ("plant", 2 * BURST),
+        ("position-pid", 2 * BURST),
+        ("attitude-mpc", BURST),
+    ] {
+        let seen = s[service].rejected + s[service].lost;
+        assert!(
+            seen >= sent,
+            "{service}: {} rejected + {} lost < {sent} sent",
+            s[service].rejected,
+            s[service].lost
+        );
+    }
     let rows = done.telemetry(&t.flight);
-    assert_eq!(rows.len(), 6000);
+    assert_eq!(rows.len(), 30_000);
     assert!(rows.iter().all(|r| {
         [r.u1_n, r.u2_nm, r.u3_nm, r.u4_nm, r.ref_x_m, r.est_roll_rad]
             .iter()
             .all(|v| v.is_finite())
     }));
+    assert!(done.leftovers().is_empty());
+}
+
+#[test]
+fn a_frozen_mpc_is_declared_dead_restarted_and_its_fallback_episode_recorded() {
+    // SIGSTOP, not a crash: the process lives and never answers. Lock-step
+    // then waits out every tick's timeout (0.25 s) while the fallback flies.
+    let src = scenario(
+        5.0,
+        &circle_with("freeze", r#"{ at = 2.0, freeze = "attitude-mpc" }"#),
+    )
+    .replace(
+        "tick_timeout_ms = 1000.0",
+        "tick_timeout_ms = 250.0\ndead_after_s = 1.0",
+    );
+    let done = Run::start(&src).wait(LIMIT);
+    done.expect_success();
+    let m = done.metrics();
+    let t = &m.tracking[0];
+    assert!(t.complete && !t.diverged, "{:?}", t.diagnosis);
+    assert_eq!(t.ticks, 500);
+    let kinds: Vec<&str> = m.events.iter().map(|e| e.kind.as_str()).collect();
+    assert_eq!(
+        kinds,
+        ["freeze", "unresponsive", "fallback"],
+        "{:?}",
+        m.events
+    );
+    let (dead, episode) = (&m.events[1], &m.events[2]);
+    assert_eq!(
+        (dead.from.as_str(), dead.to.as_str(), dead.recovered),
+        ("attitude-mpc (lmpc #1)", "attitude-mpc (lmpc #2)", true),
+        "{dead:?}"
+    );
+    assert!(dead.detail.contains("no answer for"), "{dead:?}");
+    // The fallback flew until the frozen instance was declared dead and its
+    // replacement took over: a part of the rest of the flight (300 ticks),
+    // and the flight did not crawl on (each tick waiting out its timeout).
+    let ticks = episode.ticks.expect("an episode counts its ticks");
+    assert!((2..150).contains(&ticks), "{episode:?}");
+    assert!(t.wall_s < 20.0, "{} s wall", t.wall_s);
+    assert_eq!(episode.at_s, 2.0, "{episode:?}");
+    assert!(
+        episode.recovered && episode.to == "attitude-mpc (lmpc #2)",
+        "{episode:?}"
+    );
+    let rows = done.telemetry(&t.flight);
+    let fallback = rows
+        .iter()
+        .filter(|r| r.controller == "fallback-pd")
+        .count();
+    assert_eq!(fallback as u64, ticks);
+    assert!(rows.iter().filter(|r| r.t_s > 2.0).all(|r| r.z_m > 1.0));
+    assert!(
+        service_pids(&m).iter().all(|p| !alive(*p)),
+        "orphaned processes"
+    );
     assert!(done.leftovers().is_empty());
 }
 
@@ -295,4 +347,97 @@ horizon = { ts_s = 0.1, np = 1, nc = 1 }
     assert_eq!(rows.len(), 31, "rows up to the divergence");
     assert!(rows.last().unwrap().pitch_rad.abs() < std::f64::consts::FRAC_PI_2);
     assert!(done.leftovers().is_empty());
+}
+
+#[test]
+fn a_killed_launcher_leaves_the_flight_in_the_air_listed_and_reportable() {
+    let run = Run::start(&scenario(600.0, &circle_with("long", "")));
+    run.wait_for(LIMIT, |dir| {
+        std::fs::metadata(dir.join("telemetry/long_circle_lmpc.csv"))
+            .is_ok_and(|m| m.len() > 200_000)
+    });
+    // A checkpoint of the flight in the air is at most a second old.
+    std::thread::sleep(Duration::from_millis(1500));
+    run.signal(libc::SIGKILL);
+    let done = run.wait(Duration::from_secs(30));
+    let m = done.metrics();
+    assert!(!m.complete);
+    assert_eq!(m.tracking.len(), 1, "the flight in the air is listed");
+    let t = &m.tracking[0];
+    assert!(!t.complete && t.ticks > 0, "{t:?}");
+    assert!(
+        t.diagnosis
+            .as_deref()
+            .is_some_and(|d| d.contains("in the air")),
+        "{t:?}"
+    );
+    // Its children follow the launcher (parent-death signal).
+    let pids = service_pids(&m);
+    assert_eq!(pids.len(), 5);
+    let until = std::time::Instant::now() + Duration::from_secs(10);
+    while pids.iter().any(|p| alive(*p)) && std::time::Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(pids.iter().all(|p| !alive(*p)), "orphaned processes");
+    let report = std::process::Command::new(quadmpc_tests::bin_dir().join("quadmpc"))
+        .arg("report")
+        .arg(done.run.run_dir())
+        .env("WGPU_BACKEND", "gl")
+        .output()
+        .unwrap();
+    assert!(report.status.success(), "{report:?}");
+    let md = std::fs::read_to_string(done.run.run_dir().join("report.md")).unwrap();
+    assert!(md.contains("incomplete run") && md.contains("long"), "{md}");
+}
+
+#[test]
+fn a_hang_up_stops_the_graph_like_ctrl_c() {
+    let run = Run::start(&scenario(600.0, &circle_with("long", "")));
+    run.wait_for(LIMIT, |dir| {
+        std::fs::metadata(dir.join("telemetry/long_circle_lmpc.csv"))
+            .is_ok_and(|m| m.len() > 20_000)
+    });
+    run.signal(libc::SIGHUP);
+    let done = run.wait(Duration::from_secs(30));
+    assert!(!done.status.success());
+    assert!(done.stderr().contains("interrupted"), "{}", done.stderr());
+    let m = done.metrics();
+    let t = &m.tracking[0];
+    assert!(!m.complete && !t.complete);
+    assert_eq!(done.telemetry(&t.flight).len() as u64, t.ticks);
+    assert!(
+        service_pids(&m).iter().all(|p| !alive(*p)),
+        "orphaned processes"
+    );
+    assert!(done.leftovers().is_empty());
+}
+
+#[test]
+fn a_closed_stdout_is_not_an_error() {
+    // `quadmpc run … | head -1`: the reader is gone before the first line.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("input.toml");
+    std::fs::write(&file, scenario(1.0, &circle_with("short", ""))).unwrap();
+    let mut child = std::process::Command::new(quadmpc_tests::bin_dir().join("quadmpc"))
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(dir.path().join("run"))
+        .env("QUADMPC_CACHE_DIR", dir.path().join("cache"))
+        .env("WGPU_BACKEND", "gl")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let pid = child.id();
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(dir.path().join("run/report.md").is_file());
+    assert!(quadmpc_tests::leftovers_of(pid).is_empty());
 }

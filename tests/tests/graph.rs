@@ -322,7 +322,7 @@ fn a_live_swap_request_swaps_the_mpc() {
             .send_counted(shared_types::SwapRequest {
                 seq: 1,
                 controller_kind: kind,
-                _reserved: 0,
+                requester: std::process::id(),
             })
             .unwrap();
         assert_eq!(reached, 1, "the launcher listens for swap requests");
@@ -357,4 +357,122 @@ fn a_live_swap_request_swaps_the_mpc() {
         m.tracking[0].missed_ticks, 0,
         "first missed tick {first_miss:?}; swap event {e:?}; plant log:\n{plant_log}"
     );
+}
+
+#[test]
+fn a_burst_of_scenario_swaps_is_coalesced_and_never_exceeds_the_ports() {
+    // Six swaps inside one handover window: the first flies, the rest wait
+    // in one slot where the latest wins; it is started once the first has
+    // taken over (here: nmpc, already flying, so it is not started at all).
+    let swaps = ["nmpc", "fbl-lmpc", "lmpc", "nmpc", "fbl-lmpc", "nmpc"]
+        .iter()
+        .enumerate()
+        .map(|(i, c)| format!(r#"{{ at = {:.2}, swap = "{c}" }}"#, 2.0 + 0.01 * i as f64))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let done = Run::start(&circle(r#""lmpc""#, &swaps)).wait(LIMIT);
+    done.expect_success();
+    let m = done.metrics();
+    let t = &m.tracking[0];
+    assert!(t.complete && !t.diverged, "{:?}", t.diagnosis);
+    let swaps: Vec<_> = m.events.iter().filter(|e| e.kind == "swap").collect();
+    assert_eq!(swaps.len(), 6, "{swaps:?}");
+    assert!(
+        swaps[0].recovered && swaps[0].to == "attitude-mpc (nmpc #2)",
+        "{:?}",
+        swaps[0]
+    );
+    for e in &swaps[1..5] {
+        assert!(
+            !e.recovered && e.detail.contains("replaced by the swap"),
+            "{e:?}"
+        );
+    }
+    assert!(
+        swaps[5].detail.contains("nmpc flies already"),
+        "{:?}",
+        swaps[5]
+    );
+    // Two MPC processes in all: the first and the one swap started.
+    let mpcs: Vec<&String> = m.services[0]
+        .services
+        .keys()
+        .filter(|k| k.starts_with("attitude-mpc"))
+        .collect();
+    assert_eq!(mpcs.len(), 2, "{mpcs:?}");
+    let rows = done.telemetry(&t.flight);
+    assert_eq!(rows.last().unwrap().controller, "nmpc");
+    assert!(done.leftovers().is_empty());
+}
+
+#[test]
+fn quick_live_swap_requests_are_answered_one_swap_at_a_time() {
+    use quadmpc_services::{namespace, topic::Inbox, topic::Outbox};
+    use shared_types::services::{LOOP_BUFFER, SWAP_REPLY, SWAP_REQUEST};
+    use shared_types::{ControllerKind, SwapReply, SwapRequest, SwapVerdict};
+    let run =
+        Run::start(&circle(r#""lmpc""#, "").replace("duration_s = 5.0", "duration_s = 600.0"));
+    run.wait_for(LIMIT, |dir| {
+        std::fs::metadata(dir.join("telemetry/circle_circle_lmpc.csv"))
+            .is_ok_and(|m| m.len() > 1000)
+    });
+    let live: shared_types::api::LiveRun =
+        serde_json::from_str(&std::fs::read_to_string(run.run_dir().join("live.json")).unwrap())
+            .unwrap();
+    let verdicts = {
+        let node = namespace::node(&live.namespace, "swap-client").unwrap();
+        let replies = Inbox::<SwapReply>::open(&node, &SWAP_REPLY, LOOP_BUFFER).unwrap();
+        let out = Outbox::<SwapRequest>::open(&node, &SWAP_REQUEST).unwrap();
+        // Eight at once, as from a viewer clicking fast; the last is the
+        // controller that flies already.
+        let kinds = [
+            ControllerKind::Nmpc,
+            ControllerKind::FblLmpc,
+            ControllerKind::Nmpc,
+            ControllerKind::FblLmpc,
+            ControllerKind::Nmpc,
+            ControllerKind::FblLmpc,
+            ControllerKind::FallbackPd,
+            ControllerKind::Lmpc,
+        ];
+        for (seq, kind) in kinds.iter().enumerate() {
+            out.send(SwapRequest {
+                seq: seq as u64 + 1,
+                controller_kind: *kind as u32,
+                requester: std::process::id(),
+            })
+            .unwrap();
+        }
+        let mut verdicts = Vec::new();
+        run.wait_for(LIMIT, |_| {
+            while let Some(r) = replies.receive().unwrap() {
+                assert_eq!(r.requester, std::process::id());
+                verdicts.push((r.seq, SwapVerdict::from_u32(r.verdict).unwrap()));
+            }
+            verdicts.len() == kinds.len()
+        });
+        verdicts
+    };
+    use SwapVerdict::*;
+    assert_eq!(
+        verdicts,
+        [
+            (1, Accepted),
+            (2, InProgress),
+            (3, AlreadyFlying),
+            (4, InProgress),
+            (5, AlreadyFlying),
+            (6, InProgress),
+            (7, NotAnMpc),
+            (8, InProgress)
+        ]
+    );
+    let done = run.wait(LIMIT);
+    done.expect_success();
+    let m = done.metrics();
+    let swaps: Vec<_> = m.events.iter().filter(|e| e.kind == "swap").collect();
+    assert_eq!(swaps.len(), 1, "{swaps:?}");
+    assert!(swaps[0].recovered, "{:?}", swaps[0]);
+    let rows = done.telemetry(&m.tracking[0].flight);
+    assert_eq!(rows.last().unwrap().controller, "nmpc");
 }

@@ -47,6 +47,7 @@ fn run(args: &GraphArgs) -> Result<()> {
             out.send(est)?;
             last_tick = r.stamp.tick;
         }
+        svc.count_lost(readings.lost(), last_tick)?;
         Ok(if stop_requested(&control, &mut seq)? {
             Next::Done
         } else {

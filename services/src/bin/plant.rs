@@ -201,6 +201,8 @@ fn run(args: &GraphArgs) -> Result<()> {
         while let Some(c) = commands.receive()? {
             lp.take_answer(c)?;
         }
+        let lost = commands.lost() + attitude.lost() + handovers.lost();
+        lp.svc.count_lost(lost, lp.current_tick().unwrap_or(0))?;
         for (command, message) in new_controls(&control, &mut lp.control_seq)? {
             match (command, lp.phase) {
                 (LoopControl::Stop, phase) => {

@@ -42,6 +42,7 @@ fn run(args: &GraphArgs) -> Result<()> {
             setpoints.send(sp)?;
             last_tick = tick.stamp.tick;
         }
+        svc.count_lost(ticks.lost(), last_tick)?;
         Ok(if stop_requested(&control, &mut seq)? {
             Next::Done
         } else {

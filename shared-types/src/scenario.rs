@@ -2060,11 +2060,12 @@ controllers = ["lmpc", "nmpc"]
     }
 
     #[test]
-    fn settings_that_become_waits_are_bounded() {
+    fn graph_settings_that_become_waits_or_processes_are_bounded() {
         for (table, key, bad) in [
             ("graph", "tick_timeout_ms", "1e300"),
             ("graph", "tick_timeout_ms", "1e-9"),
             ("graph", "stop_grace_ms", "9223372036854775807"),
+            ("graph", "parallel_flights", "100000"),
         ] {
             let src = format!("{MINIMAL}\n[{table}]\n{key} = {bad}\n");
             let e = refused(&src);

@@ -21,6 +21,8 @@ use shared_types::outputs::TelemetryRow;
 use shared_types::services::{MAX_READERS, RECORDER_BUFFER, SWAP_REQUEST, TICK};
 use shared_types::{ControllerKind, SwapRequest, Tick};
 use std::collections::BTreeMap;
+use std::os::linux::net::SocketAddrExt;
+use std::os::unix::net::UnixListener;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
@@ -45,6 +47,8 @@ const NODE_NAME: &str = "dashboard-server";
 /// How often a reader refused for want of a seat tries again (a viewer
 /// may have left).
 const SEAT_RETRY: Duration = Duration::from_secs(1);
+/// Longest a reader waits for the others to take their seats.
+const SEAT_LOCK_WAIT: Duration = Duration::from_secs(5);
 
 struct SwapJob {
     kind: ControllerKind,
@@ -149,6 +153,10 @@ fn read_live_runs(
 ) {
     // The flight this reader was last refused on (said once, not every retry).
     let mut refused: Option<LiveRun> = None;
+    // The flight followed last: its `live.json` outlives its last tick for a
+    // while, and joining a namespace the launcher is removing would leave
+    // files of it behind.
+    let mut finished: Option<LiveRun> = None;
     loop {
         let mut live = None;
         let found = idle(
@@ -157,7 +165,7 @@ fn read_live_runs(
             None,
             ApiError::Conflict("no live run: start one with `quadmpc run`".into()),
             || {
-                live = runs.live();
+                live = runs.live().filter(|(_, l)| Some(l) != finished.as_ref());
                 live.is_some()
             },
         );
@@ -166,7 +174,7 @@ fn read_live_runs(
         };
         match follow(&run, &record, hub, jobs, stop) {
             Ok(Followed::Terminated) => return,
-            Ok(Followed::FlightOver) => {}
+            Ok(Followed::FlightOver) => finished = Some(record.clone()),
             Ok(Followed::Refused(reason)) => {
                 if refused.as_ref() != Some(&record) {
                     eprintln!(
@@ -215,7 +223,7 @@ fn read_live_runs(
             stop,
             Some(NEXT_FLIGHT_GRACE),
             ApiError::Conflict("the live run is between flights: try again".into()),
-            || run.live_record().is_some(),
+            || run.live_record().is_some_and(|l| l != record),
         ) {
             Idle::Found => {}
             Idle::TimedOut => hub.publish(LiveMessage::Ended {
@@ -296,35 +304,55 @@ enum Followed {
     Refused(String),
 }
 
-/// Readers of the flight that came before this one: alive, or dead with
-/// their ports not yet cleaned up. Every reader orders the same nodes the
-/// same way (by creation time), so of readers that arrive together exactly
-/// the first [`MAX_READERS`] attach.
-fn readers_before(node: &Node<Ipc>, namespace: &str) -> Result<usize> {
+/// Held while a reader counts the flight's readers and creates its node, so
+/// that readers arriving together count each other exactly (a node only
+/// shows in the namespace's list once it is made). An abstract Unix socket:
+/// no file to leave behind, and it is free again when its holder exits,
+/// even by SIGKILL.
+fn seat_lock(namespace: &str, stop: &AtomicBool) -> Result<Option<UnixListener>> {
+    let name = format!("quadmpc-serve-seats/{namespace}");
+    let addr = std::os::unix::net::SocketAddr::from_abstract_name(name.as_bytes())?;
+    let end = Instant::now() + SEAT_LOCK_WAIT;
+    loop {
+        match UnixListener::bind_addr(&addr) {
+            Ok(lock) => return Ok(Some(lock)),
+            Err(e) if e.kind() == std::io::ErrorKind::AddrInUse && Instant::now() < end => {
+                if stop.load(Ordering::Relaxed) {
+                    return Ok(None);
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            Err(e) => {
+                anyhow::bail!("cannot take the readers' lock of namespace '{namespace}': {e}")
+            }
+        }
+    }
+}
+
+/// The readers of the flight: alive, or dead with ports that could not be
+/// freed (a reader killed without leaving: its ports are freed here).
+fn readers(namespace: &str) -> Result<usize> {
     let config = namespace::config(namespace)?;
-    let key = |id: &iceoryx2::identifiers::UniqueNodeId| {
-        let time = id.creation_time::<Ipc>().ok();
-        (time.map(|t| (t.seconds(), t.nanoseconds())), id.value())
+    let is_reader = |details: &Option<iceoryx2::node::NodeDetails>| {
+        details
+            .as_ref()
+            .is_some_and(|d| d.name().as_str() == NODE_NAME)
     };
-    let mine = key(node.id());
-    let mut before = 0;
+    let (mut alive, mut dead) = (0, Vec::new());
     Node::<Ipc>::list(&config, |state| {
-        let view = match &state {
-            NodeState::Alive(v) => Some((v.id(), v.details())),
-            NodeState::Dead(v) => Some((v.id(), v.details())),
-            NodeState::Inaccessible(_) | NodeState::Undefined(_) => None,
-        };
-        if let Some((id, Some(details))) = view
-            && details.name().as_str() == NODE_NAME
-            && id != node.id()
-            && key(id) < mine
-        {
-            before += 1;
+        match state {
+            NodeState::Alive(v) if is_reader(v.details()) => alive += 1,
+            NodeState::Dead(v) if is_reader(v.details()) => dead.push(v),
+            _ => {}
         }
         CallbackProgression::Continue
     })
     .map_err(|e| anyhow::anyhow!("cannot list the nodes of namespace '{namespace}': {e:?}"))?;
-    Ok(before)
+    let stuck = dead
+        .into_iter()
+        .filter(|v| v.clone().try_remove_stale_resources().is_err())
+        .count();
+    Ok(alive + stuck)
 }
 
 /// Streams one flight until it is over (its last tick, or `live.json` moved on).
@@ -335,14 +363,19 @@ fn follow(
     jobs: &mpsc::Receiver<SwapJob>,
     stop: &AtomicBool,
 ) -> Result<Followed> {
-    let node = namespace::node(&record.namespace, NODE_NAME)?;
-    // Count before taking any port: a reader too many must not take one the loop needs.
-    let before = readers_before(&node, &record.namespace)?;
-    if before >= MAX_READERS {
+    // Count before making anything: a reader too many must not take a port
+    // the loop needs (nor leave a node in a namespace that is going away).
+    let Some(seat) = seat_lock(&record.namespace, stop)? else {
+        return Ok(Followed::Terminated);
+    };
+    let others = readers(&record.namespace)?;
+    if others >= MAX_READERS {
         return Ok(Followed::Refused(format!(
-            "{before} viewers already follow this run (the limit is {MAX_READERS}): try again when one leaves"
+            "{others} viewers already follow this run (the limit is {MAX_READERS}): try again when one leaves"
         )));
     }
+    let node = namespace::node(&record.namespace, NODE_NAME)?;
+    drop(seat);
     let mut recorder = Recorder::open_without_file(&node)?;
     let ticks: Inbox<Tick> = Inbox::open(&node, &TICK, RECORDER_BUFFER)?;
     let swap_requests: Outbox<SwapRequest> = Outbox::open(&node, &SWAP_REQUEST)?;
@@ -428,7 +461,7 @@ fn request_swap(
         .send_counted(SwapRequest {
             seq: *seq,
             controller_kind: kind as u32,
-            requester: std::process::id(),
+            _reserved: 0,
         })
         .map_err(|e| ApiError::Internal(format!("cannot send the swap request: {e:#}")))?;
     if reached == 0 {

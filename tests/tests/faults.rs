@@ -441,3 +441,33 @@ fn a_closed_stdout_is_not_an_error() {
     assert!(dir.path().join("run/report.md").is_file());
     assert!(quadmpc_tests::leftovers_of(pid).is_empty());
 }
+
+#[test]
+fn a_late_tick_in_real_time_names_the_service_that_was_late() {
+    // Real time, and the MPC hangs at 1 s: its ticks are missed until it is
+    // declared dead; each late tick says which hop of the chain was silent.
+    let src = scenario(
+        3.0,
+        &circle_with("late", r#"{ at = 1.0, freeze = "attitude-mpc" }"#),
+    )
+    .replace(
+        "[graph]",
+        "[graph]\nmode = \"real-time\"\ndead_after_s = 0.5",
+    )
+    .replace("tick_timeout_ms = 1000.0", "tick_timeout_ms = 50.0");
+    let done = Run::start(&src).wait(LIMIT);
+    done.expect_success();
+    let m = done.metrics();
+    let s = &m.services[0];
+    // The margin is measured: answers came, some time after each tick.
+    let l = &s.answer_latency_us;
+    assert!(l.median > 0.0 && l.p99 >= l.median, "{l:?}");
+    let frozen: Vec<_> = s.late_ticks.iter().filter(|t| t.t_s >= 1.0).collect();
+    assert!(!frozen.is_empty(), "{:?}", s.late_ticks);
+    for t in &frozen[..frozen.len().min(3)] {
+        assert_eq!(t.service, "attitude-mpc", "{t:?}");
+        assert!(t.hops_ms[3].is_none(), "{t:?}");
+        assert!(t.hops_ms[..3].iter().all(Option::is_some), "{t:?}");
+    }
+    assert!(done.stdout().contains("missed: late attitude-mpc"), "{}", done.stdout());
+}

@@ -772,6 +772,10 @@ pub const MAX_PATH_EXTENT_M: f64 = 1.0e6;
 /// would be a typo, not a study).
 pub const MAX_RATE_RAD_S: f64 = 100.0;
 
+/// Most timed events of one experiment: each flight carries its own copy,
+/// and each kill restarts a process.
+pub const MAX_EVENTS: usize = 100;
+
 /// Most plant (RK4) steps of one flight: at ≈ 0.3 µs a step, minutes.
 pub const MAX_PLANT_STEPS: f64 = 1.0e9;
 
@@ -1360,6 +1364,15 @@ impl Scenario {
                         ),
                     );
                 }
+            }
+            if e.events.len() > MAX_EVENTS {
+                return err(
+                    &format!("{key}.events"),
+                    format!(
+                        "{} events; an experiment has at most {MAX_EVENTS}",
+                        e.events.len()
+                    ),
+                );
             }
             for (j, ev) in e.events.iter().enumerate() {
                 let ek = format!("{key}.events[{j}]");
@@ -2190,6 +2203,22 @@ controllers = ["lmpc", "nmpc"]
             assert_eq!(e.key, key, "{e}");
             assert!(e.line.is_some(), "{e}");
         }
+    }
+
+    #[test]
+    fn an_experiment_with_more_events_than_a_flight_can_take_is_refused() {
+        let events: Vec<String> = (0..=MAX_EVENTS)
+            .map(|i| {
+                format!(
+                    "{{ at = {}, kill = \"plant\" }}",
+                    f64::from(i as u32) * 0.001
+                )
+            })
+            .collect();
+        let src = format!("{MINIMAL}events = [{}]\n", events.join(", "));
+        let e = refused(&src);
+        assert_eq!(e.key, "experiments[0].events", "{e}");
+        assert!(e.message.contains("at most 100"), "{e}");
     }
 
     #[test]

@@ -786,3 +786,77 @@ fn a_token_from_a_file_or_the_environment_is_required_on_any_bind_and_must_be_st
         .expect("a missing token file is an error");
     assert!(log.contains("cannot read the token file"), "{log}");
 }
+
+#[test]
+fn a_viewer_killed_without_leaving_frees_its_seat() {
+    let (tmp, first) = setup();
+    let runs = tmp.path().join("runs");
+    let web = tmp.path().join("web");
+    let run_dir = runs.join("killed");
+    std::fs::create_dir_all(&run_dir).unwrap();
+    let ns = fresh_namespace("kill");
+    let _flight = FakeFlight::start(&ns, Duration::from_millis(5), true);
+    write_live_record(&run_dir, &ns, "tracking/circle/nmpc");
+    let mut doomed = ServeProcess::start(&runs, &[], &[]).expect("serve starts");
+    assert_eq!(swap_when_found(doomed.addr).status, 202);
+    // With it, as many as may follow.
+    let mut servers = vec![first];
+    servers.extend((2..MAX_READERS).map(|_| TestServer::start(&runs, &web)));
+    for s in &servers {
+        assert_eq!(swap_when_found(s.addr).status, 202);
+    }
+    let extra = TestServer::start(&runs, &web);
+    assert_eq!(swap_when_found(extra.addr).status, 503);
+    // SIGKILL: its node stays, dead, with its ports.
+    doomed.kill();
+    let r = wait_for(Duration::from_secs(10), || {
+        let r = http(
+            extra.addr,
+            "POST",
+            "/api/swap",
+            Some(r#"{"controller":"nmpc"}"#),
+        );
+        (r.status == 202).then_some(r)
+    });
+    assert!(
+        r.is_some(),
+        "the dead viewer's seat went to the waiting one"
+    );
+    assert_eq!(reader_nodes(&ns), MAX_READERS);
+    drop(extra);
+    drop(servers);
+}
+
+#[test]
+fn a_flight_that_has_landed_is_not_joined_again_while_its_record_lingers() {
+    let (tmp, server) = setup();
+    let run_dir = tmp.path().join("runs").join("landed");
+    std::fs::create_dir_all(&run_dir).unwrap();
+    let ns = fresh_namespace("land");
+    let flight = FakeFlight::start(&ns, Duration::from_millis(5), true);
+    write_live_record(&run_dir, &ns, "tracking/circle/nmpc");
+    assert_eq!(swap_when_found(server.addr).status, 202);
+    assert_eq!(reader_nodes(&ns), 1);
+    // The last tick; live.json stays, as while the launcher winds down.
+    flight.land();
+    wait_for(Duration::from_secs(5), || {
+        (reader_nodes(&ns) == 0).then_some(())
+    })
+    .expect("the reader left after the last tick");
+    for _ in 0..30 {
+        assert_eq!(
+            reader_nodes(&ns),
+            0,
+            "the reader joined the landed flight again"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let r = http(
+        server.addr,
+        "POST",
+        "/api/swap",
+        Some(r#"{"controller":"nmpc"}"#),
+    );
+    assert_eq!(r.status, 409, "{}", r.text());
+    drop(server);
+}

@@ -315,6 +315,8 @@ pub fn write_live_record(run_dir: &Path, namespace: &str, flight: &str) {
 pub struct FakeFlight {
     pub namespace: String,
     stop: Arc<AtomicBool>,
+    /// Set: the next tick is the flight's last, and nothing follows it.
+    landed: Arc<AtomicBool>,
     pub ticks_sent: Arc<AtomicU64>,
     pub swaps: Arc<std::sync::Mutex<Vec<SwapRequest>>>,
     thread: Option<std::thread::JoinHandle<()>>,
@@ -323,13 +325,15 @@ pub struct FakeFlight {
 impl FakeFlight {
     pub fn start(namespace: &str, period: Duration, listen_for_swaps: bool) -> Self {
         let stop = Arc::new(AtomicBool::new(false));
+        let landed = Arc::new(AtomicBool::new(false));
         let ticks_sent = Arc::new(AtomicU64::new(0));
         let swaps = Arc::new(std::sync::Mutex::new(Vec::new()));
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let thread = {
-            let (ns, stop, ticks_sent, swaps) = (
+            let (ns, stop, landed, ticks_sent, swaps) = (
                 namespace.to_string(),
                 stop.clone(),
+                landed.clone(),
                 ticks_sent.clone(),
                 swaps.clone(),
             );
@@ -347,7 +351,13 @@ impl FakeFlight {
                     .then(|| Inbox::open(&node, &SWAP_REQUEST, RECORDER_BUFFER).unwrap());
                 ready_tx.send(()).unwrap();
                 let mut k = 0;
+                let mut over = false;
                 while !stop.load(Ordering::Relaxed) {
+                    if over {
+                        std::thread::sleep(period);
+                        continue;
+                    }
+                    over = landed.load(Ordering::Relaxed);
                     let row = circle_row(k, "nmpc", 0.3);
                     let stamp = Stamp::new(k, row.t_s);
                     sp_out
@@ -399,7 +409,7 @@ impl FakeFlight {
                     tick_out
                         .send(Tick {
                             stamp,
-                            last: 0,
+                            last: over as u32,
                             _reserved: 0,
                         })
                         .unwrap();
@@ -420,11 +430,41 @@ impl FakeFlight {
         Self {
             namespace: namespace.to_string(),
             stop,
+            landed,
             ticks_sent,
             swaps,
             thread: Some(thread),
         }
     }
+}
+
+impl FakeFlight {
+    /// Sends the last tick; the graph stays (as the launcher's does while
+    /// it winds the flight down) but sends nothing more.
+    pub fn land(&self) {
+        self.landed.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Nodes of `quadmpc serve` readers in the namespace (alive or dead).
+pub fn reader_nodes(ns: &str) -> usize {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::{CallbackProgression, Node, NodeState};
+    let mut n = 0;
+    let config = namespace::config(ns).unwrap();
+    Node::<quadmpc_services::topic::Ipc>::list(&config, |state| {
+        let details = match &state {
+            NodeState::Alive(v) => v.details().clone(),
+            NodeState::Dead(v) => v.details().clone(),
+            _ => None,
+        };
+        if details.is_some_and(|d| d.name().as_str() == "dashboard-server") {
+            n += 1;
+        }
+        CallbackProgression::Continue
+    })
+    .unwrap();
+    n
 }
 
 impl Drop for FakeFlight {
@@ -513,6 +553,12 @@ impl ServeProcess {
                 Err(log.lock().unwrap().join("\n"))
             }
         }
+    }
+
+    /// SIGKILL: it leaves its iceoryx2 node behind, dead.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
     }
 
     /// The token it printed (`...?token=TOKEN`), if it printed one.

@@ -262,3 +262,34 @@ impl PinWatch {
 fn ticks_of(pids: impl Iterator<Item = u32>) -> u64 {
     pids.filter_map(quadmpc_services::cpu::process_ticks).sum()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::process::Command;
+
+    fn spawn_on(cpu: usize, script: &str) -> std::process::Child {
+        let mut cmd = Command::new("sh");
+        cmd.args(["-c", script]);
+        quadmpc_services::cpu::pin(&mut cmd, cpu);
+        cmd.spawn().unwrap()
+    }
+
+    #[test]
+    fn a_cpu_filled_by_other_work_is_seen_as_saturated() {
+        let cpu = *quadmpc_services::cpu::allowed().unwrap().last().unwrap();
+        // The flight's own process idles; a busy loop of someone else's
+        // fills the CPU.
+        let mut ours = spawn_on(cpu, "sleep 5");
+        let mut watch = PinWatch::new(cpu, [ours.id()].into_iter()).unwrap();
+        let mut other = spawn_on(cpu, "while :; do :; done");
+        std::thread::sleep(PIN_CHECK_PERIOD + Duration::from_millis(200));
+        let share = watch.saturated([ours.id()].into_iter());
+        for c in [&mut ours, &mut other] {
+            c.kill().unwrap();
+            c.wait().unwrap();
+        }
+        let share = share.expect("the busy loop saturates the CPU");
+        assert!(share > SATURATED && share <= 1.0, "{share}");
+    }
+}

@@ -36,10 +36,14 @@ pub async fn check(State(guard): State<Arc<Guard>>, request: Request, next: Next
     }
 }
 
+/// The refusal, as plain text never taken for a page (it quotes headers).
 fn refuse(status: StatusCode, message: String) -> Response {
     let mut response = (
         status,
-        [(header::CONTENT_TYPE, "text/plain; charset=utf-8")],
+        [
+            (header::CONTENT_TYPE, "text/plain; charset=utf-8"),
+            (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
+        ],
         format!("{message}\n"),
     )
         .into_response();
@@ -88,7 +92,9 @@ impl Guard {
             let bearer = headers
                 .get(header::AUTHORIZATION)
                 .and_then(|v| v.to_str().ok())
-                .and_then(|v| v.strip_prefix("Bearer "));
+                .and_then(|v| v.split_once(' '))
+                .filter(|(scheme, _)| scheme.eq_ignore_ascii_case("bearer"))
+                .map(|(_, token)| token);
             let given = bearer.or_else(|| uri.query().and_then(query_token));
             if !given.is_some_and(|g| same_secret(g.as_bytes(), token.as_bytes())) {
                 return Some(refuse(

@@ -461,7 +461,7 @@ fn request_swap(
         .send_counted(SwapRequest {
             seq: *seq,
             controller_kind: kind as u32,
-            _reserved: 0,
+            requester: std::process::id(),
         })
         .map_err(|e| ApiError::Internal(format!("cannot send the swap request: {e:#}")))?;
     if reached == 0 {

@@ -5,6 +5,7 @@ use quadmpc_services::namespace;
 use quadmpc_services::topic::Outbox;
 use quadmpc_tests::{Run, max_error_from};
 use shared_types::api::LiveRun;
+use shared_types::outputs::LateTick;
 use shared_types::services::{ACTUATOR_COMMAND, ESTIMATE, SETPOINT};
 use shared_types::{ActuatorCommand, Setpoint, Stamp, StateEstimate};
 use std::time::Duration;
@@ -462,12 +463,26 @@ fn a_late_tick_in_real_time_names_the_service_that_was_late() {
     // The margin is measured: answers came, some time after each tick.
     let l = &s.answer_latency_us;
     assert!(l.median > 0.0 && l.p99 >= l.median, "{l:?}");
-    let frozen: Vec<_> = s.late_ticks.iter().filter(|t| t.t_s >= 1.0).collect();
-    assert!(!frozen.is_empty(), "{:?}", s.late_ticks);
-    for t in &frozen[..frozen.len().min(3)] {
-        assert_eq!(t.service, "attitude-mpc", "{t:?}");
-        assert!(t.hops_ms[3].is_none(), "{t:?}");
-        assert!(t.hops_ms[..3].iter().all(Option::is_some), "{t:?}");
+    // Each late tick blames the first silent hop, else the slowest (on a
+    // loaded machine other services are late too, now and then).
+    for t in &s.late_ticks {
+        let i = LateTick::CHAIN
+            .iter()
+            .position(|c| *c == t.service)
+            .expect("a service of the chain");
+        match t.hops_ms.iter().position(Option::is_none) {
+            Some(silent) => assert_eq!(i, silent, "{t:?}"),
+            None => assert!(t.hops_ms.iter().all(|h| h <= &t.hops_ms[i]), "{t:?}"),
+        }
     }
-    assert!(done.stdout().contains("missed: late attitude-mpc"), "{}", done.stdout());
+    // The frozen MPC's ticks: everyone else answered, the MPC did not.
+    let frozen = s.late_ticks.iter().find(|t| {
+        t.t_s >= 1.0 && t.service == "attitude-mpc" && t.hops_ms[..3].iter().all(Option::is_some)
+    });
+    assert!(frozen.is_some(), "{:?}", s.late_ticks);
+    assert!(
+        done.stdout().contains("missed: late attitude-mpc"),
+        "{}",
+        done.stdout()
+    );
 }

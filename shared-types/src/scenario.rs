@@ -846,10 +846,11 @@ fn bytes(n: f64) -> String {
     format!("{} {}", short(v), units[unit])
 }
 
-/// A number for a message, with at most three significant decimals.
+/// A number for a message: at most three decimals, or in exponent form when
+/// very large or small (`1e300`, not three hundred digits).
 fn short(v: f64) -> String {
-    if v.abs() >= 1e7 {
-        format!("{v:.0e}")
+    if v != 0.0 && !(1e-3..1e7).contains(&v.abs()) {
+        format!("{v:e}")
     } else {
         format!("{}", (v * 1000.0).round() / 1000.0)
     }
@@ -1113,7 +1114,7 @@ impl Scenario {
                 "graph.tick_timeout_ms",
                 format!(
                     "must be within [0.1, {MAX_WAIT_MS}] ms, got {}",
-                    g.tick_timeout_ms
+                    short(g.tick_timeout_ms)
                 ),
             );
         }
@@ -1184,7 +1185,7 @@ impl Scenario {
                 "reference.sample_s",
                 format!(
                     "must be 0 (continuous) or at least the plant step {step} s, got {}",
-                    r.sample_s
+                    short(r.sample_s)
                 ),
             );
         }
@@ -1210,7 +1211,10 @@ impl Scenario {
             if v.abs() > std::f64::consts::PI {
                 return err(
                     name,
-                    format!("an attitude test turns at most half a turn (π rad), got {v}"),
+                    format!(
+                        "an attitude test turns at most half a turn (π rad), got {}",
+                        short(v)
+                    ),
                 );
             }
         }
@@ -1219,7 +1223,7 @@ impl Scenario {
                 "attitude_tests.sine_rate_rad_s",
                 format!(
                     "must be within ±{MAX_RATE_RAD_S} rad/s, got {}",
-                    a.sine_rate_rad_s
+                    short(a.sine_rate_rad_s)
                 ),
             );
         }
@@ -1348,8 +1352,10 @@ impl Scenario {
                     return err(
                         "plant.step_s",
                         format!(
-                            "a plant step of {step} s makes {} steps of {key}'s {duration} s flight; the limit is {} (minutes of integration)",
+                            "a plant step of {} s makes {} steps of {key}'s {} s flight; the limit is {} (minutes of integration)",
+                            short(step),
                             short(plant_steps.round()),
+                            short(duration),
                             short(MAX_PLANT_STEPS)
                         ),
                     );
@@ -1706,7 +1712,10 @@ fn check_trajectory(key: &str, spec: &TrajectorySpec) -> Result<(), (String, Str
                 (MAX_PATH_EXTENT_M, "m (m/s)")
             };
             if v.abs() > limit {
-                return err(k, format!("must be within ±{limit} {unit}, got {v}"));
+                return err(
+                    k,
+                    format!("must be within ±{limit} {unit}, got {}", short(*v)),
+                );
             }
         }
         Ok(())

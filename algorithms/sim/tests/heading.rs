@@ -35,7 +35,10 @@ fn angle_between(a: f64, b: f64) -> f64 {
 }
 
 #[test]
-#[allow(clippy::approx_constant, reason = "6.28 is the heading a scenario gives, not 2π")]
+#[allow(
+    clippy::approx_constant,
+    reason = "6.28 is the heading a scenario gives, not 2π"
+)]
 fn a_heading_that_turns_through_pi_is_followed_by_every_mpc() {
     for final_yaw in [6.28, 4.0, -4.0] {
         for controller in ControllerKind::MPC {

@@ -1209,8 +1209,9 @@ fn write_live(ctx: &FlightContext) -> Result<()> {
         namespace: ctx.namespace.to_string(),
         ts_s: ctx.plan.mpc.ts_s,
     };
+    // One temporary file per flight: flights in parallel write at once.
     let (tmp, path) = (
-        ctx.run_dir.join("live.json.tmp"),
+        ctx.run_dir.join(format!("live.json.{}.tmp", ctx.namespace)),
         ctx.run_dir.join(LIVE_FILE),
     );
     std::fs::write(&tmp, serde_json::to_string_pretty(&live)?)

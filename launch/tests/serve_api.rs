@@ -270,6 +270,15 @@ fn live_rows_stream_from_the_graph_and_clients_may_leave_mid_stream() {
         got.controller_kind,
         shared_types::ControllerKind::Lmpc as u32
     );
+    // The launcher refuses a swap to what flies: the viewer is told why.
+    let r = http(
+        server.addr,
+        "POST",
+        "/api/swap",
+        Some(r#"{"controller":"nmpc"}"#),
+    );
+    assert_eq!(r.status, 409, "{}", r.text());
+    assert!(r.text().contains("flies already"), "{}", r.text());
 
     // One client vanishes without a close frame, another says goodbye properly.
     drop(first);
@@ -452,14 +461,15 @@ fn symlinks_that_lead_out_of_the_served_directory_are_not_followed() {
     assert_eq!(get(via_link.addr, "/api/runs/r3").status, 404);
 }
 
-/// POST /api/swap from a server until it has found the live run.
+/// POST /api/swap from a server until it has found the live run (to LMPC:
+/// the stand-in flight's launcher refuses a swap to its NMPC with 409 too).
 fn swap_when_found(server: std::net::SocketAddr) -> Reply {
     wait_for(Duration::from_secs(20), || {
         let r = http(
             server,
             "POST",
             "/api/swap",
-            Some(r#"{"controller":"nmpc"}"#),
+            Some(r#"{"controller":"lmpc"}"#),
         );
         (r.status != 409).then_some(r)
     })
@@ -521,7 +531,7 @@ fn viewers_beyond_the_limit_are_refused_clearly_and_never_take_the_loops_ports()
             late.addr,
             "POST",
             "/api/swap",
-            Some(r#"{"controller":"nmpc"}"#),
+            Some(r#"{"controller":"lmpc"}"#),
         );
         (r.status == 202).then_some(r)
     });
@@ -814,7 +824,7 @@ fn a_viewer_killed_without_leaving_frees_its_seat() {
             extra.addr,
             "POST",
             "/api/swap",
-            Some(r#"{"controller":"nmpc"}"#),
+            Some(r#"{"controller":"lmpc"}"#),
         );
         (r.status == 202).then_some(r)
     });

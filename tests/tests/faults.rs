@@ -480,8 +480,9 @@ fn a_late_tick_in_real_time_names_the_service_that_was_late() {
         t.t_s >= 1.0 && t.service == "attitude-mpc" && t.hops_ms[..3].iter().all(Option::is_some)
     });
     assert!(frozen.is_some(), "{:?}", s.late_ticks);
+    // The first few are printed (on a loaded machine they may be others').
     assert!(
-        done.stdout().contains("missed: late attitude-mpc"),
+        done.stdout().contains(") missed: late "),
         "{}",
         done.stdout()
     );

@@ -15,11 +15,13 @@ use iceoryx2::prelude::{CallbackProgression, Node, NodeState, SignalHandlingMode
 use iceoryx2::waitset::WaitSetRunResult;
 use quadmpc_services::event_loop::{self, Ending, Next};
 use quadmpc_services::namespace;
-use quadmpc_services::topic::{Inbox, Ipc, Outbox};
+use quadmpc_services::topic::{Inbox, Ipc, Outbox, Subscription};
 use shared_types::api::{LiveMessage, LiveRun};
 use shared_types::outputs::TelemetryRow;
-use shared_types::services::{MAX_READERS, RECORDER_BUFFER, SWAP_REQUEST, TICK};
-use shared_types::{ControllerKind, SwapRequest, Tick};
+use shared_types::services::{
+    LOOP_BUFFER, MAX_READERS, RECORDER_BUFFER, SWAP_REPLY, SWAP_REQUEST, TICK,
+};
+use shared_types::{ControllerKind, SwapReply, SwapRequest, SwapVerdict, Tick};
 use std::collections::BTreeMap;
 use std::os::linux::net::SocketAddrExt;
 use std::os::unix::net::UnixListener;
@@ -379,6 +381,8 @@ fn follow(
     let mut recorder = Recorder::open_without_file(&node)?;
     let ticks: Inbox<Tick> = Inbox::open(&node, &TICK, RECORDER_BUFFER)?;
     let swap_requests: Outbox<SwapRequest> = Outbox::open(&node, &SWAP_REQUEST)?;
+    let swap_replies: Subscription<SwapReply> =
+        Subscription::open(&node, &SWAP_REPLY, LOOP_BUFFER)?;
     hub.publish(LiveMessage::Flight {
         run: run.id.clone(),
         scenario: record.scenario.clone(),
@@ -420,7 +424,7 @@ fn follow(
         batch.append(&mut recorder.rows);
         while let Ok(job) = jobs.try_recv() {
             let _ = job.reply.send(request_swap(
-                &swap_requests,
+                (&swap_requests, &swap_replies),
                 &mut swap_seq,
                 job.kind,
                 run,
@@ -449,14 +453,22 @@ fn follow(
     })
 }
 
+/// How long the launcher may take to answer a swap request (it reads them
+/// on its supervision period, every 10 ms).
+const SWAP_REPLY_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Sends the request and returns the launcher's answer: accepted, or a
+/// refusal (409) that says why.
 fn request_swap(
-    out: &Outbox<SwapRequest>,
+    (out, replies): (&Outbox<SwapRequest>, &Subscription<SwapReply>),
     seq: &mut u64,
     kind: ControllerKind,
     run: &RunDir,
     record: &LiveRun,
 ) -> Result<String, ApiError> {
     *seq += 1;
+    // Answers to requests that timed out earlier are stale.
+    while replies.receive().map_err(internal)?.is_some() {}
     let reached = out
         .send_counted(SwapRequest {
             seq: *seq,
@@ -470,10 +482,38 @@ fn request_swap(
             run.id
         )));
     }
-    Ok(format!(
-        "asked run '{}' to swap flight {} to {}",
+    let until = Instant::now() + SWAP_REPLY_TIMEOUT;
+    let verdict = loop {
+        if let Some(r) = replies.receive().map_err(internal)?
+            && r.seq == *seq
+            && r.requester == std::process::id()
+        {
+            break SwapVerdict::from_u32(r.verdict);
+        }
+        if Instant::now() > until {
+            return Err(ApiError::Unavailable(format!(
+                "the launcher of run '{}' did not answer the swap request within {} s",
+                run.id,
+                SWAP_REPLY_TIMEOUT.as_secs()
+            )));
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    let what = format!(
+        "swap of run '{}' flight {} to {}",
         run.id,
         record.flight,
         kind.label()
-    ))
+    );
+    match verdict {
+        Some(SwapVerdict::Accepted) => Ok(format!("{what}: {}", SwapVerdict::Accepted.describe())),
+        Some(v) => Err(ApiError::Conflict(format!("{what}: {}", v.describe()))),
+        None => Err(ApiError::Internal(format!(
+            "{what}: an answer this server does not know"
+        ))),
+    }
+}
+
+fn internal(e: anyhow::Error) -> ApiError {
+    ApiError::Internal(format!("cannot read the launcher's answer: {e:#}"))
 }

@@ -12,12 +12,12 @@ use shared_types::outputs::{
     AttitudeMetrics, RunMetrics, TelemetryRow, TrackingMetrics, telemetry_file,
 };
 use shared_types::services::{
-    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, RECORDER_BUFFER, SETPOINT, SWAP_REQUEST, TICK,
-    TRUE_STATE,
+    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, RECORDER_BUFFER, SETPOINT, SWAP_REPLY,
+    SWAP_REQUEST, TICK, TRUE_STATE,
 };
 use shared_types::{
-    ActuatorCommand, AttitudeCommand, ControllerKind, Setpoint, Stamp, StateEstimate, SwapRequest,
-    Tick, TrueState, VehicleState,
+    ActuatorCommand, AttitudeCommand, ControllerKind, Setpoint, Stamp, StateEstimate, SwapReply,
+    SwapRequest, SwapVerdict, Tick, TrueState, VehicleState,
 };
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
@@ -347,8 +347,13 @@ impl FakeFlight {
                 let est_out: Outbox<StateEstimate> = Outbox::open(&node, &ESTIMATE).unwrap();
                 let act_out: Outbox<ActuatorCommand> =
                     Outbox::open(&node, &ACTUATOR_COMMAND).unwrap();
-                let swap_in: Option<Inbox<SwapRequest>> = listen_for_swaps
-                    .then(|| Inbox::open(&node, &SWAP_REQUEST, RECORDER_BUFFER).unwrap());
+                let swap_in: Option<(Inbox<SwapRequest>, Outbox<SwapReply>)> = listen_for_swaps
+                    .then(|| {
+                        (
+                            Inbox::open(&node, &SWAP_REQUEST, RECORDER_BUFFER).unwrap(),
+                            Outbox::open(&node, &SWAP_REPLY).unwrap(),
+                        )
+                    });
                 ready_tx.send(()).unwrap();
                 let mut k = 0;
                 let mut over = false;
@@ -414,9 +419,22 @@ impl FakeFlight {
                         })
                         .unwrap();
                     ticks_sent.store(k + 1, Ordering::Relaxed);
-                    if let Some(inbox) = &swap_in {
+                    if let Some((inbox, replies)) = &swap_in {
                         while let Some(r) = inbox.receive().unwrap() {
                             swaps.lock().unwrap().push(r);
+                            // As the launcher answers: NMPC flies here.
+                            let verdict = if r.controller_kind == ControllerKind::Nmpc as u32 {
+                                SwapVerdict::AlreadyFlying
+                            } else {
+                                SwapVerdict::Accepted
+                            };
+                            replies
+                                .send(SwapReply {
+                                    seq: r.seq,
+                                    requester: r.requester,
+                                    verdict: verdict as u32,
+                                })
+                                .unwrap();
                         }
                     }
                     k += 1;

@@ -416,7 +416,10 @@ fn quick_live_swap_requests_are_answered_one_swap_at_a_time() {
     let run = Run::start(
         &circle(r#""lmpc""#, "")
             .replace("duration_s = 5.0", "duration_s = 600.0")
-            .replace("handover_on_time_ticks = 10", "handover_on_time_ticks = 20000"),
+            .replace(
+                "handover_on_time_ticks = 10",
+                "handover_on_time_ticks = 20000",
+            ),
     );
     run.wait_for(LIMIT, |dir| {
         std::fs::metadata(dir.join("telemetry/circle_circle_lmpc.csv"))

@@ -870,48 +870,44 @@ impl Flight<'_> {
                 since: Instant::now(),
             });
             self.resume_after.push(Resume::Ready(new));
-        } else if let Some(service) = e.kill.as_deref().and_then(ServiceKind::from_name) {
+        } else if let Some((service, kill)) = e
+            .kill
+            .as_deref()
+            .map(|s| (s, true))
+            .or(e.freeze.as_deref().map(|s| (s, false)))
+            .and_then(|(s, kill)| Some((ServiceKind::from_name(s)?, kill)))
+        {
+            let (kind, signal) = if kill {
+                ("kill", "SIGKILL")
+            } else {
+                ("freeze", "SIGSTOP")
+            };
             let mpc = (service == ServiceKind::AttitudeMpc).then_some(self.want);
             let Some(i) = self.graph.living(service, mpc) else {
                 self.note(format!(
-                    "kill {} at {at_s:.2} s: no such process alive",
+                    "{kind} {} at {at_s:.2} s: no such process alive",
                     service.name()
                 ));
                 return Ok(());
             };
             let tick = (at_s / self.ctx.plan.mpc.ts_s).round() as u64;
             let p = &mut self.graph.procs[i];
-            p.kill_record = Some(self.events.len());
             self.events.push(EventRecord {
                 flight,
                 at_s,
-                kind: "kill".into(),
+                kind: kind.into(),
                 from: p.describe(),
-                detail: format!("SIGKILL to pid {} at tick {tick}", p.pid),
+                detail: format!("{signal} to pid {} at tick {tick}", p.pid),
                 ..Default::default()
             });
-            self.graph.kill(i);
-            self.resume_after.push(Resume::Reaped(i));
-        } else if let Some(service) = e.freeze.as_deref().and_then(ServiceKind::from_name) {
-            let mpc = (service == ServiceKind::AttitudeMpc).then_some(self.want);
-            let Some(i) = self.graph.living(service, mpc) else {
-                self.note(format!(
-                    "freeze {} at {at_s:.2} s: no such process alive",
-                    service.name()
-                ));
-                return Ok(());
-            };
-            let tick = (at_s / self.ctx.plan.mpc.ts_s).round() as u64;
-            let p = &self.graph.procs[i];
-            self.events.push(EventRecord {
-                flight,
-                at_s,
-                kind: "freeze".into(),
-                from: p.describe(),
-                detail: format!("SIGSTOP to pid {} at tick {tick}", p.pid),
-                ..Default::default()
-            });
-            self.graph.freeze(i);
+            if kill {
+                // Its exit is this event's, not a crash.
+                p.kill_record = Some(self.events.len() - 1);
+                self.graph.kill(i);
+                self.resume_after.push(Resume::Reaped(i));
+            } else {
+                self.graph.freeze(i);
+            }
         }
         Ok(())
     }

@@ -410,15 +410,15 @@ fn quick_live_swap_requests_are_answered_one_swap_at_a_time() {
     use quadmpc_services::{namespace, topic::Inbox, topic::Outbox};
     use shared_types::services::{LOOP_BUFFER, SWAP_REPLY, SWAP_REQUEST};
     use shared_types::{ControllerKind, SwapReply, SwapRequest, SwapVerdict};
-    // The accepted swap's handover takes 20 000 ticks (seconds of wall
-    // time): the eight requests all meet it under way, however the sender
-    // is scheduled between them.
+    // The accepted swap's handover takes 5 000 ticks (a third of a second
+    // at full speed, longer on a loaded machine): the eight requests all
+    // meet it under way, however the sender is scheduled between them.
     let run = Run::start(
         &circle(r#""lmpc""#, "")
-            .replace("duration_s = 5.0", "duration_s = 600.0")
+            .replace("duration_s = 5.0", "duration_s = 200.0")
             .replace(
                 "handover_on_time_ticks = 10",
-                "handover_on_time_ticks = 20000",
+                "handover_on_time_ticks = 5000",
             ),
     );
     run.wait_for(LIMIT, |dir| {

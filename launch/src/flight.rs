@@ -181,6 +181,8 @@ struct Flight<'a> {
     hold: Hold,
     /// A swap waiting for the one under way to finish.
     queued_swap: Option<ControllerKind>,
+    /// Lock-step: a swap from the queue is on the schedule, not applied yet.
+    swap_scheduled: bool,
     /// What must have happened before a held clock may go on.
     resume_after: Vec<Resume>,
     restarts: BTreeMap<ServiceKind, u32>,
@@ -251,6 +253,7 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
         schedule,
         hold: Hold::None,
         queued_swap: None,
+        swap_scheduled: false,
         resume_after: Vec::new(),
         restarts: BTreeMap::new(),
         rejected: BTreeMap::new(),
@@ -690,7 +693,8 @@ impl Flight<'_> {
     /// A new MPC instance has not taken over yet, or an old one has not
     /// exited yet (the fallback flying after a crash counts too).
     fn swap_in_progress(&self) -> bool {
-        self.active() != Some(self.want)
+        self.swap_scheduled
+            || self.active() != Some(self.want)
             || self
                 .graph
                 .procs
@@ -719,6 +723,7 @@ impl Flight<'_> {
         let at = (self.tick() + 1) as f64 * self.ctx.plan.mpc.ts_s;
         let later = self.schedule.partition_point(|e| e.at > at);
         self.schedule.insert(later, Event { at, ..event });
+        self.swap_scheduled = true;
         self.request_hold()
     }
 
@@ -820,6 +825,8 @@ impl Flight<'_> {
     fn apply(&mut self, e: &Event, at_s: f64) -> Result<()> {
         let flight = self.ctx.plan.name.clone();
         if let Some(to) = e.swap {
+            // Whichever swap comes now, the scheduled one is among them.
+            self.swap_scheduled = false;
             if self.swap_target() == Some(to) {
                 self.events.push(EventRecord {
                     flight,

@@ -234,6 +234,44 @@ impl Service {
     }
 }
 
+impl Service {
+    /// The loop of a service that answers each message of its one input
+    /// (trajectory: ticks; estimator: sensor readings). Every message is
+    /// checked first; a bad one is counted and rejected, never answered.
+    /// Blocks on the input's event until the launcher says stop, then
+    /// reports Done with the last tick answered.
+    pub fn answer_each<A>(
+        &mut self,
+        input: &Inbox<A>,
+        mut answer: impl FnMut(&mut Self, A) -> Result<()>,
+    ) -> Result<()>
+    where
+        A: topic::Message + shared_types::Finite + checks::Ticked,
+    {
+        let control = self.control()?;
+        self.report(ServiceState::Ready, 0, 0)?;
+        let mut check = checks::InputCheck::new(input.name());
+        let (mut seq, mut last_tick) = (0, 0);
+        event_loop::run(&[input.listener(), control.listener()], || {
+            while let Some(m) = input.receive()? {
+                if let Err(why) = check.check(&m) {
+                    self.reject(&why)?;
+                    continue;
+                }
+                answer(self, m)?;
+                last_tick = m.tick();
+            }
+            self.count_lost(input.lost(), last_tick)?;
+            Ok(if stop_requested(&control, &mut seq)? {
+                event_loop::Next::Done
+            } else {
+                event_loop::Next::Wait
+            })
+        })?;
+        self.report(ServiceState::Done, last_tick, 0)
+    }
+}
+
 /// Control commands from the launcher not seen before, in order.
 pub fn new_controls(
     inbox: &Inbox<ControlMessage>,

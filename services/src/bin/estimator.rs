@@ -4,12 +4,10 @@
 
 use anyhow::Result;
 use quadmpc_estimator::Estimator;
-use quadmpc_services::checks::InputCheck;
-use quadmpc_services::event_loop::{self, Next};
 use quadmpc_services::topic::{Inbox, Outbox};
-use quadmpc_services::{GraphArgs, Service, stop_requested, timed};
+use quadmpc_services::{GraphArgs, Service, timed};
 use shared_types::services::{ESTIMATE, LOOP_BUFFER, SENSOR};
-use shared_types::{SensorReading, ServiceKind, ServiceState, StateEstimate};
+use shared_types::{SensorReading, ServiceKind, StateEstimate};
 use std::process::ExitCode;
 
 const KIND: ServiceKind = ServiceKind::Estimator;
@@ -30,29 +28,10 @@ fn run(args: &GraphArgs) -> Result<()> {
     )?;
     let readings = Inbox::<SensorReading>::open(&svc.node, &SENSOR, LOOP_BUFFER)?;
     let out = Outbox::<StateEstimate>::open(&svc.node, &ESTIMATE)?;
-    let control = svc.control()?;
-    svc.report(ServiceState::Ready, 0, 0)?;
-
-    let mut check = InputCheck::new(SENSOR.name);
-    let (mut seq, mut last_tick) = (0, 0);
-    event_loop::run(&[readings.listener(), control.listener()], || {
-        while let Some(r) = readings.receive()? {
-            if let Err(why) = check.check(&r) {
-                svc.reject(&why)?;
-                continue;
-            }
-            let (mut est, ns) = timed(|| estimator.step(&r));
-            est.stamp.compute_ns = ns;
-            est.stamp.pid = shared_types::messages::process_id();
-            out.send(est)?;
-            last_tick = r.stamp.tick;
-        }
-        svc.count_lost(readings.lost(), last_tick)?;
-        Ok(if stop_requested(&control, &mut seq)? {
-            Next::Done
-        } else {
-            Next::Wait
-        })
-    })?;
-    svc.report(ServiceState::Done, last_tick, 0)
+    svc.answer_each(&readings, |_, r| {
+        let (mut est, ns) = timed(|| estimator.step(&r));
+        est.stamp.compute_ns = ns;
+        est.stamp.pid = shared_types::messages::process_id();
+        out.send(est)
+    })
 }

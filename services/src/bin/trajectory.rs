@@ -2,13 +2,11 @@
 //! (quadmpc_trajectory::Reference).
 
 use anyhow::Result;
-use quadmpc_services::checks::InputCheck;
-use quadmpc_services::event_loop::{self, Next};
 use quadmpc_services::topic::{Inbox, Outbox};
-use quadmpc_services::{GraphArgs, Service, stop_requested, timed};
+use quadmpc_services::{GraphArgs, Service, timed};
 use quadmpc_trajectory::Reference;
 use shared_types::services::{LOOP_BUFFER, SETPOINT, TICK};
-use shared_types::{ServiceKind, ServiceState, Setpoint, Tick};
+use shared_types::{ServiceKind, Setpoint, Tick};
 use std::process::ExitCode;
 
 const KIND: ServiceKind = ServiceKind::Trajectory;
@@ -26,28 +24,9 @@ fn run(args: &GraphArgs) -> Result<()> {
     let reference = Reference::new(&svc.plan, &svc.scenario)?;
     let ticks = Inbox::<Tick>::open(&svc.node, &TICK, LOOP_BUFFER)?;
     let setpoints = Outbox::<Setpoint>::open(&svc.node, &SETPOINT)?;
-    let control = svc.control()?;
-    svc.report(ServiceState::Ready, 0, 0)?;
-
-    let mut check = InputCheck::new(TICK.name);
-    let (mut seq, mut last_tick) = (0, 0);
-    event_loop::run(&[ticks.listener(), control.listener()], || {
-        while let Some(tick) = ticks.receive()? {
-            if let Err(why) = check.check(&tick) {
-                svc.reject(&why)?;
-                continue;
-            }
-            let (mut sp, ns) = timed(|| reference.setpoint(tick.stamp.tick, tick.stamp.sim_time_s));
-            sp.stamp.compute_ns = ns;
-            setpoints.send(sp)?;
-            last_tick = tick.stamp.tick;
-        }
-        svc.count_lost(ticks.lost(), last_tick)?;
-        Ok(if stop_requested(&control, &mut seq)? {
-            Next::Done
-        } else {
-            Next::Wait
-        })
-    })?;
-    svc.report(ServiceState::Done, last_tick, 0)
+    svc.answer_each(&ticks, |_, tick| {
+        let (mut sp, ns) = timed(|| reference.setpoint(tick.stamp.tick, tick.stamp.sim_time_s));
+        sp.stamp.compute_ns = ns;
+        setpoints.send(sp)
+    })
 }

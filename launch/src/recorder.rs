@@ -125,6 +125,37 @@ fn advance(slot: &mut Option<(u64, Instant)>, tick: u64) {
     }
 }
 
+/// The telemetry CSV. Rows are formatted into memory and written whole, one
+/// write per pass: a launcher killed at any moment leaves only complete rows
+/// on disk (a CSV writer straight on the file flushes when its buffer is
+/// full, mid-row).
+struct TelemetryFile {
+    file: File,
+    /// The header line is written before the first row.
+    has_header: bool,
+}
+
+impl TelemetryFile {
+    fn write_rows(&mut self, rows: &[TelemetryRow]) -> Result<()> {
+        use std::io::Write as _;
+        if rows.is_empty() {
+            return Ok(());
+        }
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(!self.has_header)
+            .from_writer(Vec::new());
+        for r in rows {
+            w.serialize(r).context("cannot write telemetry")?;
+        }
+        let bytes = w.into_inner().context("cannot write telemetry")?;
+        self.file
+            .write_all(&bytes)
+            .context("cannot write telemetry")?;
+        self.has_header = true;
+        Ok(())
+    }
+}
+
 /// Compute times (µs) and message count of one publishing process.
 #[derive(Debug, Default, Clone)]
 pub struct ProcessTiming {
@@ -140,7 +171,7 @@ pub struct Recorder {
     actuators: Subscription<ActuatorCommand>,
     parts: BTreeMap<u64, Parts>,
     /// `None` for a reader that only follows the flight (`quadmpc serve`).
-    writer: Option<csv::Writer<File>>,
+    writer: Option<TelemetryFile>,
     pub rows: Vec<TelemetryRow>,
     next_row: u64,
     held: Parts,
@@ -170,9 +201,15 @@ fn us(ns: u64) -> f64 {
 
 impl Recorder {
     pub fn open(node: &Node<Ipc>, csv_path: &Path) -> Result<Self> {
-        let writer = csv::Writer::from_path(csv_path)
+        let file = File::create(csv_path)
             .with_context(|| format!("cannot create {}", csv_path.display()))?;
-        Self::with_writer(node, Some(writer))
+        Self::with_writer(
+            node,
+            Some(TelemetryFile {
+                file,
+                has_header: false,
+            }),
+        )
     }
 
     /// Assembles rows into [`Self::rows`] without writing a file.
@@ -180,7 +217,7 @@ impl Recorder {
         Self::with_writer(node, None)
     }
 
-    fn with_writer(node: &Node<Ipc>, writer: Option<csv::Writer<File>>) -> Result<Self> {
+    fn with_writer(node: &Node<Ipc>, writer: Option<TelemetryFile>) -> Result<Self> {
         Ok(Self {
             truth: Subscription::open(node, &TRUE_STATE, RECORDER_BUFFER)?,
             setpoints: Subscription::open(node, &SETPOINT, RECORDER_BUFFER)?,
@@ -291,6 +328,7 @@ impl Recorder {
             return Ok(());
         };
         let ahead = if end { 1 } else { SLACK_TICKS };
+        let first_new = self.rows.len();
         while self.next_row + ahead <= newest {
             let k = self.next_row;
             self.next_row += 1;
@@ -299,9 +337,6 @@ impl Recorder {
                 (Some(truth), Some(after)) => {
                     self.time_tick(k, &truth, &parts, &after);
                     let row = self.row(k, &truth, &parts, &after, names);
-                    if let Some(w) = &mut self.writer {
-                        w.serialize(&row).context("cannot write telemetry")?;
-                    }
                     self.rows.push(row);
                 }
                 _ => self.gaps.lost_ticks += 1,
@@ -310,7 +345,7 @@ impl Recorder {
         // Answers for ticks already written came late and were not applied either.
         self.parts = self.parts.split_off(&self.next_row);
         if let Some(w) = &mut self.writer {
-            w.flush().context("cannot write telemetry")?;
+            w.write_rows(&self.rows[first_new..])?;
         }
         Ok(())
     }

@@ -224,17 +224,11 @@ impl Service {
                 last_tick = a.tick();
                 answer(self, a, b)?;
             }
-            Ok(if stop_requested(&control, &mut seq)? {
-                event_loop::Next::Done
-            } else {
-                event_loop::Next::Wait
-            })
+            until_stopped(&control, &mut seq)
         })?;
         self.report(ServiceState::Done, last_tick, 0)
     }
-}
 
-impl Service {
     /// The loop of a service that answers each message of its one input
     /// (trajectory: ticks; estimator: sensor readings). Every message is
     /// checked first; a bad one is counted and rejected, never answered.
@@ -262,11 +256,7 @@ impl Service {
                 last_tick = m.tick();
             }
             self.count_lost(input.lost(), last_tick)?;
-            Ok(if stop_requested(&control, &mut seq)? {
-                event_loop::Next::Done
-            } else {
-                event_loop::Next::Wait
-            })
+            until_stopped(&control, &mut seq)
         })?;
         self.report(ServiceState::Done, last_tick, 0)
     }
@@ -295,6 +285,16 @@ pub fn stop_requested(inbox: &Inbox<ControlMessage>, last_seq: &mut u64) -> Resu
     Ok(new_controls(inbox, last_seq)?
         .iter()
         .any(|(c, _)| *c == LoopControl::Stop))
+}
+
+/// A loop's next step: done once the launcher asked the graph to stop,
+/// else wait for the next message.
+fn until_stopped(inbox: &Inbox<ControlMessage>, last_seq: &mut u64) -> Result<event_loop::Next> {
+    Ok(if stop_requested(inbox, last_seq)? {
+        event_loop::Next::Done
+    } else {
+        event_loop::Next::Wait
+    })
 }
 
 /// Runs `f` and measures its wall-clock time in ns.

@@ -155,6 +155,14 @@ impl Run {
         unsafe { libc::kill(self.pid as libc::pid_t, signal) };
     }
 
+    /// The launcher's record of the flight in the air (`live.json`).
+    pub fn live(&self) -> shared_types::api::LiveRun {
+        let path = self.run_dir().join(shared_types::api::LIVE_FILE);
+        let text =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        serde_json::from_str(&text).expect("live.json parses")
+    }
+
     /// Polls until `ready` holds for the run directory (at most `limit`).
     pub fn wait_for(&self, limit: Duration, mut ready: impl FnMut(&Path) -> bool) {
         let until = Instant::now() + limit;

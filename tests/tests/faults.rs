@@ -4,7 +4,6 @@
 use quadmpc_services::namespace;
 use quadmpc_services::topic::Outbox;
 use quadmpc_tests::{Run, max_error_from};
-use shared_types::api::LiveRun;
 use shared_types::outputs::LateTick;
 use shared_types::services::{ACTUATOR_COMMAND, ESTIMATE, SETPOINT};
 use shared_types::{ActuatorCommand, Setpoint, Stamp, StateEstimate};
@@ -177,9 +176,7 @@ fn bad_messages_are_counted_and_never_applied() {
         std::fs::metadata(dir.join("telemetry/inject_circle_lmpc.csv"))
             .is_ok_and(|m| m.len() > 1000)
     });
-    let live: LiveRun =
-        serde_json::from_str(&std::fs::read_to_string(run.run_dir().join("live.json")).unwrap())
-            .unwrap();
+    let live = run.live();
     const BURST: u64 = 20;
     // A sample lives as long as its publisher: the intruder stays until the
     // run is over, so every sample is either read (and rejected) or lost to

@@ -308,9 +308,7 @@ fn a_live_swap_request_swaps_the_mpc() {
         std::fs::metadata(dir.join("telemetry/circle_circle_lmpc.csv"))
             .is_ok_and(|m| m.len() > 1000)
     });
-    let live: shared_types::api::LiveRun =
-        serde_json::from_str(&std::fs::read_to_string(run.run_dir().join("live.json")).unwrap())
-            .unwrap();
+    let live = run.live();
     {
         use quadmpc_services::{namespace, topic::Outbox};
         let node = namespace::node(&live.namespace, "swap-client").unwrap();
@@ -425,9 +423,7 @@ fn quick_live_swap_requests_are_answered_one_swap_at_a_time() {
         std::fs::metadata(dir.join("telemetry/circle_circle_lmpc.csv"))
             .is_ok_and(|m| m.len() > 1000)
     });
-    let live: shared_types::api::LiveRun =
-        serde_json::from_str(&std::fs::read_to_string(run.run_dir().join("live.json")).unwrap())
-            .unwrap();
+    let live = run.live();
     let verdicts = {
         let node = namespace::node(&live.namespace, "swap-client").unwrap();
         let replies = Inbox::<SwapReply>::open(&node, &SWAP_REPLY, LOOP_BUFFER).unwrap();

@@ -132,6 +132,9 @@ impl AttitudeController for FblLmpc {
         self.limits
             .output(cmd, &Vector3::from(u), status, iterations)
     }
+    fn qp_solves(&self) -> crate::qp::QpSolves {
+        self.mpc.qp_solves()
+    }
 }
 
 #[cfg(test)]

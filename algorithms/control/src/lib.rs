@@ -33,6 +33,13 @@ pub struct ControlOutput {
 pub trait AttitudeController: Send {
     fn kind(&self) -> ControllerKind;
     fn step(&mut self, cmd: &AttitudeCommand, est: &StateEstimate) -> ControlOutput;
+
+    /// The QP solves of every step so far, by the method that answered
+    /// (none for a controller without a QP). Read before and after a step
+    /// to see what that step solved.
+    fn qp_solves(&self) -> qp::QpSolves {
+        qp::QpSolves::default()
+    }
 }
 
 /// Builds the controller a scenario names.

@@ -41,7 +41,7 @@ use crate::mpc::{
     ANGLE_LIMITS_RAD, ANGLE_ROWS, InputPlan, Limits, SoftAngleQp, applied_torques, attitude_state,
     check_settings, reference,
 };
-use crate::qp::SparsePattern;
+use crate::qp::{QpSolves, SparsePattern};
 use crate::{AttitudeController, ControlError, ControlOutput};
 use nalgebra::{DMatrix, DVector, Matrix6, Matrix6x3, Vector3, Vector6};
 use quadmpc_model::{AttitudeCoefficients, discretise_zoh, hover_linearisation, wrap_angle};
@@ -333,6 +333,14 @@ impl VelocityFormMpc {
         })
     }
 
+    /// The solves of its QPs so far, by the method that answered.
+    pub fn qp_solves(&self) -> QpSolves {
+        self.blocks
+            .iter()
+            .map(|blk| blk.qp.solves())
+            .fold(QpSolves::default(), |a, b| a + b)
+    }
+
     /// How many QPs a step solves: 3 when split by axis, else 1.
     #[cfg(test)]
     pub fn qp_blocks(&self) -> usize {
@@ -473,6 +481,10 @@ impl AttitudeController for Lmpc {
         );
         self.limits.output(cmd, &u, status, iterations)
     }
+
+    fn qp_solves(&self) -> QpSolves {
+        self.mpc.qp_solves()
+    }
 }
 
 #[cfg(test)]
@@ -556,6 +568,8 @@ mod tests {
         split_to_exact: f64,
         /// Largest |split − coupled| over the active steps, N·m.
         split_to_coupled: f64,
+        /// QPs of either MPC that clarabel answered.
+        clarabel: u64,
     }
 
     /// Flies `reference` on the thesis plant with the coupled QP and asks
@@ -599,6 +613,7 @@ mod tests {
             let a = plant.advance([v.weight_n(), u[0], u[1], u[2]], s.ts_s);
             applied = Vector3::new(a[1], a[2], a[3]);
         }
+        out.clarabel = (coupled.qp_solves() + split.qp_solves()).interior_point;
         out
     }
 
@@ -618,21 +633,17 @@ mod tests {
         // 1.5e-4 N·m from the exact optimum); split and coupled then agree
         // to rounding, and with the exact optimum where the test's own KKT
         // solve finds it.
-        let clarabel = crate::qp::solves(crate::qp::QpMethod::InteriorPoint);
         for s in [&tracking, &thesis] {
             let a = split_vs_coupled(s, Vector3::new(1.0, 1.0, 1.0));
             assert!(a.active >= 5 && a.exact == a.active, "{a:?}");
             assert!(a.split_to_exact <= 1e-9, "{a:?}");
             assert!(a.split_to_coupled <= 1e-9, "{a:?}");
+            assert_eq!(a.clarabel, 0, "every QP was the active set's: {a:?}");
             let a = split_vs_coupled(s, Vector3::new(2.0, -2.0, 4.0));
             assert!(a.active >= 250 && a.exact >= 1, "{a:?}");
             assert!(a.split_to_exact <= 1e-9, "{a:?}");
             assert!(a.split_to_coupled <= 1e-9, "{a:?}");
+            assert_eq!(a.clarabel, 0, "every QP was the active set's: {a:?}");
         }
-        assert_eq!(
-            crate::qp::solves(crate::qp::QpMethod::InteriorPoint),
-            clarabel,
-            "every QP of these flights was the active set's"
-        );
     }
 }

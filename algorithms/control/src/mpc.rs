@@ -2,7 +2,7 @@
 //! the state they read from an estimate, and the input plan they keep so a
 //! failed solve can fall back to the previous plan shifted by one sample.
 
-use crate::qp::{Qp, SparsePattern};
+use crate::qp::{Qp, QpSolves, SparsePattern};
 use crate::{ControlError, ControlOutput};
 use nalgebra::{DMatrix, Vector3, Vector6};
 use shared_types::scenario::MpcSettings;
@@ -192,6 +192,12 @@ impl SoftAngleQp {
         second
             .solved
             .then_some(first.iterations + second.iterations)
+    }
+
+    /// The solves of both QPs so far, by the method that answered.
+    pub fn solves(&self) -> QpSolves {
+        let full = self.full.as_ref().map(Qp::solves).unwrap_or_default();
+        self.relaxed.solves() + full
     }
 
     /// The moves of the last usable solution.

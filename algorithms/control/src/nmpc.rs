@@ -401,6 +401,9 @@ impl AttitudeController for Nmpc {
         let u = u_prev + moves.fixed_rows::<3>(0);
         self.limits.output(cmd, &u, status, iterations)
     }
+    fn qp_solves(&self) -> crate::qp::QpSolves {
+        self.qp.solves()
+    }
 }
 
 #[cfg(test)]

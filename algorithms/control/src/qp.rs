@@ -152,20 +152,60 @@ impl SparsePattern {
     }
 }
 
-thread_local! {
-    static SOLVES: std::cell::Cell<[u64; 3]> = const { std::cell::Cell::new([0; 3]) };
+/// How many solves a [`Qp`] has had answered by each method since it was
+/// built ([`Qp::solves`]). The benches report it; the no-allocation test of
+/// the control steps uses it to tell clarabel's own allocations from ours:
+/// clarabel 0.11 allocates once per solve, on its side (`solve` resets its
+/// "solve" timer, which drops the nested timer map of "IP iteration", and the
+/// first sub-timer started in it allocates that map again: `timers.rs`,
+/// `SubTimersMap::start_subtimer`; the timers cannot be switched off).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct QpSolves {
+    pub unconstrained: u64,
+    pub active_set: u64,
+    pub interior_point: u64,
 }
 
-/// Solves this thread's QPs have had answered by `method`. clarabel 0.11
-/// allocates once per solve, on its side: `solve` resets its "solve" timer,
-/// which drops the nested timer map of "IP iteration", and the first
-/// sub-timer started in it allocates that map again (`timers.rs`,
-/// `SubTimersMap::start_subtimer`; the timers cannot be switched off). The
-/// no-allocation test of the control steps tells those allocations apart
-/// from ours with this count, and the benches report how often each
-/// method answers.
-pub fn solves(method: QpMethod) -> u64 {
-    SOLVES.with(|n| n.get()[method as usize])
+impl QpSolves {
+    /// Those answered by `method`.
+    pub fn by(&self, method: QpMethod) -> u64 {
+        match method {
+            QpMethod::Unconstrained => self.unconstrained,
+            QpMethod::ActiveSet => self.active_set,
+            QpMethod::InteriorPoint => self.interior_point,
+        }
+    }
+
+    fn count(&mut self, method: QpMethod) {
+        match method {
+            QpMethod::Unconstrained => self.unconstrained += 1,
+            QpMethod::ActiveSet => self.active_set += 1,
+            QpMethod::InteriorPoint => self.interior_point += 1,
+        }
+    }
+}
+
+impl std::ops::Add for QpSolves {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self {
+            unconstrained: self.unconstrained + o.unconstrained,
+            active_set: self.active_set + o.active_set,
+            interior_point: self.interior_point + o.interior_point,
+        }
+    }
+}
+
+impl std::ops::Sub for QpSolves {
+    type Output = Self;
+    /// The solves made between two readings (`later - earlier`).
+    fn sub(self, o: Self) -> Self {
+        Self {
+            unconstrained: self.unconstrained - o.unconstrained,
+            active_set: self.active_set - o.active_set,
+            interior_point: self.interior_point - o.interior_point,
+        }
+    }
 }
 
 /// Which method answered a solve.
@@ -240,6 +280,8 @@ pub struct Qp {
     free: Option<FreeOptimum>,
     /// Which method answered the last solve.
     answered: QpMethod,
+    /// How often each method has answered.
+    solves: QpSolves,
     p_pattern: SparsePattern,
     a_pattern: SparsePattern,
     // clarabel's update functions take owned vectors (its slice impl is unsized).
@@ -329,6 +371,7 @@ impl Qp {
             backend,
             free,
             answered: QpMethod::Unconstrained,
+            solves: QpSolves::default(),
             scratch_p: vec![0.0; p_pattern.nnz()],
             // The current values of A, for the check of the free optimum.
             scratch_a,
@@ -395,12 +438,13 @@ impl Qp {
     pub fn solve(&mut self) -> QpOutcome {
         let outcome = self.solve_by_any();
         self.answered = outcome.method;
-        SOLVES.with(|n| {
-            let mut counts = n.get();
-            counts[outcome.method as usize] += 1;
-            n.set(counts);
-        });
+        self.solves.count(outcome.method);
         outcome
+    }
+
+    /// How many solves each method has answered since the QP was built.
+    pub fn solves(&self) -> QpSolves {
+        self.solves
     }
 
     fn solve_by_any(&mut self) -> QpOutcome {
@@ -513,7 +557,6 @@ mod tests {
         let ap = SparsePattern::nonzeros_of(&a);
         // Unconstrained optimum (0.5, −0.25), inside the box.
         let mut qp = Qp::new(&p, pp, &[-1.5, 0.5], &a, ap, &[1.0; 4]).unwrap();
-        let solves = solves(QpMethod::InteriorPoint);
         let out = qp.solve();
         assert_eq!((out.solved, out.iterations), (true, 0));
         assert_eq!(out.method, QpMethod::Unconstrained);
@@ -530,7 +573,14 @@ mod tests {
             }
         );
         assert!((qp.z()[0] - 0.2).abs() < 1e-15 && (qp.z()[1] + 0.25).abs() < 1e-15);
-        assert_eq!(super::solves(QpMethod::InteriorPoint), solves);
+        assert_eq!(
+            qp.solves(),
+            QpSolves {
+                unconstrained: 1,
+                active_set: 1,
+                interior_point: 0
+            }
+        );
     }
 
     /// clarabel's answer to the same QP, set up from scratch.
@@ -559,8 +609,7 @@ mod tests {
         let mut normal = |r: usize, c: usize| {
             DMatrix::from_fn(r, c, |_, _| -> f64 { StandardNormal.sample(&mut rng) })
         };
-        let (mut by_active_set, mut trials) = (0, 0);
-        let fallbacks = solves(QpMethod::InteriorPoint);
+        let (mut by_active_set, mut trials, mut fallbacks) = (0, 0, 0);
         for n in 2..9 {
             for m in [1, 3, 8, 16, 30] {
                 for _ in 0..6 {
@@ -583,6 +632,8 @@ mod tests {
                     .unwrap();
                     let out = qp.solve();
                     assert!(out.solved, "n {n} m {m}: {out:?}");
+                    assert_eq!(qp.solves().by(out.method), 1);
+                    fallbacks += qp.solves().interior_point;
                     trials += 1;
                     if out.method == QpMethod::ActiveSet {
                         by_active_set += 1;
@@ -595,7 +646,7 @@ mod tests {
             }
         }
         // Every QP whose free optimum breaks a row is the active set's.
-        assert_eq!(solves(QpMethod::InteriorPoint), fallbacks);
+        assert_eq!(fallbacks, 0);
         assert!(
             by_active_set >= trials * 3 / 4,
             "{by_active_set} of {trials}"

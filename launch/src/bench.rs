@@ -10,7 +10,6 @@ use crate::flight::{self, FlightContext};
 use crate::graph::Binaries;
 use anyhow::{Context, Result, bail};
 use quadmpc_control::AttitudeController;
-use quadmpc_control::qp::{self, QpMethod};
 use quadmpc_metrics::percentiles;
 use quadmpc_model::{AttitudeCoefficients, Plant};
 use shared_types::outputs::{
@@ -147,26 +146,20 @@ fn build(case: &Case, scenario: &Scenario) -> Result<Box<dyn AttitudeController>
     )?)
 }
 
-/// The QP solves `f` makes on this thread, by method.
-fn counting_qp_solves<R>(f: impl FnOnce() -> R) -> (R, BenchQpSolves) {
-    let count = || {
-        [
-            QpMethod::Unconstrained,
-            QpMethod::ActiveSet,
-            QpMethod::InteriorPoint,
-        ]
-        .map(qp::solves)
-    };
-    let before = count();
-    let r = f();
-    let after = count();
-    let n = |i: usize| after[i] - before[i];
+/// The QP solves `f` makes with `ctrl`, by method.
+fn counting_qp_solves<R>(
+    ctrl: &mut dyn AttitudeController,
+    f: impl FnOnce(&mut dyn AttitudeController) -> R,
+) -> (R, BenchQpSolves) {
+    let before = ctrl.qp_solves();
+    let r = f(ctrl);
+    let n = ctrl.qp_solves() - before;
     (
         r,
         BenchQpSolves {
-            unconstrained: n(0),
-            active_set: n(1),
-            interior_point: n(2),
+            unconstrained: n.unconstrained,
+            active_set: n.active_set,
+            interior_point: n.interior_point,
         },
     )
 }
@@ -175,13 +168,8 @@ pub fn solves(scenario: &Scenario, effort: Effort) -> Result<Vec<BenchSolve>> {
     let mut rows = Vec::new();
     for case in cases(scenario) {
         let mut ctrl = build(&case, scenario)?;
-        let ((times, iterations, states), warm_qps) = counting_qp_solves(|| {
-            closed_loop_step(
-                ctrl.as_mut(),
-                &case.settings,
-                &scenario.vehicle,
-                effort.solve_steps,
-            )
+        let ((times, iterations, states), warm_qps) = counting_qp_solves(ctrl.as_mut(), |c| {
+            closed_loop_step(c, &case.settings, &scenario.vehicle, effort.solve_steps)
         });
         let row = |warm: bool, times: &[f64], iterations: &[f64], qp_solves| BenchSolve {
             controller: case.kind.name().to_string(),
@@ -210,7 +198,7 @@ pub fn solves(scenario: &Scenario, effort: Effort) -> Result<Vec<BenchSolve>> {
         for est in states.iter().step_by(stride) {
             let mut fresh = build(&case, scenario)?;
             let t0 = Instant::now();
-            let (out, qps) = counting_qp_solves(|| fresh.step(&cmd, est));
+            let (out, qps) = counting_qp_solves(fresh.as_mut(), |c| c.step(&cmd, est));
             cold_t.push(t0.elapsed().as_secs_f64() * 1e6);
             cold_it.push(f64::from(out.iterations));
             cold_qps += qps;
@@ -380,9 +368,7 @@ fn fly_in(
     let progress = indicatif::ProgressBar::hidden();
     let cancel = AtomicBool::new(false);
     let ctx = FlightContext {
-        scenario,
         plan,
-        scenario_file: &scenario_file,
         run_dir: dir,
         namespace: &namespace,
         bins,

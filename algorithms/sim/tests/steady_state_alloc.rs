@@ -8,14 +8,13 @@
 //! truth estimator the MPCs' torque limits bind on some ticks, so the QPs'
 //! active-set path is counted too.
 //! clarabel 0.11 allocates inside every solve, on its side (its timers, see
-//! [`quadmpc_control::qp::solves`]); those allocations are counted on a
+//! [`quadmpc_control::qp::QpSolves`]); those allocations are counted on a
 //! bare clarabel solver, and each controller step may make exactly that
 //! many per clarabel solve it ran — none of its own.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use quadmpc_control::position::PositionController;
-use quadmpc_control::qp::{QpMethod, solves};
 use quadmpc_estimator::Estimator;
 use quadmpc_model::{Plant, Sensors};
 use quadmpc_trajectory::Reference;
@@ -192,10 +191,11 @@ fn steady_state_allocations(
         let est = counted(tally, "estimator", || estimator.step(&reading));
         let sp = counted(tally, "trajectory", || reference.setpoint(tick, t));
         let cmd = counted(tally, "position loop", || position.step(&sp, &est));
-        let before = [QpMethod::InteriorPoint, QpMethod::ActiveSet].map(solves);
+        let before = attitude.qp_solves();
         let out = counted(tally, "attitude controller", || attitude.step(&cmd, &est));
-        *tally.entry("clarabel solves").or_default() += solves(QpMethod::InteriorPoint) - before[0];
-        *tally.entry("active-set solves").or_default() += solves(QpMethod::ActiveSet) - before[1];
+        let qps = attitude.qp_solves() - before;
+        *tally.entry("clarabel solves").or_default() += qps.interior_point;
+        *tally.entry("active-set solves").or_default() += qps.active_set;
         applied = counted(tally, "plant", || plant.advance(out.u, ts));
     }
     let end = plant.state();

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Builds the browser dashboard (issue #7): the dashboard crate to
+# Builds the browser dashboard: the dashboard crate to
 # wasm32-unknown-unknown with Debian's rustc-web (rustup's wasm32 target is not
-# available here, see PLATFORM.md), then wasm-bindgen, into the directory
+# available here, see docs/platform.md, 'WebAssembly'), then wasm-bindgen, into the directory
 # `quadmpc serve` serves. Installs what it needs and caches it outside the clone.
 #
 #   scripts/build-web.sh            # build into dashboard/web/dist/

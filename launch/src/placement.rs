@@ -1,17 +1,17 @@
 //! Where a flight's services run.
 //!
 //! A lock-step tick is a chain of wake-ups, so the loop gains nothing from a
-//! second CPU; what a hop costs depends on the host. On one VM of the CI's
-//! kind a hop to a process on the same CPU took 4.3 µs against 41 µs to the
-//! other (waking an idle virtual CPU), on another 12–15 µs against 17–18 µs.
-//! So the policy is measured, not assumed: a short probe times both
-//! placements once per boot of the machine and is cached in the user's
-//! cache directory. The CPU itself follows the load at each flight's start:
-//! the least busy allowed CPU that no other flight of this run holds, and no
-//! pinning at all when even that one is busy with other work — a flight
-//! pinned to a saturated CPU crawls, one the kernel may move does not. A
-//! flight that is slow to start or stalls while pinned is let go
-//! ([`crate::graph::Graph::unpin`]).
+//! second CPU; what a hop costs depends on the host: on one VM of the CI's
+//! kind a hop to the other CPU (waking an idle virtual CPU) cost many times a
+//! hop on the same one, on another about the same (docs/reliability.md,
+//! 'Where the services run'). So the policy is measured, not assumed: a
+//! short probe times both placements once per boot of the machine and is
+//! cached in the user's cache directory. The CPU itself follows the load at
+//! each flight's start: the least busy allowed CPU that no other flight of
+//! this run holds, and no pinning at all when even that one is busy with
+//! other work — a flight pinned to a saturated CPU crawls, one the kernel
+//! may move does not. A flight that is slow to start or stalls while pinned
+//! is let go ([`crate::graph::Graph::unpin`]).
 
 use crate::bench;
 use anyhow::{Context, Result};

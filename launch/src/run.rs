@@ -1,4 +1,4 @@
-//! `quadmpc run [SCENARIO] [--out DIR]` (SPEC §7): validate the scenario,
+//! `quadmpc run [SCENARIO] [--out DIR]` (docs/interfaces.md): validate the scenario,
 //! create the run directory, fly every flight through the process graph
 //! (each in a fresh iceoryx2 namespace, see [`crate::flight`]), and write
 //! `scenario.toml`, `telemetry/*.csv`, `metrics.json`, `logs/` and

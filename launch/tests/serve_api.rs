@@ -1,5 +1,5 @@
 //! `quadmpc serve`'s HTTP API and live stream, with real requests against a
-//! loopback port (SPEC §7): listing, metrics, telemetry, 404 for what does
+//! loopback port (docs/interfaces.md): listing, metrics, telemetry, 404 for what does
 //! not exist, 400 for what is malformed, no way out of the served directory,
 //! live rows from the iceoryx2 topics, swap requests, and clients that leave.
 

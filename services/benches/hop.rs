@@ -1,6 +1,6 @@
 //! One IPC hop between two processes (half a publish → event → receive
 //! round trip, the services' own plumbing), with both on one CPU as a
-//! flight's services run, and on two (feeds issue #8). The echo side is this
+//! flight's services run, and on two (docs/performance.md). The echo side is this
 //! executable again, started with [`ECHO_ENV`] naming its namespace.
 //!
 //! `cargo bench -p quadmpc-services --bench hop`

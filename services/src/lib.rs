@@ -171,9 +171,9 @@ pub enum PairWake {
     /// Only the first can: it is computed from the second's message of the
     /// same tick, and a send delivers to every subscriber at once, so that
     /// message is here before the first's sender could even read it. Not
-    /// waking on the second saves a wake-up per tick (measured with the
-    /// plant's watch on the attitude command: a tick's round trip 57–73 →
-    /// 47–55 µs); the second is still read at least every
+    /// waking on the second saves a wake-up per tick (what that saves:
+    /// docs/performance.md, 'How the targets were met'); the second is still
+    /// read at least every
     /// [`event_loop::UNWATCHED_READ_PERIOD`].
     First,
 }

@@ -1,4 +1,4 @@
-//! The one rotation of the project's frame convention (SPEC §1, docs/conventions.md),
+//! The one rotation of the project's frame convention (docs/conventions.md, 'Frames'),
 //! as plain arrays so that the wasm dashboard and the model share it.
 
 /// Body → world rotation R = Rz(ψ)·Ry(θ)·Rx(φ) of the ZYX Euler angles

@@ -1,5 +1,5 @@
-//! Schemas of the run directory (SPEC §7): one telemetry row per control tick
-//! (`telemetry/*.csv`) and `metrics.json`. Writers and readers (launcher,
+//! Schemas of the run directory (docs/interfaces.md): one telemetry row per
+//! control tick (`telemetry/*.csv`) and `metrics.json`. Writers and readers (launcher,
 //! report, dashboard, server) all use these types.
 
 use serde::{Deserialize, Serialize};
@@ -436,7 +436,7 @@ pub struct BenchService {
     pub rss_kib: u64,
 }
 
-/// A target of issue #8 beside what was measured (printed, never asserted).
+/// A target (docs/performance.md, 'Targets') beside what was measured (printed, never asserted).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct BenchTarget {
     pub what: String,

@@ -1,5 +1,6 @@
 //! The thesis's published figures, kept in one place so that the dashboard and
-//! `report.md` set the same numbers beside ours (SPEC §6).
+//! `report.md` set the same numbers beside ours (docs/thesis.md, 'Comparing with
+//! the thesis').
 //!
 //! Caveats that every table showing these must carry:
 //! - The attitude figures (Tables 5.1–5.5) are for Ts = 0.1 s, Np = 20, Nc = 3
@@ -99,7 +100,8 @@ pub fn tracking_rmse_pct(trajectory: &str, controller: ControllerKind) -> Option
 mod tests {
     use super::*;
 
-    /// The ordering SPEC §6 says must reproduce is the thesis's own: check the
+    /// The ordering that must reproduce (docs/thesis.md, 'Comparing with the
+    /// thesis') is the thesis's own: check the
     /// transcription keeps it (NMPC ≤ FBL+LMPC < LMPC on every axis and path).
     #[test]
     fn transcribed_tracking_figures_keep_the_thesis_ordering() {

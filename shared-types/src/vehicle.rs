@@ -61,7 +61,7 @@ impl VehicleParams {
     }
 
     /// `[|U2|max, |U3|max, |U4|max]`: the torque one rotor pair can add while
-    /// the others stay at hover speed (thesis eq. 4.29–4.31, SPEC §2):
+    /// the others stay at hover speed (thesis eq. 4.29–4.31; docs/thesis.md, 'Vehicle'):
     /// l·Kf·(ωmax² − ωhover²) and 2·Km·(ωmax² − ωhover²).
     pub fn torque_limits_nm(&self) -> [f64; 3] {
         let span = self.max_rotor_rpm.powi(2) - self.hover_rpm().powi(2);

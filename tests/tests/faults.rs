@@ -1,4 +1,4 @@
-//! Faults during a flight of the real process graph (issue #9): a killed
+//! Faults during a flight of the real process graph: a killed
 //! service, a killed plant, Ctrl-C, and bad messages injected into the loop.
 
 use quadmpc_services::namespace;

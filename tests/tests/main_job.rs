@@ -1,10 +1,10 @@
-//! The main job (issue #5): `quadmpc run` with no argument flies the whole
-//! experiment matrix of SPEC §6 through the process graph. Checked here: the
-//! matrix is complete, every flight finishes inside the envelope, the
-//! metrics agree with the telemetry they were computed from, and the numbers
+//! The main job: `quadmpc run` with no argument flies the whole experiment
+//! matrix through the process graph (docs/thesis.md, 'Experiment matrix').
+//! Checked here: the matrix is complete, every flight finishes inside the
+//! envelope, the metrics agree with the telemetry they were computed from, and the numbers
 //! in `report.md` are those of `metrics.json`.
 //!
-//! The expected matrix is written out from SPEC §6, not read from
+//! The expected matrix is written out from docs/thesis.md, not read from
 //! `scenarios/thesis.toml`, so a flight dropped from the file fails here.
 
 use quadmpc_tests::{Finished, Run, read_telemetry};
@@ -59,7 +59,7 @@ fn the_default_job_flies_the_whole_matrix_without_divergence() {
         m.attitude.len(),
         "duplicate attitude flights"
     );
-    // SPEC §4: thesis settings Ts 0.1 s, Np 20, Nc 3; tracking settings
+    // docs/thesis.md, 'Settings': thesis settings Ts 0.1 s, Np 20, Nc 3; tracking settings
     // Ts 0.01 s, Np 30 (20 for NMPC), Nc 6.
     for (experiment, ts_s, np, nc) in [
         ("attitude-thesis", 0.1, 20, 3),
@@ -104,7 +104,7 @@ fn the_default_job_flies_the_whole_matrix_without_divergence() {
                     .unwrap_or_else(|| panic!("missing tracking flight {key:?}"));
                 assert!(!t.diverged && t.complete, "{}: {:?}", t.flight, t.diagnosis);
                 assert_eq!(t.missed_ticks, 0, "{}", t.flight);
-                // SPEC §6: 43 s per path, at the tracking sample time.
+                // docs/thesis.md, 'Experiment matrix': 43 s per path, at the tracking sample time.
                 assert!(
                     (t.ticks as f64 * t.ts_s - 43.0).abs() < 1e-6,
                     "{}: {} ticks of {} s",

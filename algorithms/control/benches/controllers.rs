@@ -1,6 +1,6 @@
 //! One solve of each attitude controller at the thesis's attitude settings
 //! (Ts 0.1 s, Np 20, Nc 3) and the tracking settings (Ts 0.01 s, Np 30,
-//! NMPC Np 20, Nc 6), cold and warm, and the FBL map (feeds issue #8).
+//! NMPC Np 20, Nc 6), cold and warm, and the FBL map (docs/performance.md).
 //!
 //! - cold: the first step of a freshly built controller (building is not
 //!   timed): no previous estimate, no plan to warm-start from;

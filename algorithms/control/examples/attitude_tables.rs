@@ -1,4 +1,5 @@
-//! Attitude-only experiments (SPEC §6, thesis Tables 5.1–5.5): simultaneous
+//! Attitude-only experiments (thesis Tables 5.1–5.5; docs/thesis.md,
+//! 'Experiment matrix'): simultaneous
 //! 1 rad steps and 1 rad / 1 rad/s sines on roll, pitch and yaw for each
 //! controller, at the thesis's attitude settings and at the tracking
 //! settings, on the thesis plant with the true state fed back.

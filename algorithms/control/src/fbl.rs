@@ -1,4 +1,5 @@
-//! Feedback linearisation + LMPC (thesis §4.2.2, SPEC §3–§4).
+//! Feedback linearisation + LMPC (thesis §4.2.2; docs/thesis.md, 'FBL+LMPC'
+//! and 'Corrections').
 //!
 //! The map of the corrected eq. 4.49,
 //! U2 = (v1 − a1·θ̇ψ̇)/b1, U3 = (v2 − a3·φ̇ψ̇)/b2, U4 = (v3 − a5·φ̇θ̇)/b3,

@@ -1,4 +1,4 @@
-//! Linear MPC of the attitude (thesis §4.2.1, SPEC §4).
+//! Linear MPC of the attitude (thesis §4.2.1; docs/thesis.md, 'LMPC').
 //!
 //! The attitude model linearised at hover is three double integrators with
 //! gains 1/I; it is discretised exactly (zero-order hold, any Ts) and
@@ -446,7 +446,7 @@ pub(crate) fn within_angle_limits(y: &[f64]) -> bool {
         .all(|(i, v)| v.abs() <= ANGLE_LIMITS_RAD[i % 3])
 }
 
-/// LMPC on the attitude model linearised at hover (SPEC §4, controller 1).
+/// LMPC on the attitude model linearised at hover (docs/thesis.md, 'LMPC').
 pub struct Lmpc {
     mpc: VelocityFormMpc,
     limits: Limits,

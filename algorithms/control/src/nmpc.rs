@@ -1,4 +1,4 @@
-//! Nonlinear MPC of the attitude (thesis §4.2.3, SPEC §4).
+//! Nonlinear MPC of the attitude (thesis §4.2.3; docs/thesis.md, 'NMPC').
 //!
 //! **Predictor.** The nonlinear attitude model f1 (eq. 3.38, ωr = 0) under a
 //! zero-order hold, discretised with one classical RK4 step per sample

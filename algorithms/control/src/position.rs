@@ -1,5 +1,5 @@
-//! The position loop (SPEC §4, thesis §4.3): the outer loop shared by every
-//! attitude controller.
+//! The position loop (thesis §4.3; docs/thesis.md, 'Position loop'): the
+//! outer loop shared by every attitude controller.
 //!
 //! Each axis is a cascade of two PIDs. The outer PID (the thesis's PID-1)
 //! turns the position error into a speed reference, clamped to
@@ -11,11 +11,11 @@
 //!
 //! x and y run in the world frame, where the velocities and the feed-forward
 //! live; only the resulting acceleration demand is rotated into the yaw frame
-//! with the plain yaw rotation [cψ sψ; −sψ cψ] (SPEC §3, corrected eq. 4.54),
+//! with the plain yaw rotation [cψ sψ; −sψ cψ] (corrected eq. 4.54),
 //! so a change of heading does not spin the integrators' memory. The demand
 //! becomes angles by inverting the translational model at hover thrust:
 //! a_xψ = g·tan θ, a_yψ = −g·tan φ / cos θ, i.e. positive pitch accelerates
-//! towards +x and positive roll towards −y in the yaw frame (SPEC §1).
+//! towards +x and positive roll towards −y in the yaw frame (docs/conventions.md, 'Frames').
 //!
 //! D terms act on the measurement (−kd·v for the outer loops, −kd·(filtered
 //! acceleration) for the inner ones), so the reference's 0.1 s steps do not

@@ -1,5 +1,5 @@
 //! The three attitude MPCs in closed loop with the thesis plant (attitude
-//! only), and the properties SPEC §4 asks of them.
+//! only), and the properties docs/thesis.md, 'Controllers', asks of them.
 
 mod common;
 

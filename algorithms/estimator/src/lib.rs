@@ -1,4 +1,5 @@
-//! State estimation from noisy sensor readings (SPEC §5): a steady-state
+//! State estimation from noisy sensor readings (docs/thesis.md, 'Estimator and
+//! disturbance'): a steady-state
 //! Kalman filter, as the thesis's MPC used, or a pass-through of the
 //! measurements.
 //!

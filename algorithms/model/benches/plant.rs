@@ -1,4 +1,4 @@
-//! One RK4 step of each plant model (1 ms, near hover; feeds issue #8).
+//! One RK4 step of each plant model (1 ms, near hover; docs/performance.md).
 //!
 //! `cargo bench -p quadmpc-model --bench plant`
 

@@ -1,4 +1,5 @@
-//! The attitude subsystem (eq. 3.37/3.38 with the input gain 1/I of SPEC §3).
+//! The attitude subsystem (eq. 3.37/3.38 with the input gain 1/I of docs/thesis.md,
+//! 'Corrections').
 //! State order follows eq. 3.30: `[φ, φ̇, θ, θ̇, ψ, ψ̇]`.
 
 use nalgebra::{Matrix6, Matrix6x3, Vector3, Vector6};
@@ -133,7 +134,7 @@ mod tests {
 
     #[test]
     fn input_gain_is_one_over_inertia() {
-        // SPEC §3: eq. 3.37 writes l/I, but U2..U4 already contain l.
+        // docs/thesis.md, 'Corrections': eq. 3.37 writes l/I, but U2..U4 already contain l.
         let v = VehicleParams::default();
         let c = AttitudeCoefficients::new(&v);
         let acc = c.angular_acceleration([0.0; 3], [1.0, 1.0, 1.0], 0.0);

@@ -1,4 +1,5 @@
-//! Vehicle dynamics of quadmpc (thesis chapter 3, corrected as SPEC §3).
+//! Vehicle dynamics of quadmpc (thesis chapter 3, corrected as in docs/thesis.md,
+//! 'Corrections').
 //!
 //! Frames: world z up, body x forward / y left / z up, ZYX Euler angles.
 //! The thesis writes its model z-down; in our frame thrust acts along +z body

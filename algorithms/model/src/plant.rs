@@ -220,7 +220,7 @@ fn thesis_rhs(
         dx[7] = a * (cr * sp * cy + sr * sy);
         dx[8] = x[9];
         dx[9] = a * (cr * sp * sy - sr * cy);
-        // SPEC §3: the z row integrates ż (x12), not ẋ (x8) as printed.
+        // docs/thesis.md, 'Corrections': the z row integrates ż (x12), not ẋ (x8) as printed.
         dx[10] = x[11];
         dx[11] = a * cr * cp - p.gravity_m_s2;
     }
@@ -331,7 +331,8 @@ mod tests {
         assert_eq!(plant.state().position[2], 0.0);
     }
 
-    /// SPEC §1: positive pitch accelerates towards +x, positive roll towards −y.
+    /// Positive pitch accelerates towards +x, positive roll towards −y
+    /// (docs/conventions.md, 'Frames').
     #[test]
     fn tilt_signs() {
         let p = VehicleParams::default();

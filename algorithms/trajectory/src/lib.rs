@@ -3,7 +3,7 @@
 //!
 //! A [`Reference`] is built once per flight from its [`FlightPlan`] and the
 //! [`Scenario`], and answers the [`Setpoint`] at any time. Tracking references
-//! follow the thesis's path script (SPEC §6, thesis appendix `path.m`):
+//! follow the thesis's path script (thesis appendix `path.m`; docs/thesis.md, 'Experiment matrix'):
 //!
 //! - before `takeoff_at_s` the vehicle is asked to stay on the ground (z = 0);
 //! - from take-off until `path_start_s` it holds the path's first point's

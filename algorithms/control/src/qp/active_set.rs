@@ -1,8 +1,9 @@
 //! The dual active-set method of Goldfarb and Idnani (1983) for the QPs whose
 //! unconstrained optimum breaks a limit: exact in a few steps where an
 //! interior-point method takes 6–10 iterations, each a sparse LDL
-//! factorisation. On the per-axis QPs of the LMPC (six moves, twelve input
-//! rows) clarabel took 23–71 µs; this takes a few µs.
+//! factorisation, so it answers the per-axis QPs of the LMPC (six moves,
+//! twelve input rows) several times faster than clarabel (the figures:
+//! docs/performance.md, 'How the targets were met').
 //!
 //! It works in the coordinates w = Lᵀz of the Cholesky factor P = LLᵀ the
 //! free optimum already has: the QP becomes min ½‖w + c‖² with c = L⁻¹q,

@@ -21,6 +21,13 @@ pub const ATTITUDE_SETTINGS: HorizonSettings = HorizonSettings {
     nc: 3,
 };
 
+/// Whether a flight flew at [`ATTITUDE_SETTINGS`], so that the thesis's
+/// attitude figures compare with it (Ts to within rounding of its text form).
+pub fn are_attitude_settings(s: HorizonSettings) -> bool {
+    let t = ATTITUDE_SETTINGS;
+    (s.ts_s - t.ts_s).abs() < 1e-12 && s.np == t.np && s.nc == t.nc
+}
+
 /// Step response of one controller, thesis Tables 5.1 (LMPC), 5.2 (FBL+LMPC), 5.3 (NMPC).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Transient {
@@ -117,6 +124,16 @@ mod tests {
             }
         }
         assert!(tracking_rmse_pct("square", ControllerKind::Nmpc).is_none());
+    }
+
+    #[test]
+    fn only_the_thesis_attitude_horizon_counts_as_its_settings() {
+        let at = |ts_s, np, nc| are_attitude_settings(HorizonSettings { ts_s, np, nc });
+        assert!(at(0.1, 20, 3));
+        assert!(at(0.1 + 1e-15, 20, 3), "Ts read back from JSON");
+        assert!(!at(0.01, 20, 3));
+        assert!(!at(0.1, 30, 3));
+        assert!(!at(0.1, 20, 6));
     }
 
     #[test]

@@ -6,6 +6,12 @@
 //! [`tracking`] and [`attitude`] turn a flight's telemetry into the
 //! `metrics.json` records; the in-process runner and the process-graph
 //! launcher both use them, so both report the same numbers.
+//! [`findings`] turns a run's metrics into the verdicts on the thesis's
+//! claims, and [`format`] prints any of these numbers, for `report.md` and
+//! the dashboard alike.
+
+pub mod findings;
+pub mod format;
 
 use shared_types::outputs::{
     AttitudeMetrics, Percentiles, Rpy, TelemetryRow, TrackingMetrics, U234, U1234, Xyz,
@@ -178,7 +184,7 @@ pub fn tracking(
     rows: &[TelemetryRow],
     torque_limits: [f64; 3],
 ) -> TrackingMetrics {
-    let dt = plan.mpc.ts_s;
+    let dt = plan.ts_s();
     let ex = column(rows, |r| r.ref_x_m - r.x_m);
     let ey = column(rows, |r| r.ref_y_m - r.y_m);
     let ez = column(rows, |r| r.ref_z_m - r.z_m);
@@ -238,9 +244,9 @@ pub fn tracking(
             u3: saturation_share(&u[2], torque_limits[1]),
             u4: saturation_share(&u[3], torque_limits[2]),
         },
-        ts_s: plan.mpc.ts_s,
-        np: plan.mpc.np,
-        nc: plan.mpc.nc,
+        ts_s: plan.ts_s(),
+        np: plan.flying().np,
+        nc: plan.flying().nc,
         wall_s: 0.0,
         complete: rows.len() as u64 == plan.ticks(),
     }
@@ -256,7 +262,7 @@ pub fn attitude(
     settings: &AttitudeTestSettings,
     rows: &[TelemetryRow],
 ) -> AttitudeMetrics {
-    let dt = plan.mpc.ts_s;
+    let dt = plan.ts_s();
     let t = column(rows, |r| r.t_s);
     let angles = [
         column(rows, |r| r.roll_rad),
@@ -322,9 +328,9 @@ pub fn attitude(
             u4: e[2].signed_abs,
         },
         solve_us: percentiles(&column(rows, |r| r.attitude_mpc_us)),
-        ts_s: plan.mpc.ts_s,
-        np: plan.mpc.np,
-        nc: plan.mpc.nc,
+        ts_s: plan.ts_s(),
+        np: plan.flying().np,
+        nc: plan.flying().nc,
         diverged: false,
         diagnosis: None,
         complete: rows.len() as u64 == plan.ticks(),

@@ -24,9 +24,9 @@ use quadmpc_services::namespace;
 use quadmpc_services::topic::{Inbox, Ipc, Outbox};
 use shared_types::api::{FlightKind, LIVE_FILE, LIVE_SCHEMA, LiveRun};
 use shared_types::outputs::{
-    EventRecord, FlightServices, ServiceMetrics, TelemetryRow, telemetry_file,
+    EventRecord, FlightServices, ServiceMetrics, TelemetryRow, plan_file, telemetry_file,
 };
-use shared_types::scenario::{Event, FlightPlan, LoopMode, Scenario};
+use shared_types::scenario::{Event, FlightPlan, LoopMode};
 use shared_types::services::{
     CONTROL, HANDOVER, LOOP_BUFFER, RECORDER_BUFFER, STATUS, SWAP_REPLY, SWAP_REQUEST,
 };
@@ -53,9 +53,7 @@ const EVENT_WINDOW_S: f64 = 0.5;
 pub const CHECKPOINT_PERIOD: Duration = Duration::from_secs(1);
 
 pub struct FlightContext<'a> {
-    pub scenario: &'a Scenario,
     pub plan: &'a FlightPlan,
-    pub scenario_file: &'a Path,
     pub run_dir: &'a Path,
     pub namespace: &'a str,
     pub bins: &'a Binaries,
@@ -220,8 +218,7 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
     let graph = Graph::new(
         ctx.namespace,
         ctx.bins,
-        ctx.scenario_file,
-        plan.index,
+        &write_plan(ctx.run_dir, plan)?,
         &ctx.run_dir.join("logs").join(&stem),
         ctx.cpu,
     )?;
@@ -307,7 +304,7 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
         Err(e) => {
             remove_live(ctx);
             f.graph
-                .shutdown(Duration::from_millis(ctx.scenario.graph.stop_grace_ms));
+                .shutdown(Duration::from_millis(ctx.plan.graph.stop_grace_ms));
             return Err(e);
         }
     };
@@ -671,8 +668,8 @@ impl Flight<'_> {
         let same_rate = self
             .ctx
             .plan
-            .settings_for(self.ctx.scenario, kind)
-            .is_some_and(|s| s.ts_s == self.ctx.plan.mpc.ts_s);
+            .settings_for(kind)
+            .is_some_and(|s| s.ts_s == self.ctx.plan.ts_s());
         if !same_rate {
             return SwapVerdict::OtherSampleTime;
         }
@@ -720,7 +717,7 @@ impl Flight<'_> {
         if !self.lock_step() {
             return self.apply(&event, self.sim_time());
         }
-        let at = (self.tick() + 1) as f64 * self.ctx.plan.mpc.ts_s;
+        let at = (self.tick() + 1) as f64 * self.ctx.plan.ts_s();
         let later = self.schedule.partition_point(|e| e.at > at);
         self.schedule.insert(later, Event { at, ..event });
         self.swap_scheduled = true;
@@ -744,7 +741,7 @@ impl Flight<'_> {
             }
             return Ok(());
         }
-        let ts = self.ctx.plan.mpc.ts_s;
+        let ts = self.ctx.plan.ts_s();
         match self.hold {
             // Set before the clock runs (see `go`); a live swap request is
             // earlier and moves the hold forward.
@@ -794,7 +791,7 @@ impl Flight<'_> {
     }
 
     fn lock_step(&self) -> bool {
-        self.ctx.scenario.graph.mode == LoopMode::LockStep
+        self.ctx.plan.graph.mode == LoopMode::LockStep
     }
 
     /// Lock-step: asks the plant to hold before the next event's tick, if
@@ -806,7 +803,7 @@ impl Flight<'_> {
         let next = self
             .schedule
             .last()
-            .map(|e| (e.at / self.ctx.plan.mpc.ts_s).round() as u64);
+            .map(|e| (e.at / self.ctx.plan.ts_s()).round() as u64);
         if let Some(k) = next.filter(|k| self.hold.requested().is_none_or(|h| *k < h)) {
             self.send_control_at(LoopControl::Hold, k)?;
             self.hold = Hold::Requested(k);
@@ -897,7 +894,7 @@ impl Flight<'_> {
                 ));
                 return Ok(());
             };
-            let tick = (at_s / self.ctx.plan.mpc.ts_s).round() as u64;
+            let tick = (at_s / self.ctx.plan.ts_s()).round() as u64;
             let p = &mut self.graph.procs[i];
             self.events.push(EventRecord {
                 flight,
@@ -929,7 +926,7 @@ impl Flight<'_> {
         if !fallback_flies || matches!(self.hold, Hold::Held { .. }) {
             return;
         }
-        let dead_after = Duration::from_secs_f64(self.ctx.scenario.graph.dead_after_s);
+        let dead_after = Duration::from_secs_f64(self.ctx.plan.graph.dead_after_s);
         let a = &self.recorder.answers;
         let chain = [
             (ServiceKind::Trajectory, None, a.setpoint),
@@ -995,7 +992,7 @@ impl Flight<'_> {
             .living(ServiceKind::AttitudeMpc, Some(self.want))
             .is_some_and(|i| self.graph.procs[i].ready);
         if ready && self.handing_over != Some(self.want) {
-            self.send_handover(self.want, self.ctx.scenario.graph.handover_on_time_ticks)?;
+            self.send_handover(self.want, self.ctx.plan.graph.handover_on_time_ticks)?;
         }
         Ok(())
     }
@@ -1036,7 +1033,7 @@ impl Flight<'_> {
         if tick != self.progress.0 || matches!(self.hold, Hold::Held { .. }) {
             self.progress = (tick, Instant::now());
         }
-        let timeout_s = self.ctx.scenario.graph.tick_timeout_ms / 1000.0;
+        let timeout_s = self.ctx.plan.graph.tick_timeout_ms / 1000.0;
         let limit = Duration::from_secs_f64((20.0 * timeout_s).max(10.0));
         if self.progress.1.elapsed() > limit && !matches!(self.hold, Hold::Held { .. }) {
             self.fatal = true;
@@ -1086,7 +1083,7 @@ impl Flight<'_> {
         }
         let forced = self
             .graph
-            .shutdown(Duration::from_millis(self.ctx.scenario.graph.stop_grace_ms));
+            .shutdown(Duration::from_millis(self.ctx.plan.graph.stop_grace_ms));
         if !forced.is_empty() && !interrupted {
             self.note(format!("had to stop {} by signal", forced.join(", ")));
         }
@@ -1195,11 +1192,20 @@ fn push_detail(e: &mut EventRecord, text: String) {
     e.detail.push_str(&text);
 }
 
+/// Writes the flight's plan where its services read it.
+fn write_plan(run_dir: &Path, plan: &FlightPlan) -> Result<PathBuf> {
+    let path = run_dir.join(plan_file(plan.index));
+    std::fs::create_dir_all(path.parent().expect("plans/ of the run"))?;
+    let json = serde_json::to_string_pretty(plan).expect("a plan serialises");
+    std::fs::write(&path, json).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(path)
+}
+
 /// Announces the flight to a live viewer (temporary file, then rename).
 fn write_live(ctx: &FlightContext) -> Result<()> {
     let live = LiveRun {
         schema: LIVE_SCHEMA.to_string(),
-        scenario: ctx.scenario.name.clone(),
+        scenario: ctx.plan.scenario.clone(),
         mode: ctx.mode.to_string(),
         started: ctx.started.to_string(),
         launcher_pid: std::process::id(),
@@ -1210,7 +1216,7 @@ fn write_live(ctx: &FlightContext) -> Result<()> {
             FlightKind::Tracking
         },
         namespace: ctx.namespace.to_string(),
-        ts_s: ctx.plan.mpc.ts_s,
+        ts_s: ctx.plan.ts_s(),
     };
     // One temporary file per flight: flights in parallel write at once.
     let (tmp, path) = (

@@ -198,8 +198,7 @@ fn process_alive(pid: u32) -> bool {
 pub struct Graph {
     namespace: String,
     bins: Binaries,
-    scenario_file: PathBuf,
-    flight: usize,
+    plan_file: PathBuf,
     log_dir: PathBuf,
     pub procs: Vec<Process>,
     next_mpc_id: u32,
@@ -212,8 +211,7 @@ impl Graph {
     pub fn new(
         namespace: &str,
         bins: &Binaries,
-        scenario_file: &Path,
-        flight: usize,
+        plan_file: &Path,
         log_dir: &Path,
         cpu: Option<usize>,
     ) -> Result<Self> {
@@ -223,8 +221,7 @@ impl Graph {
         Ok(Self {
             namespace: namespace.to_string(),
             bins: bins.clone(),
-            scenario_file: scenario_file.to_path_buf(),
-            flight,
+            plan_file: plan_file.to_path_buf(),
             log_dir: log_dir.to_path_buf(),
             procs: Vec::new(),
             next_mpc_id: 1,
@@ -253,10 +250,8 @@ impl Graph {
         let mut cmd = Command::new(self.bins.path(kind));
         cmd.arg("--namespace")
             .arg(&self.namespace)
-            .arg("--scenario")
-            .arg(&self.scenario_file)
-            .arg("--flight")
-            .arg(self.flight.to_string())
+            .arg("--plan")
+            .arg(&self.plan_file)
             .stdin(Stdio::null())
             .stdout(out)
             .stderr(err)

@@ -152,9 +152,7 @@ pub fn fly_all(
                         }
                     };
                     let ctx = FlightContext {
-                        scenario,
                         plan,
-                        scenario_file: &scenario_file,
                         run_dir: dir,
                         namespace: &namespace,
                         bins,

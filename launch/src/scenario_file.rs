@@ -69,7 +69,10 @@ pub fn check(path: &Path) -> Result<()> {
         writeln!(
             out,
             "  {:>3}  {}  ({:.1} s, ts {} s)",
-            f.index, f.name, f.duration_s, f.mpc.ts_s
+            f.index,
+            f.name,
+            f.duration_s,
+            f.ts_s()
         )?;
     }
     Ok(())

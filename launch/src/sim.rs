@@ -61,7 +61,7 @@ pub fn main_with(
         "wall s"
     );
     for plan in &flights {
-        let result = fly(&scenario, plan, attitude)?;
+        let result = fly(plan, attitude)?;
         print_row(&result, width);
         if let Some(dir) = out {
             write_telemetry(&dir.join(telemetry_file(&result.flight)), &result.telemetry)?;

@@ -24,7 +24,7 @@ pub mod topic;
 
 use anyhow::{Context, Result};
 use iceoryx2::prelude::*;
-use shared_types::scenario::{FlightPlan, Scenario};
+use shared_types::scenario::FlightPlan;
 use shared_types::services::{CONTROL, LOOP_BUFFER, STATUS};
 use shared_types::{ControlMessage, LoopControl, ServiceKind, ServiceState, ServiceStatus};
 use std::path::PathBuf;
@@ -38,12 +38,10 @@ pub struct GraphArgs {
     /// iceoryx2 namespace of the flight (the launcher makes a fresh one per flight).
     #[arg(long)]
     pub namespace: String,
-    /// The resolved scenario file the launcher wrote into the run directory.
+    /// The flight's resolved plan, written by the launcher into the run
+    /// directory (`plans/NNNN.json`).
     #[arg(long)]
-    pub scenario: PathBuf,
-    /// Index of the flight in `Scenario::flights()`.
-    #[arg(long)]
-    pub flight: usize,
+    pub plan: PathBuf,
 }
 
 /// `main` of a service whose command line is [`GraphArgs`] only: parses it
@@ -64,26 +62,16 @@ pub fn serve(
     exit(kind, run(&args))
 }
 
-/// Reads the scenario and picks the flight.
-pub fn load_flight(path: &std::path::Path, index: usize) -> Result<(Scenario, FlightPlan)> {
+/// Reads a flight plan the launcher wrote.
+pub fn load_plan(path: &std::path::Path) -> Result<FlightPlan> {
     let src = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read scenario {}", path.display()))?;
-    let scenario = Scenario::parse(&src).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    let flights = scenario.flights();
-    let count = flights.len();
-    let plan = flights.into_iter().nth(index).with_context(|| {
-        format!(
-            "flight {index} does not exist: {} has {count} flights (0..{count})",
-            path.display()
-        )
-    })?;
-    Ok((scenario, plan))
+        .with_context(|| format!("cannot read flight plan {}", path.display()))?;
+    serde_json::from_str(&src).with_context(|| format!("{} is not a flight plan", path.display()))
 }
 
 /// A running service: its flight, its iceoryx2 node and its status reports.
 pub struct Service {
     pub kind: ServiceKind,
-    pub scenario: Scenario,
     pub plan: FlightPlan,
     pub node: Node<Ipc>,
     status: Outbox<ServiceStatus>,
@@ -93,17 +81,17 @@ pub struct Service {
 }
 
 impl Service {
-    /// Loads the flight, creates the node and, if the scenario asks for it,
+    /// Loads the flight plan, creates the node and, if the plan asks for it,
     /// requests real-time priority.
     pub fn start(kind: ServiceKind, args: &GraphArgs, controller_id: u32) -> Result<Self> {
-        let (scenario, plan) = load_flight(&args.scenario, args.flight)?;
+        let plan = load_plan(&args.plan)?;
         let node_name = match controller_id {
             0 => kind.name().to_string(),
             id => format!("{}-{id}", kind.name()),
         };
         let node = namespace::node(&args.namespace, &node_name)?;
         let status = Outbox::open(&node, &STATUS)?;
-        if scenario.graph.realtime_priority
+        if plan.graph.realtime_priority
             && let Err(e) = request_realtime_priority()
         {
             eprintln!(
@@ -113,7 +101,6 @@ impl Service {
         }
         Ok(Self {
             kind,
-            scenario,
             plan,
             node,
             status,

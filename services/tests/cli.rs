@@ -1,6 +1,7 @@
 //! Every service binary refuses bad arguments with a clear message and a
 //! non-zero exit, before it touches shared memory.
 
+use shared_types::scenario::Scenario;
 use std::path::Path;
 use std::process::Command;
 
@@ -37,9 +38,11 @@ fn mpc_args(bin: &str) -> Vec<&'static str> {
     }
 }
 
-fn scenario_file(dir: &Path) -> String {
-    let path = dir.join("scenario.toml");
-    std::fs::write(&path, SCENARIO).unwrap();
+/// The scenario's first flight, resolved, as the launcher writes it.
+fn plan_file(dir: &Path) -> String {
+    let plan = &Scenario::parse(SCENARIO).unwrap().flights()[0];
+    let path = dir.join("plan.json");
+    std::fs::write(&path, serde_json::to_string(plan).unwrap()).unwrap();
     path.display().to_string()
 }
 
@@ -53,65 +56,43 @@ fn missing_arguments_are_named() {
 }
 
 #[test]
-fn unreadable_scenario_and_missing_flight_are_reported() {
+fn an_unreadable_plan_and_a_file_that_is_no_plan_are_reported() {
     let dir = tempfile::tempdir().unwrap();
-    let file = scenario_file(dir.path());
+    let scenario = dir.path().join("scenario.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let scenario = scenario.display().to_string();
     for bin in BINS {
-        let mut args = vec![
-            "--namespace",
-            "cli-test",
-            "--scenario",
-            "/nonexistent/s.toml",
-            "--flight",
-            "0",
-        ];
-        args.extend(mpc_args(bin));
-        let (ok, err) = run(bin, &args);
-        assert!(
-            !ok && err.contains("cannot read scenario /nonexistent/s.toml"),
-            "{bin}: {err}"
-        );
-
-        let mut args = vec![
-            "--namespace",
-            "cli-test",
-            "--scenario",
-            &file,
-            "--flight",
-            "7",
-        ];
-        args.extend(mpc_args(bin));
-        let (ok, err) = run(bin, &args);
-        assert!(
-            !ok && err.contains("flight 7 does not exist") && err.contains("has 1 flights"),
-            "{bin}: {err}"
-        );
+        for (plan, expected) in [
+            (
+                "/nonexistent/p.json",
+                "cannot read flight plan /nonexistent/p.json".to_string(),
+            ),
+            (
+                scenario.as_str(),
+                format!("{scenario} is not a flight plan"),
+            ),
+        ] {
+            let mut args = vec!["--namespace", "cli-test", "--plan", plan];
+            args.extend(mpc_args(bin));
+            let (ok, err) = run(bin, &args);
+            assert!(!ok && err.contains(&expected), "{bin}: {err}");
+        }
     }
 }
 
 #[test]
 fn bad_namespace_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let file = scenario_file(dir.path());
-    let (ok, err) = run(
-        BINS[0],
-        &["--namespace", "a/b", "--scenario", &file, "--flight", "0"],
-    );
+    let file = plan_file(dir.path());
+    let (ok, err) = run(BINS[0], &["--namespace", "a/b", "--plan", &file]);
     assert!(!ok && err.contains("namespace 'a/b' contains '/'"), "{err}");
 }
 
 #[test]
 fn attitude_mpc_refuses_the_fallback_and_id_zero() {
     let dir = tempfile::tempdir().unwrap();
-    let file = scenario_file(dir.path());
-    let base = [
-        "--namespace",
-        "cli-test",
-        "--scenario",
-        file.as_str(),
-        "--flight",
-        "0",
-    ];
+    let file = plan_file(dir.path());
+    let base = ["--namespace", "cli-test", "--plan", file.as_str()];
     let (ok, err) = run(
         BINS[2],
         &[&base[..], &["--controller", "fallback-pd", "--id", "1"]].concat(),

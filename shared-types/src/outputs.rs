@@ -468,6 +468,13 @@ pub fn telemetry_file(flight: &str) -> String {
     format!("telemetry/{stem}.csv")
 }
 
+/// File of a flight's resolved plan ([`crate::scenario::FlightPlan`], JSON),
+/// relative to the run directory: the launcher writes it, the flight's
+/// services read it.
+pub fn plan_file(index: usize) -> String {
+    format!("plans/{index:04}.json")
+}
+
 /// The flight name a telemetry stem encodes (the inverse of
 /// [`telemetry_file`]); `None` for a string that is no such stem.
 pub fn flight_of_telemetry_stem(stem: &str) -> Option<String> {

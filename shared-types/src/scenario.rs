@@ -654,22 +654,38 @@ pub enum FlightReference {
     Attitude(AttitudeTest),
 }
 
-/// One flight with every setting resolved.
+/// One flight with every setting it needs, resolved from the scenario once
+/// (by [`Scenario::flights`]): the launcher writes it to the run directory
+/// and every service of the flight reads it from there, so no process
+/// re-derives a setting and each number has one source.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FlightPlan {
-    /// Index in [`Scenario::flights`]; services are started with it.
+    /// Index in [`Scenario::flights`].
     pub index: usize,
     /// `<experiment>/<trajectory or test>/<controller>[/sigma=..][/ff]`.
     pub name: String,
+    /// Name of the scenario the flight belongs to.
+    pub scenario: String,
     pub experiment: String,
     pub reference: FlightReference,
     pub controller: ControllerKind,
-    pub mpc: MpcSettings,
+    /// Settings of every MPC the flight may fly, its own and those it may be
+    /// swapped to, with the experiment's horizon override applied.
+    pub mpc: BTreeMap<ControllerKind, MpcSettings>,
+    pub fallback: FallbackSettings,
     pub position_gains: PositionGains,
+    pub position: PositionSettings,
     pub position_feedforward: bool,
     pub disturbance_sigma_rad: f64,
     pub duration_s: f64,
     pub events: Vec<Event>,
+    pub vehicle: VehicleParams,
+    pub plant: PlantSettings,
+    pub sensors: SensorSettings,
+    pub estimator: EstimatorSettings,
+    pub graph: GraphSettings,
+    pub reference_timing: ReferenceTiming,
+    pub attitude_tests: AttitudeTestSettings,
 }
 
 impl FlightPlan {
@@ -677,27 +693,30 @@ impl FlightPlan {
         matches!(self.reference, FlightReference::Attitude(_))
     }
 
+    /// Settings of the controller the flight starts with.
+    pub fn flying(&self) -> &MpcSettings {
+        &self.mpc[&self.controller]
+    }
+
+    /// Control sample time of the flight, s.
+    pub fn ts_s(&self) -> f64 {
+        self.flying().ts_s
+    }
+
     /// Number of control ticks of the flight.
     pub fn ticks(&self) -> u64 {
-        (self.duration_s / self.mpc.ts_s).round() as u64
+        (self.duration_s / self.ts_s()).round() as u64
     }
 
     /// Plant steps per control tick.
     pub fn substeps(&self, plant_step_s: f64) -> u32 {
-        (self.mpc.ts_s / plant_step_s).round() as u32
+        (self.ts_s() / plant_step_s).round() as u32
     }
 
-    /// Settings of another controller for a swap within this flight,
-    /// with the experiment's horizon override applied.
-    pub fn settings_for(&self, scenario: &Scenario, kind: ControllerKind) -> Option<MpcSettings> {
-        let exp = scenario
-            .experiments
-            .iter()
-            .find(|e| e.name == self.experiment)?;
-        scenario
-            .controllers
-            .get(kind)
-            .map(|s| apply_override(s, &exp.horizon))
+    /// Settings of `kind` for a swap within this flight (none for the
+    /// fallback, which needs no horizon).
+    pub fn settings_for(&self, kind: ControllerKind) -> Option<&MpcSettings> {
+        self.mpc.get(&kind)
     }
 }
 
@@ -926,6 +945,15 @@ impl Scenario {
             .unwrap_or(self.position.gains)
     }
 
+    /// Settings of every MPC with an experiment's horizon override applied:
+    /// the one place an override is applied.
+    fn mpc_settings(&self, horizon: &HorizonOverride) -> BTreeMap<ControllerKind, MpcSettings> {
+        ControllerKind::MPC
+            .into_iter()
+            .filter_map(|k| Some((k, apply_override(self.controllers.get(k)?, horizon))))
+            .collect()
+    }
+
     /// Every flight of the scenario, in the order they are flown.
     pub fn flights(&self) -> Vec<FlightPlan> {
         self.expand().into_iter().map(|(plan, _)| plan).collect()
@@ -965,9 +993,9 @@ impl Scenario {
                 for (si, &sigma) in exp.disturbance_sigma_rad.iter().enumerate() {
                     for (fi, &ff) in feedforward.iter().enumerate() {
                         for (ci, &controller) in exp.controllers.iter().enumerate() {
-                            let Some(base) = self.controllers.get(controller) else {
+                            if self.controllers.get(controller).is_none() {
                                 continue;
-                            };
+                            }
                             let what = match reference {
                                 FlightReference::Path { name, .. } => name.clone(),
                                 FlightReference::Attitude(t) => t.name().to_string(),
@@ -989,15 +1017,25 @@ impl Scenario {
                             let plan = FlightPlan {
                                 index: out.len(),
                                 name,
+                                scenario: self.name.clone(),
                                 experiment: exp.name.clone(),
                                 reference: reference.clone(),
                                 controller,
-                                mpc: apply_override(base, &exp.horizon),
+                                mpc: self.mpc_settings(&exp.horizon),
+                                fallback: self.controllers.fallback.clone(),
                                 position_gains: self.position_gains(controller),
+                                position: self.position.clone(),
                                 position_feedforward: ff,
                                 disturbance_sigma_rad: sigma,
                                 duration_s: duration,
                                 events: exp.events.clone(),
+                                vehicle: self.vehicle.clone(),
+                                plant: self.plant.clone(),
+                                sensors: self.sensors.clone(),
+                                estimator: self.estimator.clone(),
+                                graph: self.graph.clone(),
+                                reference_timing: self.reference.clone(),
+                                attitude_tests: self.attitude_tests.clone(),
                             };
                             out.push((plan, source));
                         }
@@ -1966,7 +2004,7 @@ controllers = ["lmpc", "nmpc"]
         let flights = s.flights();
         assert_eq!(flights.len(), 2);
         assert_eq!(flights[0].name, "track/circle/lmpc");
-        assert_eq!(flights[1].mpc.np, 20);
+        assert_eq!(flights[1].flying().np, 20);
         assert_eq!(flights[0].ticks(), 4300);
         assert_eq!(flights[0].substeps(0.001), 10);
     }

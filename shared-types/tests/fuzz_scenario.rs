@@ -81,7 +81,7 @@ proptest! {
                 // Whatever is accepted must be flyable: validated and non-empty.
                 prop_assert!(s.validate().is_ok());
                 for f in s.flights() {
-                    prop_assert!(f.mpc.ts_s > 0.0 && f.mpc.nc <= f.mpc.np && f.ticks() > 0);
+                    prop_assert!(f.ts_s() > 0.0 && f.flying().nc <= f.flying().np && f.ticks() > 0);
                 }
             }
             Err(e) => {

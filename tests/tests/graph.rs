@@ -87,7 +87,7 @@ fn a_short_circle_flies_through_five_processes_with_each_controller() {
 
         // Lock-step is deterministic and runs the same steps as the
         // in-process loop: the same flight, number for number.
-        let local = quadmpc_sim::fly(&scenario, &plan, None).unwrap();
+        let local = quadmpc_sim::fly(&plan, None).unwrap();
         assert_eq!(local.telemetry.len(), rows.len());
         for (a, b) in rows.iter().zip(&local.telemetry) {
             let same = |x: f64, y: f64| (x - y).abs() <= 1e-9 * (1.0 + y.abs());
@@ -120,7 +120,7 @@ fn a_real_time_flight_keeps_the_wall_clock_pace() {
     assert!(t.complete && !t.diverged, "{:?}", t.diagnosis);
     assert_eq!(done.telemetry(&t.flight).len() as u64, plan.ticks());
     // Paced by the wall clock, not as fast as it can (lock-step: ~0.1 s).
-    assert!(t.wall_s >= 3.0 - plan.mpc.ts_s, "{} s wall", t.wall_s);
+    assert!(t.wall_s >= 3.0 - plan.ts_s(), "{} s wall", t.wall_s);
     // A service that missed its wake-ups would miss every tick; a machine
     // loaded by the other tests running beside this one may miss some.
     assert!(

@@ -10,7 +10,7 @@ pub mod nmpc;
 pub mod position;
 pub mod qp;
 
-use shared_types::scenario::{FallbackSettings, MpcSettings};
+use shared_types::scenario::{FallbackSettings, FlightPlan, MpcSettings};
 use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
 
 /// What an attitude controller answers for one sample.
@@ -40,6 +40,16 @@ pub trait AttitudeController: Send {
     fn qp_solves(&self) -> qp::QpSolves {
         qp::QpSolves::default()
     }
+}
+
+/// Builds controller `kind` with the settings a flight holds for it (the
+/// fallback needs none of the horizon settings).
+pub fn for_flight(
+    plan: &FlightPlan,
+    kind: ControllerKind,
+) -> Result<Box<dyn AttitudeController>, ControlError> {
+    let settings = plan.settings_for(kind).unwrap_or(plan.flying());
+    build(kind, settings, &plan.fallback, &plan.vehicle)
 }
 
 /// Builds the controller a scenario names.

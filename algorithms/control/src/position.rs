@@ -24,7 +24,7 @@
 //! clamp, thrust limits) in the direction its error pushes.
 
 use crate::ControlError;
-use shared_types::scenario::{Pid, PositionGains, PositionSettings};
+use shared_types::scenario::{FlightPlan, Pid, PositionGains, PositionSettings};
 use shared_types::{AttitudeCommand, Setpoint, Stamp, StateEstimate, VehicleParams};
 
 /// One PID's memory: integral of the error, and a filtered derivative of its
@@ -81,6 +81,17 @@ pub struct PositionController {
 }
 
 impl PositionController {
+    /// The position loop of one flight.
+    pub fn for_flight(plan: &FlightPlan) -> Result<Self, ControlError> {
+        Self::new(
+            &plan.position_gains,
+            &plan.position,
+            plan.position_feedforward,
+            &plan.vehicle,
+            plan.ts_s(),
+        )
+    }
+
     /// `feedforward` is the flight's resolved choice (it overrides
     /// `settings.feedforward`); `ts_s` is the loop's sample time.
     pub fn new(

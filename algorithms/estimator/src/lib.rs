@@ -41,7 +41,7 @@
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
 use quadmpc_model::{AttitudeCoefficients, euler_rate_matrix, rotation};
-use shared_types::scenario::{EstimatorMode, EstimatorSettings, SensorSettings};
+use shared_types::scenario::{EstimatorMode, EstimatorSettings, FlightPlan, SensorSettings};
 use shared_types::{SensorReading, Stamp, StateEstimate, VehicleParams};
 
 /// Smallest measurement σ used (rad, rad/s, m).
@@ -132,6 +132,33 @@ pub struct Estimator {
 }
 
 impl Estimator {
+    /// The estimator of one flight.
+    pub fn for_flight(plan: &FlightPlan) -> Result<Self, EstimatorError> {
+        Self::new(
+            &plan.estimator,
+            &plan.sensors,
+            &plan.vehicle,
+            plan.ts_s(),
+            plan.disturbance_sigma_rad,
+        )
+    }
+
+    /// A pass-through of the true state with the flight's timing: what the
+    /// plant's fallback flies on, independent of the estimator service.
+    pub fn truth_for_flight(plan: &FlightPlan) -> Result<Self, EstimatorError> {
+        let truth = EstimatorSettings {
+            mode: EstimatorMode::Truth,
+            ..plan.estimator.clone()
+        };
+        Self::new(
+            &truth,
+            &plan.sensors,
+            &plan.vehicle,
+            plan.ts_s(),
+            plan.disturbance_sigma_rad,
+        )
+    }
+
     /// `ts_s` is the interval between readings; `disturbance_sigma_rad` the
     /// flight's Gaussian output disturbance on the measured angles.
     pub fn new(

@@ -6,7 +6,7 @@ use crate::integrate::rk4_step;
 use crate::kinematics::{body_rate_matrix, euler_rate_matrix, rotation};
 use crate::mixer::Mixer;
 use nalgebra::{SVector, Vector3};
-use shared_types::scenario::PlantModel;
+use shared_types::scenario::{FlightPlan, PlantModel};
 use shared_types::{VehicleParams, VehicleState};
 
 /// Thesis state, eq. 3.30: `[φ, φ̇, θ, θ̇, ψ, ψ̇, x, ẋ, y, ẏ, z, ż]`.
@@ -34,6 +34,16 @@ pub struct Plant {
 }
 
 impl Plant {
+    /// The plant of one flight, at rest.
+    pub fn for_flight(plan: &FlightPlan) -> Self {
+        Self::new(
+            plan.plant.model,
+            &plan.vehicle,
+            plan.plant.step_s,
+            plan.is_attitude_only(),
+        )
+    }
+
     /// At rest on the ground at the origin, rotors stopped. With
     /// `attitude_only` the translational states stay frozen (the thesis's
     /// attitude-subsystem tests).

@@ -4,7 +4,7 @@
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
-use shared_types::scenario::SensorSettings;
+use shared_types::scenario::{FlightPlan, SensorSettings};
 use shared_types::{SensorReading, Stamp, VehicleState};
 
 #[derive(Debug)]
@@ -16,6 +16,11 @@ pub struct Sensors {
 }
 
 impl Sensors {
+    /// The sensors of one flight, seeded from its plan.
+    pub fn for_flight(plan: &FlightPlan) -> Self {
+        Self::new(&plan.sensors, plan.disturbance_sigma_rad, plan.sensors.seed)
+    }
+
     /// `disturbance_sigma_rad` adds to the attitude noise (independent
     /// Gaussians, so the variances add). The same seed gives the same noise.
     pub fn new(settings: &SensorSettings, disturbance_sigma_rad: f64, seed: u64) -> Self {

@@ -11,13 +11,13 @@
 //! state at t and the command applied over [t, t + Ts).
 
 use quadmpc_control::position::PositionController;
-use quadmpc_control::{AttitudeController, ControlError, build};
+use quadmpc_control::{AttitudeController, ControlError};
 use quadmpc_estimator::{Estimator, EstimatorError};
 use quadmpc_model::{Plant, Sensors, check_envelope};
 use quadmpc_trajectory::{Reference, TrajectoryError};
 use shared_types::ControllerKind;
 use shared_types::outputs::{AttitudeMetrics, TelemetryRow, TrackingMetrics};
-use shared_types::scenario::{FlightPlan, Scenario};
+use shared_types::scenario::FlightPlan;
 use std::time::Instant;
 
 #[derive(Debug, thiserror::Error)]
@@ -79,20 +79,15 @@ pub struct FlightResult {
     pub wall_s: f64,
 }
 
-/// Flies one flight of `scenario` in this process. `attitude` overrides the
+/// Flies one flight in this process. `attitude` overrides the
 /// plan's attitude controller (e.g. the fallback PD before the MPCs exist);
 /// swap events then do not apply. Kill events concern processes and are
 /// ignored here.
-pub fn fly(
-    scenario: &Scenario,
-    plan: &FlightPlan,
-    attitude: Option<ControllerKind>,
-) -> Result<FlightResult, SimError> {
+pub fn fly(plan: &FlightPlan, attitude: Option<ControllerKind>) -> Result<FlightResult, SimError> {
     let flight = plan.name.clone();
     let started = Instant::now();
-    let vehicle = &scenario.vehicle;
-    let ts = plan.mpc.ts_s;
-    let step = scenario.plant.step_s;
+    let ts = plan.ts_s();
+    let step = plan.plant.step_s;
     let substeps = ts / step;
     if !(ts > 0.0 && (substeps - substeps.round()).abs() < 1e-6 && substeps.round() >= 1.0) {
         return Err(SimError::Plan {
@@ -103,7 +98,7 @@ pub fn fly(
         });
     }
     let attitude_only = plan.is_attitude_only();
-    let reference = Reference::new(plan, scenario).map_err(|source| SimError::Trajectory {
+    let reference = Reference::new(plan).map_err(|source| SimError::Trajectory {
         flight: flight.clone(),
         source,
     })?;
@@ -111,20 +106,10 @@ pub fn fly(
         flight: flight.clone(),
         source,
     };
-    let mut position = PositionController::new(
-        &plan.position_gains,
-        &scenario.position,
-        plan.position_feedforward,
-        vehicle,
-        ts,
-    )
-    .map_err(control_err)?;
+    let mut position = PositionController::for_flight(plan).map_err(control_err)?;
     let first = attitude.unwrap_or(plan.controller);
     let make = |kind: ControllerKind| -> Result<Box<dyn AttitudeController>, SimError> {
-        let settings = plan
-            .settings_for(scenario, kind)
-            .unwrap_or_else(|| plan.mpc.clone());
-        build(kind, &settings, &scenario.controllers.fallback, vehicle).map_err(control_err)
+        quadmpc_control::for_flight(plan, kind).map_err(control_err)
     };
     let mut controller = make(first)?;
     // Instance ids as the plant sees them: 0 is the fallback.
@@ -139,22 +124,11 @@ pub fn fly(
     };
     swaps.sort_by(|a, b| b.0.total_cmp(&a.0));
 
-    let mut plant = Plant::new(scenario.plant.model, vehicle, step, attitude_only);
-    let mut sensors = Sensors::new(
-        &scenario.sensors,
-        plan.disturbance_sigma_rad,
-        scenario.sensors.seed,
-    );
+    let mut plant = Plant::for_flight(plan);
+    let mut sensors = Sensors::for_flight(plan);
     let ticks = plan.ticks();
     let mut telemetry = Vec::with_capacity(ticks as usize);
-    let mut estimator = Estimator::new(
-        &scenario.estimator,
-        &scenario.sensors,
-        vehicle,
-        ts,
-        plan.disturbance_sigma_rad,
-    )
-    .map_err(|source| SimError::Estimator {
+    let mut estimator = Estimator::for_flight(plan).map_err(|source| SimError::Estimator {
         flight: flight.clone(),
         source,
     })?;
@@ -223,14 +197,14 @@ pub fn fly(
     let wall_s = started.elapsed().as_secs_f64();
     let diagnosis = divergence.as_ref().map(|d| d.to_string());
     let metrics = if attitude_only {
-        let mut m = quadmpc_metrics::attitude(plan, &scenario.attitude_tests, &telemetry);
+        let mut m = quadmpc_metrics::attitude(plan, &plan.attitude_tests, &telemetry);
         m.controller = first.name().to_string();
         m.diverged = divergence.is_some();
         m.diagnosis = diagnosis;
         m.complete = true;
         FlightMetrics::Attitude(m)
     } else {
-        let mut m = quadmpc_metrics::tracking(plan, &telemetry, vehicle.torque_limits_nm());
+        let mut m = quadmpc_metrics::tracking(plan, &telemetry, plan.vehicle.torque_limits_nm());
         m.controller = first.name().to_string();
         m.diverged = divergence.is_some();
         m.diagnosis = diagnosis;

@@ -45,7 +45,7 @@ fn a_heading_that_turns_through_pi_is_followed_by_every_mpc() {
             let src = turn(final_yaw, controller);
             let s = Scenario::parse(&src).unwrap();
             let plan = s.flights().remove(0);
-            let r = fly(&s, &plan, None).unwrap();
+            let r = fly(&plan, None).unwrap();
             let what = format!("{} to {final_yaw} rad", controller.name());
             assert!(r.divergence.is_none(), "{what}: {:?}", r.divergence);
             assert_eq!(r.telemetry.len() as u64, plan.ticks(), "{what}");

@@ -77,23 +77,18 @@ fn counted<R>(
 
 /// The thesis's circle with `controller`, with the angle disturbance or
 /// without (the Kalman filters are built for the undisturbed flights).
-fn circle(
-    estimator: EstimatorMode,
-    controller: ControllerKind,
-    nmpc: NmpcMode,
-) -> (Scenario, FlightPlan) {
+fn circle(estimator: EstimatorMode, controller: ControllerKind, nmpc: NmpcMode) -> FlightPlan {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/thesis.toml");
     let mut scenario = Scenario::parse(&std::fs::read_to_string(path).unwrap()).unwrap();
     scenario.estimator.mode = estimator;
     scenario.controllers.nmpc.mode = nmpc;
-    let plan = scenario
+    scenario
         .flights()
         .into_iter()
         .find(|f| {
             f.name.contains("circle") && f.controller == controller && f.disturbance_sigma_rad > 0.0
         })
-        .unwrap_or_else(|| panic!("thesis.toml has a circle with {controller}"));
-    (scenario, plan)
+        .unwrap_or_else(|| panic!("thesis.toml has a circle with {controller}"))
 }
 
 /// Allocations clarabel makes in one solve of a warm QP, on its side.
@@ -138,42 +133,18 @@ fn steady_state_allocations(
 ) -> BTreeMap<&'static str, u64> {
     const WARM_UP: u64 = 300;
     const COUNTED: u64 = 2000;
-    let (scenario, plan) = circle(estimator_mode, controller, nmpc);
-    let (vehicle, ts) = (&scenario.vehicle, plan.mpc.ts_s);
+    let plan = circle(estimator_mode, controller, nmpc);
+    let ts = plan.ts_s();
     assert!(
         plan.ticks() >= WARM_UP + COUNTED,
         "the circle is long enough"
     );
-    let reference = Reference::new(&plan, &scenario).unwrap();
-    let mut position = PositionController::new(
-        &plan.position_gains,
-        &scenario.position,
-        plan.position_feedforward,
-        vehicle,
-        ts,
-    )
-    .unwrap();
-    let mut attitude = quadmpc_control::build(
-        controller,
-        &plan.mpc,
-        &scenario.controllers.fallback,
-        vehicle,
-    )
-    .unwrap();
-    let mut plant = Plant::new(scenario.plant.model, vehicle, scenario.plant.step_s, false);
-    let mut sensors = Sensors::new(
-        &scenario.sensors,
-        plan.disturbance_sigma_rad,
-        scenario.sensors.seed,
-    );
-    let mut estimator = Estimator::new(
-        &scenario.estimator,
-        &scenario.sensors,
-        vehicle,
-        ts,
-        plan.disturbance_sigma_rad,
-    )
-    .unwrap();
+    let reference = Reference::new(&plan).unwrap();
+    let mut position = PositionController::for_flight(&plan).unwrap();
+    let mut attitude = quadmpc_control::for_flight(&plan, controller).unwrap();
+    let mut plant = Plant::for_flight(&plan);
+    let mut sensors = Sensors::for_flight(&plan);
+    let mut estimator = Estimator::for_flight(&plan).unwrap();
     let mut applied = [0.0; 4];
     let mut warm = BTreeMap::new();
     let mut steady = BTreeMap::new();

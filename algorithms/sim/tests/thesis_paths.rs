@@ -71,7 +71,6 @@ fn check_flight(r: &FlightResult, rmse_xy: f64, rmse_z: f64, steady_err: f64) {
 fn circle_at_3m_flies_with_the_fallback_pd() {
     let s = thesis();
     let r = fly(
-        &s,
         &plan(&s, "tracking/circle/lmpc/sigma=0"),
         Some(ControllerKind::FallbackPd),
     )
@@ -106,7 +105,7 @@ fn all_thesis_paths_fly_with_the_fallback_pd_with_and_without_disturbance() {
     for (path, rmse_xy, rmse_z, steady) in PATHS {
         for sigma in ["0", "0.02"] {
             let p = plan(&s, &format!("tracking/{path}/nmpc/sigma={sigma}"));
-            let r = fly(&s, &p, Some(ControllerKind::FallbackPd)).unwrap();
+            let r = fly(&p, Some(ControllerKind::FallbackPd)).unwrap();
             check_flight(&r, rmse_xy, rmse_z, steady);
         }
     }
@@ -116,13 +115,11 @@ fn all_thesis_paths_fly_with_the_fallback_pd_with_and_without_disturbance() {
 fn feedforward_removes_most_of_the_following_error() {
     let s = thesis();
     let without = fly(
-        &s,
         &plan(&s, "tracking/circle/lmpc/sigma=0"),
         Some(ControllerKind::FallbackPd),
     )
     .unwrap();
     let with = fly(
-        &s,
         &plan(&s, "tracking-feedforward/circle/lmpc/ff"),
         Some(ControllerKind::FallbackPd),
     )
@@ -142,7 +139,7 @@ fn all_thesis_paths_fly_with_each_mpc() {
     for kind in ControllerKind::MPC {
         for (path, rmse_xy, rmse_z, steady) in PATHS {
             let p = plan(&s, &format!("tracking/{path}/{}/sigma=0", kind.name()));
-            let r = fly(&s, &p, None).unwrap();
+            let r = fly(&p, None).unwrap();
             assert_eq!(r.controller, kind);
             assert!(r.telemetry.iter().all(|row| row.controller == kind.name()));
             check_flight(&r, rmse_xy, rmse_z, steady);
@@ -154,7 +151,6 @@ fn all_thesis_paths_fly_with_each_mpc() {
 fn telemetry_rows_follow_the_control_ticks() {
     let s = thesis();
     let r = fly(
-        &s,
         &plan(&s, "tracking/helix/lmpc/sigma=0"),
         Some(ControllerKind::FallbackPd),
     )
@@ -196,9 +192,9 @@ fn a_staircase_reference_makes_the_tilt_torques_saw_and_the_interpolated_one_doe
     // pulse every sample; interpolated samples leave only what the path needs.
     let mut s = thesis();
     let name = "tracking/circle/lmpc/sigma=0";
-    let linear = fly(&s, &plan(&s, name), None).unwrap();
+    let linear = fly(&plan(&s, name), None).unwrap();
     s.reference.interpolation = SampleInterpolation::Hold;
-    let held = fly(&s, &plan(&s, name), None).unwrap();
+    let held = fly(&plan(&s, name), None).unwrap();
     let (l, h) = (tilt_torque_rms(&linear), tilt_torque_rms(&held));
     assert!(l < 0.005, "interpolated reference: {l} N·m RMS");
     assert!(h > 10.0 * l, "held reference: {h} N·m RMS vs {l}");
@@ -221,7 +217,7 @@ controllers = ["lmpc"]
 "#;
     let s = Scenario::parse(src).unwrap();
     let p = s.flights().remove(0);
-    let r = fly(&s, &p, Some(ControllerKind::FallbackPd)).unwrap();
+    let r = fly(&p, Some(ControllerKind::FallbackPd)).unwrap();
     let d = r.divergence.clone().expect("diverged");
     assert!(d.quantity == "roll" || d.quantity == "pitch", "{d:?}");
     assert!(d.value.abs() >= std::f64::consts::FRAC_PI_2, "{d:?}");
@@ -244,11 +240,10 @@ controllers = ["lmpc"]
 
 #[test]
 fn an_impossible_sample_time_is_an_error() {
-    let mut s = thesis();
-    let mut p = plan(&s, "tracking/circle/lmpc/sigma=0");
-    s.plant.step_s = 0.003;
-    p.mpc.ts_s = 0.01;
-    match fly(&s, &p, Some(ControllerKind::FallbackPd)) {
+    let mut p = plan(&thesis(), "tracking/circle/lmpc/sigma=0");
+    p.plant.step_s = 0.003;
+    assert_eq!(p.ts_s(), 0.01);
+    match fly(&p, Some(ControllerKind::FallbackPd)) {
         Err(SimError::Plan { message, .. }) => assert!(message.contains("multiple"), "{message}"),
         other => panic!("expected a plan error, got {:?}", other.map(|r| r.flight)),
     }

@@ -23,7 +23,7 @@ pub use path::{Kinematics, Path};
 
 use shared_types::scenario::{
     AttitudeTest, AttitudeTestSettings, FlightPlan, FlightReference, ReferenceTiming,
-    SampleInterpolation, Scenario,
+    SampleInterpolation,
 };
 use shared_types::{Setpoint, Stamp};
 
@@ -55,11 +55,11 @@ enum Source {
 }
 
 impl Reference {
-    /// The reference of one flight of `scenario`.
-    pub fn new(plan: &FlightPlan, scenario: &Scenario) -> Result<Self, TrajectoryError> {
+    /// The reference of one flight.
+    pub fn new(plan: &FlightPlan) -> Result<Self, TrajectoryError> {
         let source = match &plan.reference {
             FlightReference::Path { name, spec } => {
-                let timing = scenario.reference.clone();
+                let timing = plan.reference_timing.clone();
                 check_timing(&timing)?;
                 let path = Path::new(spec, timing.yaw_rad).map_err(|message| {
                     TrajectoryError::Invalid {
@@ -71,7 +71,7 @@ impl Reference {
             }
             FlightReference::Attitude(test) => Source::Attitude {
                 test: *test,
-                settings: scenario.attitude_tests.clone(),
+                settings: plan.attitude_tests.clone(),
             },
         };
         Ok(Self {
@@ -241,6 +241,7 @@ fn attitude_signal(test: AttitudeTest, s: &AttitudeTestSettings, t: f64) -> [f64
 #[cfg(test)]
 mod tests {
     use super::*;
+    use shared_types::scenario::Scenario;
     use shared_types::scenario::TrajectorySpec;
 
     fn timing() -> ReferenceTiming {
@@ -449,7 +450,7 @@ controllers = ["lmpc"]
 "#;
         let scenario = Scenario::parse(src).unwrap();
         let plan = &scenario.flights()[0];
-        let r = Reference::new(plan, &scenario).unwrap();
+        let r = Reference::new(plan).unwrap();
         assert_eq!(r.setpoint(0, 0.6).position, [0.0, 0.0, 1.0]);
         assert_eq!(r.setpoint(0, 2.9).position, [0.0, 0.0, 1.0]);
         assert!(near(r.setpoint(0, 3.0).position[0], 1.0, 1e-12));

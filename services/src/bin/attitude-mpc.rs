@@ -42,16 +42,7 @@ fn run(args: &Args) -> Result<()> {
         );
     }
     let mut svc = Service::start(KIND, &args.graph, args.id)?;
-    let settings = svc
-        .plan
-        .settings_for(&svc.scenario, args.controller)
-        .ok_or_else(|| anyhow::anyhow!("no settings for controller {}", args.controller))?;
-    let mut controller = quadmpc_control::build(
-        args.controller,
-        &settings,
-        &svc.scenario.controllers.fallback,
-        &svc.scenario.vehicle,
-    )?;
+    let mut controller = quadmpc_control::for_flight(&svc.plan, args.controller)?;
     let commands = Inbox::<AttitudeCommand>::open(&svc.node, &ATTITUDE_COMMAND, LOOP_BUFFER)?;
     let estimates = Inbox::<StateEstimate>::open(&svc.node, &ESTIMATE, LOOP_BUFFER)?;
     let out = Outbox::<ActuatorCommand>::open(&svc.node, &ACTUATOR_COMMAND)?;

@@ -18,14 +18,7 @@ fn main() -> ExitCode {
 
 fn run(args: &GraphArgs) -> Result<()> {
     let mut svc = Service::start(KIND, args, 0)?;
-    let sc = &svc.scenario;
-    let mut estimator = Estimator::new(
-        &sc.estimator,
-        &sc.sensors,
-        &sc.vehicle,
-        svc.plan.mpc.ts_s,
-        svc.plan.disturbance_sigma_rad,
-    )?;
+    let mut estimator = Estimator::for_flight(&svc.plan)?;
     let readings = Inbox::<SensorReading>::open(&svc.node, &SENSOR, LOOP_BUFFER)?;
     let out = Outbox::<StateEstimate>::open(&svc.node, &ESTIMATE)?;
     svc.answer_each(&readings, |_, r| {

@@ -26,7 +26,7 @@ use quadmpc_services::checks::{InputCheck, Rejection};
 use quadmpc_services::event_loop::{self, Next};
 use quadmpc_services::topic::{Inbox, Outbox};
 use quadmpc_services::{GraphArgs, Service, new_controls, timed};
-use shared_types::scenario::{EstimatorMode, EstimatorSettings, LoopMode};
+use shared_types::scenario::LoopMode;
 use shared_types::services::{
     ACTUATOR_COMMAND, ATTITUDE_COMMAND, HANDOVER, LOOP_BUFFER, SENSOR, TICK, TRUE_STATE,
 };
@@ -106,14 +106,8 @@ struct Loop {
 
 fn run(args: &GraphArgs) -> Result<()> {
     let svc = Service::start(KIND, args, 0)?;
-    let (scenario, plan) = (svc.scenario.clone(), svc.plan.clone());
-    let step = scenario.plant.step_s;
-    let fallback = quadmpc_control::build(
-        ControllerKind::FallbackPd,
-        &plan.mpc,
-        &scenario.controllers.fallback,
-        &scenario.vehicle,
-    )?;
+    let plan = svc.plan.clone();
+    let fallback = quadmpc_control::for_flight(&plan, ControllerKind::FallbackPd)?;
     let tick_out = Outbox::<Tick>::open(&svc.node, &TICK)?;
     let state_out = Outbox::<TrueState>::open(&svc.node, &TRUE_STATE)?;
     let sensor_out = Outbox::<SensorReading>::open(&svc.node, &SENSOR)?;
@@ -124,35 +118,17 @@ fn run(args: &GraphArgs) -> Result<()> {
     svc.report(ServiceState::Ready, 0, 0)?;
 
     let mut lp = Loop {
-        plant: Plant::new(
-            scenario.plant.model,
-            &scenario.vehicle,
-            step,
-            plan.is_attitude_only(),
-        ),
-        sensors: Sensors::new(
-            &scenario.sensors,
-            plan.disturbance_sigma_rad,
-            scenario.sensors.seed,
-        ),
+        plant: Plant::for_flight(&plan),
+        sensors: Sensors::for_flight(&plan),
         fallback,
-        estimator: Estimator::new(
-            &EstimatorSettings {
-                mode: EstimatorMode::Truth,
-                ..scenario.estimator.clone()
-            },
-            &scenario.sensors,
-            &scenario.vehicle,
-            plan.mpc.ts_s,
-            plan.disturbance_sigma_rad,
-        )?,
+        estimator: Estimator::truth_for_flight(&plan)?,
         estimate: StateEstimate::default(),
         authority: Authority::new(),
         pending_from: 0,
-        ts: plan.mpc.ts_s,
+        ts: plan.ts_s(),
         ticks: plan.ticks(),
-        real_time: scenario.graph.mode == LoopMode::RealTime,
-        timeout: Duration::from_secs_f64(scenario.graph.tick_timeout_ms / 1000.0),
+        real_time: plan.graph.mode == LoopMode::RealTime,
+        timeout: Duration::from_secs_f64(plan.graph.tick_timeout_ms / 1000.0),
         answers: Vec::with_capacity(ACTUATOR_COMMAND.max_publishers),
         command_checks: BTreeMap::new(),
         attitude_check: InputCheck::new(ATTITUDE_COMMAND.name),
@@ -413,7 +389,7 @@ impl Loop {
     fn fly_fallback(&mut self) -> [f64; 4] {
         let cmd = self.attitude_cmd.unwrap_or(AttitudeCommand {
             stamp: self.reading.stamp,
-            thrust: self.svc.scenario.vehicle.weight_n(),
+            thrust: self.svc.plan.vehicle.weight_n(),
             roll: 0.0,
             pitch: 0.0,
             yaw: self.reading.attitude[2],

@@ -18,13 +18,7 @@ fn main() -> ExitCode {
 
 fn run(args: &GraphArgs) -> Result<()> {
     let mut svc = Service::start(KIND, args, 0)?;
-    let mut position = PositionController::new(
-        &svc.plan.position_gains,
-        &svc.scenario.position,
-        svc.plan.position_feedforward,
-        &svc.scenario.vehicle,
-        svc.plan.mpc.ts_s,
-    )?;
+    let mut position = PositionController::for_flight(&svc.plan)?;
     let setpoints = Inbox::<Setpoint>::open(&svc.node, &SETPOINT, LOOP_BUFFER)?;
     let estimates = Inbox::<StateEstimate>::open(&svc.node, &ESTIMATE, LOOP_BUFFER)?;
     let out = Outbox::<AttitudeCommand>::open(&svc.node, &ATTITUDE_COMMAND)?;

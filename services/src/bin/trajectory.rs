@@ -21,7 +21,7 @@ fn main() -> ExitCode {
 
 fn run(args: &GraphArgs) -> Result<()> {
     let mut svc = Service::start(KIND, args, 0)?;
-    let reference = Reference::new(&svc.plan, &svc.scenario)?;
+    let reference = Reference::new(&svc.plan)?;
     let ticks = Inbox::<Tick>::open(&svc.node, &TICK, LOOP_BUFFER)?;
     let setpoints = Outbox::<Setpoint>::open(&svc.node, &SETPOINT)?;
     svc.answer_each(&ticks, |_, tick| {

@@ -429,5 +429,4 @@ fn settings_of(r: &AttitudeMetrics) -> HorizonSettings {
 }
 
 #[cfg(test)]
-#[path = "findings_tests.rs"]
 mod tests;

@@ -1,0 +1,88 @@
+use super::*;
+use shared_types::outputs::{AttitudeMetrics, Rpy, TrackingMetrics, Xyz};
+
+fn tracking(ctrl: &str, rmse: f64, ff: bool) -> TrackingMetrics {
+    TrackingMetrics {
+        flight: format!("tracking/circle/{ctrl}{}", if ff { "/ff" } else { "" }),
+        trajectory: "circle".into(),
+        controller: ctrl.into(),
+        position_feedforward: ff,
+        rmse_m: Xyz {
+            x: rmse,
+            y: rmse,
+            z: 0.01,
+        },
+        ts_s: 0.01,
+        np: 30,
+        nc: 6,
+        complete: true,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn report_numbers_are_those_of_the_metrics() {
+    let mut m = RunMetrics::new("unit", "lock-step");
+    m.tracking = vec![
+        tracking("lmpc", 0.3123, false),
+        tracking("fbl-lmpc", 0.2234, false),
+        tracking("nmpc", 0.1345, false),
+        tracking("nmpc", 0.0456, true),
+    ];
+    m.attitude = vec![AttitudeMetrics {
+        flight: "attitude-thesis/step/lmpc".into(),
+        test: "step".into(),
+        controller: "lmpc".into(),
+        overshoot_pct: Rpy {
+            roll: 12.34,
+            pitch: 5.678,
+            yaw: 0.0,
+        },
+        ts_s: 0.1,
+        np: 20,
+        nc: 3,
+        ..Default::default()
+    }];
+    let md = render(&m, None, &[]);
+    for v in ["0.3123", "0.2234", "0.1345", "0.0456", "12.340", "5.678"] {
+        assert!(md.contains(v), "{v} missing from the report");
+    }
+    // Thesis figures are beside ours.
+    assert!(md.contains("54.900"), "thesis LMPC roll overshoot");
+    assert!(md.contains("0.4164"), "thesis LMPC circle RMSE x");
+    assert!(md.contains("**holds**"));
+    assert!(md.contains("feed-forward"));
+}
+
+#[test]
+fn broken_ordering_is_reported_as_such() {
+    let mut m = RunMetrics::new("unit", "lock-step");
+    m.tracking = vec![
+        tracking("lmpc", 0.1, false),
+        tracking("fbl-lmpc", 0.2, false),
+        tracking("nmpc", 0.3, false),
+    ];
+    assert!(render(&m, None, &[]).contains("**does not hold** here"));
+}
+
+#[test]
+fn scenario_warnings_qualify_the_envelope_line_or_close_the_discussion() {
+    let mut m = RunMetrics::new("unit", "lock-step");
+    m.tracking = vec![tracking("lmpc", 0.1, false)];
+    let warned = ["too fast".to_string()];
+    let said = "- The scenario asks for what the vehicle may not do (warnings of `quadmpc check`): `too fast`.";
+    let held = render(&m, None, &warned);
+    assert!(
+        held.contains(&format!(
+            "{said} Every flight still finished inside the flight envelope.\n"
+        )),
+        "{held}"
+    );
+    m.tracking[0].diverged = true;
+    let lost = render(&m, None, &warned);
+    assert!(
+        lost.contains("- Diverged: `tracking/circle/lmpc` (no diagnosis).\n"),
+        "{lost}"
+    );
+    assert!(lost.ends_with(&format!("{said}\n")), "{lost}");
+}

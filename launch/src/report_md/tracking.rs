@@ -1,0 +1,62 @@
+//! Trajectory tracking, one table per path, with the thesis's Tables
+//! 5.15–5.17 beside the flights they compare with.
+
+use super::{diverged_mark, label, table_head, table_row};
+use quadmpc_metrics::findings::compares_with_thesis;
+use quadmpc_metrics::format::{MISSING, join, num, pct, xyz};
+use shared_types::outputs::TrackingMetrics;
+use shared_types::{ControllerKind, thesis};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+pub(super) fn section(s: &mut String, rows: &[TrackingMetrics]) {
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "## Trajectory tracking (thesis Tables 5.7–5.17)\n");
+    let mut by_path: BTreeMap<&str, Vec<&TrackingMetrics>> = BTreeMap::new();
+    for r in rows {
+        by_path.entry(r.trajectory.as_str()).or_default().push(r);
+    }
+    for (path, rows) in by_path {
+        let _ = writeln!(s, "### {path}\n");
+        table_head(
+            s,
+            &[
+                "controller",
+                "σ (rad)",
+                "feed-fwd",
+                "RMSE x, y, z (m)",
+                "thesis RMSE x, y, z (\"%\")",
+                "IAE x, y, z (m·s)",
+                "max error x, y, z (m)",
+                "torque at limit U2, U3, U4",
+                "∫\\|U1\\|dt (N·s)",
+                "missed ticks",
+            ],
+        );
+        for r in rows {
+            table_row(s, &cells(path, r));
+        }
+        let _ = writeln!(s);
+    }
+}
+
+fn cells(path: &str, r: &TrackingMetrics) -> [String; 10] {
+    let thesis = ControllerKind::from_name(&r.controller)
+        .filter(|_| compares_with_thesis(r))
+        .and_then(|k| thesis::tracking_rmse_pct(path, k));
+    let sat = r.torque_sat_frac;
+    [
+        format!("{}{}", label(&r.controller), diverged_mark(r.diverged)),
+        num(r.disturbance_sigma_rad),
+        (if r.position_feedforward { "yes" } else { "no" }).into(),
+        xyz(&r.rmse_m, ", "),
+        thesis.map_or_else(|| MISSING.into(), |t| join(&[t.x, t.y, t.z], ", ")),
+        xyz(&r.iae_m_s, ", "),
+        xyz(&r.max_err_m, ", "),
+        [sat.u2, sat.u3, sat.u4].map(pct).join(", "),
+        num(r.effort_abs.u1),
+        r.missed_ticks.to_string(),
+    ]
+}

@@ -3,8 +3,8 @@
 //! scaling — and the process graph: one IPC hop between two processes, and
 //! the circle flown in lock-step through the five service processes by the
 //! launcher's own flight code (ticks/s, IPC share, each service's compute
-//! and resident memory). Medians and p99, never single runs; the targets
-//! of issue #8 are printed beside the values, never asserted.
+//! and resident memory). Medians and p99, never single runs; the project's
+//! speed targets are printed beside the values, never asserted.
 
 use crate::flight::{self, FlightContext};
 use crate::graph::Binaries;
@@ -17,7 +17,7 @@ use shared_types::outputs::{
     BenchTarget, Percentiles, rfc3339_utc,
 };
 use shared_types::scenario::{MpcSettings, NmpcMode, PlantModel, ReferenceTiming, Scenario};
-use shared_types::{AttitudeCommand, ControllerKind, StateEstimate, VehicleParams};
+use shared_types::{AttitudeCommand, ControllerKind, StateEstimate, VehicleParams, thesis};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -57,9 +57,9 @@ struct Case {
 
 fn cases(scenario: &Scenario) -> Vec<Case> {
     let thesis_attitude = |s: &MpcSettings| MpcSettings {
-        ts_s: 0.1,
-        np: 20,
-        nc: 3,
+        ts_s: thesis::ATTITUDE_SETTINGS.ts_s,
+        np: thesis::ATTITUDE_SETTINGS.np,
+        nc: thesis::ATTITUDE_SETTINGS.nc,
         ..s.clone()
     };
     let mut out = Vec::new();
@@ -300,7 +300,8 @@ pub fn plant_step(vehicle: &VehicleParams, effort: Effort) -> Percentiles {
 }
 
 /// The circle of `scenarios/circle.toml`, flown by the bench: its first
-/// experiment, LMPC only, for the SPEC's full 43 s, in lock-step.
+/// experiment, LMPC only, for the thesis's full reference length (43 s,
+/// docs/thesis.md), in lock-step.
 const CIRCLE_TOML: &str = include_str!("../../scenarios/circle.toml");
 
 /// The bench's flight: `scenarios/circle.toml` cut to LMPC and the full
@@ -471,7 +472,8 @@ fn load_average() -> f64 {
         .unwrap_or(0.0)
 }
 
-/// Issue #8's targets beside the measured values.
+/// The project's speed targets (docs/performance.md) beside the measured
+/// values.
 fn targets(r: &BenchReport) -> Vec<BenchTarget> {
     let mut out = Vec::new();
     let mut add = |what: String, target: String, measured: String, met: bool| {
@@ -482,10 +484,14 @@ fn targets(r: &BenchReport) -> Vec<BenchTarget> {
             met,
         })
     };
+    // At the tracking settings: the thesis's attitude tests sample slower.
     let solve = |controller: &str, mode: &str| {
-        r.solves
-            .iter()
-            .find(|s| s.warm && s.controller == controller && s.mode == mode && s.ts_s < 0.1 - 1e-9)
+        r.solves.iter().find(|s| {
+            s.warm
+                && s.controller == controller
+                && s.mode == mode
+                && s.ts_s < thesis::ATTITUDE_SETTINGS.ts_s - 1e-9
+        })
     };
     if let Some(s) = solve("lmpc", "qp") {
         add(
@@ -644,7 +650,7 @@ pub fn print_table(r: &BenchReport) {
     if let Some(e) = &r.process_graph_error {
         crate::say!("\nprocess graph: not measured: {e}");
     }
-    crate::say!("\ntargets (issue #8; a shared machine: read with the load average)");
+    crate::say!("\ntargets (a shared machine: read with the load average)");
     for t in &r.targets {
         crate::say!(
             "  {:<44} {:>24}  measured {:>16}  {}",

@@ -2309,9 +2309,9 @@ controllers = ["lmpc", "nmpc"]
     #[test]
     fn the_shipped_scenarios_give_no_warnings() {
         for src in [
-            include_str!("../../scenarios/thesis.toml"),
-            include_str!("../../scenarios/circle.toml"),
-            include_str!("../../scenarios/swap-and-kill.toml"),
+            include_str!("../../../scenarios/thesis.toml"),
+            include_str!("../../../scenarios/circle.toml"),
+            include_str!("../../../scenarios/swap-and-kill.toml"),
         ] {
             let s = Scenario::parse(src).unwrap();
             assert!(s.warnings(src).is_empty(), "{:?}", s.warnings(src));

@@ -71,7 +71,7 @@ fn circle_with_lag(controller: &str, lag_s: f64, mpc_us: f64) -> Vec<TelemetryRo
     let vel: Vec<[f64; 3]> = (0..n).map(|i| diff(&pos, i)).collect();
     let acc: Vec<[f64; 3]> = (0..n).map(|i| diff(&vel, i)).collect();
     let g = v.gravity_m_s2;
-    // Small-angle inverse of the translational model (SPEC §1): pitch gives +x, roll gives −y.
+    // Small-angle inverse of the translational model (frames: docs/conventions.md): pitch gives +x, roll gives −y.
     let att: Vec<[f64; 3]> = acc.iter().map(|a| [-a[1] / g, a[0] / g, 0.0]).collect();
     let rate: Vec<[f64; 3]> = (0..n).map(|i| diff(&att, i)).collect();
     let ang_acc: Vec<[f64; 3]> = (0..n).map(|i| diff(&rate, i)).collect();
@@ -215,9 +215,7 @@ fn tracking_metrics(flight: &str, controller: &str, rows: &[TelemetryRow]) -> Tr
         y: a[1],
         z: a[2],
     };
-    let u = |f: fn(&TelemetryRow) -> f64, g: fn(f64) -> f64| {
-        rows.iter().map(|r| g(f(r))).sum::<f64>() * dt
-    };
+    let u = |f, g| integral(rows, dt, f, g);
     let effort = |g: fn(f64) -> f64| U1234 {
         u1: u(|r| r.u1_n, g),
         u2: u(|r| r.u2_nm, g),
@@ -255,6 +253,11 @@ fn tracking_metrics(flight: &str, controller: &str, rows: &[TelemetryRow]) -> Tr
     }
 }
 
+/// ∫ g(f(row)) dt over the rows, by the rectangle rule.
+fn integral(rows: &[TelemetryRow], dt: f64, f: fn(&TelemetryRow) -> f64, g: fn(f64) -> f64) -> f64 {
+    rows.iter().map(|r| g(f(r))).sum::<f64>() * dt
+}
+
 fn attitude_metrics(flight: &str, rows: &[TelemetryRow]) -> AttitudeMetrics {
     let dt = rows[1].t_s - rows[0].t_s;
     let peak = rows.iter().map(|r| r.roll_rad).fold(0.0, f64::max);
@@ -274,9 +277,7 @@ fn attitude_metrics(flight: &str, rows: &[TelemetryRow]) -> AttitudeMetrics {
         .sum::<f64>()
         / rows.len() as f64)
         .sqrt();
-    let int = |f: fn(&TelemetryRow) -> f64, g: fn(f64) -> f64| {
-        rows.iter().map(|r| g(f(r))).sum::<f64>() * dt
-    };
+    let int = |f, g| integral(rows, dt, f, g);
     let effort = |g: fn(f64) -> f64| U234 {
         u2: int(|r| r.u2_nm, g),
         u3: int(|r| r.u3_nm, g),

@@ -1,19 +1,24 @@
-//! The quadmpc dashboard: one model ([`DashboardModel`], from a run directory
-//! or a live stream of telemetry rows) and one view ([`view::ui`]), drawn
-//! off-screen to PNG here and in the browser by the WebAssembly build.
+//! The quadmpc dashboard, in two parts: one with no UI, and an egui view on
+//! top of it that only draws.
 //!
-//! - [`model`]: what to show (metrics.json + telemetry CSVs, SPEC §7), pages.
-//! - [`scene`]: the 3D trajectory view as geometry + a framing camera.
-//! - [`gpu`]: draws a scene with wgpu into a texture egui shows.
-//! - [`view`]: the pages: title, 3D views, egui_plot time plots, egui_extras tables.
-//! - `offscreen`: a headless wgpu device, pages to PNG, [`render_report`].
+//! No UI:
+//! - [`model`]: what to show: a run's metrics.json and telemetry CSVs (or a
+//!   live stream of rows), its pages, the quantities derived from them.
+//! - [`render`]: the 3D views as geometry and a framing camera, and a wgpu
+//!   renderer that draws them into textures.
+//!
+//! On top:
+//! - [`view`]: the pages in egui: title, 3D views, egui_plot time plots and
+//!   bar charts, egui_extras tables.
+//!
+//! Hosts that put the two together:
+//! - [`offscreen`]: a headless wgpu device, pages to PNG, [`render_report`].
 //! - `web` (wasm32 only): the browser app on a WebGL2 canvas, fed by `quadmpc serve`.
 
-pub mod gpu;
 pub mod model;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod offscreen;
-pub mod scene;
+pub mod render;
 pub mod view;
 #[cfg(target_arch = "wasm32")]
 pub mod web;

@@ -1,8 +1,14 @@
 //! Off-screen rendering of dashboard pages to PNG, on any wgpu adapter
-//! (in CI: Mesa llvmpipe through GL/EGL, no display).
+//! (in CI: Mesa llvmpipe through GL/EGL, no display): the host that puts the
+//! view and the renderer together for `quadmpc report`.
 
-use crate::gpu::{SCENE_FORMAT, SceneRenderer};
+mod image;
+mod readback;
+
+pub use image::RgbaImage;
+
 use crate::model::{DashboardModel, LoadError, Page};
+use crate::render::{SCENE_FORMAT, SceneRenderer};
 use crate::view::{self, ViewState};
 use std::path::{Path, PathBuf};
 use std::task::{Context, Poll, Wake, Waker};
@@ -61,61 +67,6 @@ impl PageSize {
             height_px: self.height_px.max(needed),
             ..self
         }
-    }
-}
-
-/// An 8-bit RGBA image, rows top to bottom, no padding.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RgbaImage {
-    pub width: u32,
-    pub height: u32,
-    pub pixels: Vec<u8>,
-}
-
-impl RgbaImage {
-    pub fn save_png(&self, path: &Path) -> Result<(), RenderError> {
-        let err = |e: &dyn std::fmt::Display| RenderError::Write {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        };
-        let file = std::fs::File::create(path).map_err(|e| err(&e))?;
-        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
-        enc.set_color(png::ColorType::Rgba);
-        enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Balanced);
-        let mut w = enc.write_header().map_err(|e| err(&e))?;
-        w.write_image_data(&self.pixels).map_err(|e| err(&e))?;
-        w.finish().map_err(|e| err(&e))
-    }
-
-    pub fn load_png(path: &Path) -> Result<Self, RenderError> {
-        let err = |e: &dyn std::fmt::Display| RenderError::Read {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        };
-        let file = std::fs::File::open(path).map_err(|e| err(&e))?;
-        let mut dec = png::Decoder::new(std::io::BufReader::new(file));
-        dec.set_transformations(png::Transformations::EXPAND);
-        let mut reader = dec.read_info().map_err(|e| err(&e))?;
-        let mut buf = vec![
-            0;
-            reader
-                .output_buffer_size()
-                .ok_or_else(|| err(&"image too large"))?
-        ];
-        let info = reader.next_frame(&mut buf).map_err(|e| err(&e))?;
-        if info.color_type != png::ColorType::Rgba || info.bit_depth != png::BitDepth::Eight {
-            return Err(err(&format!(
-                "expected 8-bit RGBA, found {:?} {:?}",
-                info.color_type, info.bit_depth
-            )));
-        }
-        buf.truncate(info.buffer_size());
-        Ok(Self {
-            width: info.width,
-            height: info.height,
-            pixels: buf,
-        })
     }
 }
 
@@ -185,21 +136,7 @@ impl OffscreenRenderer {
     ) -> Result<RgbaImage, RenderError> {
         let ctx = egui::Context::default();
         view::apply_style(&ctx);
-        let ppp = size.pixels_per_point;
-        let mut input = egui::RawInput {
-            screen_rect: Some(egui::Rect::from_min_size(
-                egui::Pos2::ZERO,
-                egui::vec2(size.width_px as f32, size.height_px as f32) / ppp,
-            )),
-            max_texture_side: Some(self.device.limits().max_texture_dimension_2d as usize),
-            ..Default::default()
-        };
-        input
-            .viewports
-            .entry(egui::ViewportId::ROOT)
-            .or_default()
-            .native_pixels_per_point = Some(ppp);
-
+        let input = self.raw_input(size);
         let mut state = ViewState::default();
         let mut textures = Vec::new();
         // Pass 1 lays out the page and asks for its 3D views; later passes
@@ -207,35 +144,8 @@ impl OffscreenRenderer {
         let mut last = None;
         for pass in 0..3 {
             let mut out = ctx.run_ui(input.clone(), |ui| view::ui(ui, model, page, &mut state));
-            for (id, deltas) in &out.textures_delta.set {
-                for delta in deltas {
-                    self.egui
-                        .update_texture(&self.device, &self.queue, *id, delta);
-                }
-            }
-            for id in &out.textures_delta.free {
-                self.egui.free_texture(id);
-            }
-            out.textures_delta.clear();
-            for id in state.stale_textures.drain(..) {
-                self.egui.free_texture(&id);
-            }
-            for slot in state.pending_scenes() {
-                let tex = self.scenes.render(
-                    &self.device,
-                    &self.queue,
-                    &slot.scene,
-                    slot.size_px,
-                    slot.pixels_per_point,
-                );
-                let view = tex.create_view(&Default::default());
-                slot.texture = Some(self.egui.register_native_texture(
-                    &self.device,
-                    &view,
-                    wgpu::FilterMode::Nearest,
-                ));
-                textures.push(tex);
-            }
+            self.update_textures(&mut out.textures_delta, &mut state);
+            textures.extend(self.render_scenes(&mut state));
             if pass == 2 {
                 last = Some(out);
             }
@@ -252,6 +162,66 @@ impl OffscreenRenderer {
             t.destroy();
         }
         Ok(image)
+    }
+
+    /// A screen of `size` at its pixels per point, for one egui pass.
+    fn raw_input(&self, size: PageSize) -> egui::RawInput {
+        let ppp = size.pixels_per_point;
+        let mut input = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(
+                egui::Pos2::ZERO,
+                egui::vec2(size.width_px as f32, size.height_px as f32) / ppp,
+            )),
+            max_texture_side: Some(self.device.limits().max_texture_dimension_2d as usize),
+            ..Default::default()
+        };
+        input
+            .viewports
+            .entry(egui::ViewportId::ROOT)
+            .or_default()
+            .native_pixels_per_point = Some(ppp);
+        input
+    }
+
+    /// Applies a pass's texture changes (fonts, images) and frees the
+    /// textures of replaced 3D views.
+    fn update_textures(&mut self, delta: &mut egui::TexturesDelta, state: &mut ViewState) {
+        for (id, deltas) in &delta.set {
+            for delta in deltas {
+                self.egui
+                    .update_texture(&self.device, &self.queue, *id, delta);
+            }
+        }
+        for id in &delta.free {
+            self.egui.free_texture(id);
+        }
+        delta.clear();
+        for id in state.stale_textures.drain(..) {
+            self.egui.free_texture(&id);
+        }
+    }
+
+    /// Renders the 3D views the pass asked for and hands them to egui; the
+    /// caller destroys the returned textures once the page is drawn.
+    fn render_scenes(&mut self, state: &mut ViewState) -> Vec<wgpu::Texture> {
+        let mut textures = Vec::new();
+        for slot in state.pending_scenes() {
+            let tex = self.scenes.render(
+                &self.device,
+                &self.queue,
+                &slot.scene,
+                slot.size_px,
+                slot.pixels_per_point,
+            );
+            let view = tex.create_view(&Default::default());
+            slot.texture = Some(self.egui.register_native_texture(
+                &self.device,
+                &view,
+                wgpu::FilterMode::Nearest,
+            ));
+            textures.push(tex);
+        }
+        textures
     }
 
     fn draw(
@@ -307,62 +277,9 @@ impl OffscreenRenderer {
             self.egui
                 .render(&mut pass.forget_lifetime(), primitives, &screen);
         }
-        // Rows of a texture-to-buffer copy are padded to 256 bytes.
-        let row = w * 4;
-        let padded =
-            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("page readback"),
-            size: u64::from(padded) * u64::from(h),
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
-        encoder.copy_texture_to_buffer(
-            target.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(padded),
-                    rows_per_image: Some(h),
-                },
-            },
-            wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
-            },
-        );
-        self.queue
-            .submit(user.into_iter().chain([encoder.finish()]));
-        let slice = buffer.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| RenderError::Readback(e.to_string()))?
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        let mut pixels = Vec::with_capacity((row * h) as usize);
-        {
-            let data = slice
-                .get_mapped_range()
-                .map_err(|e| RenderError::Readback(e.to_string()))?;
-            for y in 0..h as usize {
-                let start = y * padded as usize;
-                pixels.extend_from_slice(&data[start..start + row as usize]);
-            }
-        }
-        buffer.unmap();
+        let image = readback::read(&self.device, &self.queue, user, encoder, &target);
         target.destroy();
-        Ok(RgbaImage {
-            width: w,
-            height: h,
-            pixels,
-        })
+        image
     }
 }
 

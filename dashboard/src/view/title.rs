@@ -1,0 +1,68 @@
+//! A page's heading: what it shows, the run it comes from, and a colour key
+//! with each controller's key numbers.
+
+use super::{controller_color, controller_label, display_time};
+use crate::model::DashboardModel;
+use crate::render::{BODY_AXIS_COLORS, REFERENCE_COLOR};
+use egui::{Color32, RichText, Sense, Stroke, Ui, pos2, vec2};
+
+/// Heading, the run's identity, and a colour key with each controller's key numbers.
+pub(super) fn title(
+    ui: &mut Ui,
+    model: &DashboardModel,
+    headline: &str,
+    key_numbers: &[(String, String)],
+    with_3d: bool,
+) {
+    let m = &model.metrics;
+    ui.horizontal(|ui| {
+        ui.heading(RichText::new(headline).strong().color(Color32::BLACK));
+        ui.add_space(16.0);
+        let mut run = format!(
+            "scenario {} · {} · started {}",
+            m.scenario,
+            m.mode,
+            display_time(&m.started)
+        );
+        if !m.complete {
+            run.push_str(" · run INCOMPLETE");
+        }
+        ui.label(RichText::new(run).color(Color32::DARK_GRAY));
+    });
+    ui.horizontal_wrapped(|ui| {
+        for (controller, text) in key_numbers {
+            swatch(ui, controller_color(controller), 3.0);
+            ui.label(RichText::new(controller_label(controller)).strong());
+            ui.label(text);
+            ui.add_space(12.0);
+        }
+        swatch_dashed(ui, REFERENCE_COLOR);
+        ui.label("reference (dashed)");
+        if with_3d {
+            ui.add_space(12.0);
+            for (c, n) in BODY_AXIS_COLORS.iter().zip(["x", "y", "z"]) {
+                swatch(ui, *c, 2.0);
+                ui.label(format!("body {n}"));
+            }
+        }
+    });
+    ui.add_space(4.0);
+}
+
+fn swatch(ui: &mut Ui, color: Color32, width: f32) {
+    let (rect, _) = ui.allocate_exact_size(vec2(18.0, 12.0), Sense::hover());
+    ui.painter().line_segment(
+        [rect.left_center(), rect.right_center()],
+        Stroke::new(width, color),
+    );
+}
+
+fn swatch_dashed(ui: &mut Ui, color: Color32) {
+    let (rect, _) = ui.allocate_exact_size(vec2(18.0, 12.0), Sense::hover());
+    let y = rect.center().y;
+    for i in 0..3 {
+        let x = rect.left() + i as f32 * 7.0;
+        ui.painter()
+            .line_segment([pos2(x, y), pos2(x + 4.0, y)], Stroke::new(1.5, color));
+    }
+}

@@ -1,0 +1,344 @@
+//! What the browser app does between frames: it loads the runs the server
+//! lists, follows a live run, and cuts the model at the slider's time.
+
+use super::net::{LiveSocket, fetch_run, fetch_text, post_json, query_has, query_value};
+use super::{App, Inbox, Incoming, Source, set_status};
+use crate::model::{DashboardModel, Page};
+use crate::render::SceneRenderer;
+use crate::view::{self, ViewState};
+use shared_types::api::{LiveMessage, RunSummary, SwapBody};
+use shared_types::outputs::TelemetryRow;
+use std::collections::HashMap;
+use wasm_bindgen_futures::spawn_local;
+
+impl App {
+    pub(super) fn new(cc: &eframe::CreationContext<'_>) -> Result<Self, String> {
+        let render = cc
+            .wgpu_render_state
+            .clone()
+            .ok_or("eframe gave no wgpu render state")?;
+        view::apply_style(&cc.egui_ctx);
+        let inbox = Inbox {
+            queue: Default::default(),
+            ctx: cc.egui_ctx.clone(),
+        };
+        let query = web_sys::window()
+            .and_then(|w| w.location().search().ok())
+            .unwrap_or_default();
+        let wanted = query_value(&query, "run")
+            .map(Source::Run)
+            .or_else(|| query_has(&query, "live").then_some(Source::Live));
+        let mut app = Self::idle(render, inbox, wanted);
+        app.fetch_runs();
+        if app.source == Some(Source::Live) {
+            app.connect_live();
+        } else if let Some(Source::Run(id)) = app.source.clone() {
+            app.load_run(id);
+            app.time_s = query_value(&query, "t")
+                .and_then(|t| t.parse().ok())
+                .filter(|t: &f64| t.is_finite());
+        }
+        set_status("loading", &app.message, &[]);
+        Ok(app)
+    }
+
+    /// Nothing loaded yet; `source` is what to show once the list of runs is in.
+    fn idle(render: egui_wgpu::RenderState, inbox: Inbox, source: Option<Source>) -> Self {
+        Self {
+            scenes: SceneRenderer::new(&render.device),
+            render,
+            inbox,
+            runs: Vec::new(),
+            source,
+            model: None,
+            generation: 0,
+            cut: None,
+            cut_for: None,
+            page: 0,
+            time_s: None,
+            follow_live: true,
+            live: None,
+            live_run: None,
+            live_rows: 0,
+            live_dropped: 0,
+            swap_to: "nmpc".to_string(),
+            swap_reply: String::new(),
+            message: "loading the list of runs".to_string(),
+            failed: false,
+            state: ViewState {
+                interactive: true,
+                ..Default::default()
+            },
+            orbits: HashMap::new(),
+            cameras: HashMap::new(),
+        }
+    }
+
+    pub(super) fn fetch_runs(&self) {
+        let inbox = self.inbox.clone();
+        spawn_local(async move {
+            let result = async {
+                let text = fetch_text("api/runs").await?;
+                serde_json::from_str::<Vec<RunSummary>>(&text).map_err(|e| format!("api/runs: {e}"))
+            }
+            .await;
+            inbox.push(Incoming::Runs(result));
+        });
+    }
+
+    pub(super) fn load_run(&mut self, id: String) {
+        self.disconnect_live();
+        self.source = Some(Source::Run(id.clone()));
+        self.set_model(None);
+        self.time_s = None;
+        self.failed = false;
+        self.message = format!("loading run {id}");
+        let inbox = self.inbox.clone();
+        spawn_local(async move {
+            let result = fetch_run(&id).await;
+            inbox.push(Incoming::Run { id, result });
+        });
+    }
+
+    pub(super) fn connect_live(&mut self) {
+        self.disconnect_live();
+        self.source = Some(Source::Live);
+        self.set_model(None);
+        self.live_run = None;
+        self.live_rows = 0;
+        self.live_dropped = 0;
+        self.follow_live = true;
+        self.time_s = None;
+        self.failed = false;
+        self.message = "waiting for the live run".to_string();
+        match LiveSocket::open(self.inbox.clone()) {
+            Ok(socket) => self.live = Some(socket),
+            Err(e) => self.fail(format!("cannot open /ws/live: {e}")),
+        }
+    }
+
+    fn disconnect_live(&mut self) {
+        if let Some(socket) = self.live.take() {
+            socket.close();
+        }
+    }
+
+    /// Takes in what fetches and the socket delivered since the last frame.
+    pub(super) fn receive(&mut self) {
+        let items: Vec<Incoming> = self.inbox.queue.borrow_mut().drain(..).collect();
+        for item in items {
+            match item {
+                Incoming::Runs(Ok(runs)) => self.runs_listed(runs),
+                Incoming::Runs(Err(e)) => self.fail(e),
+                Incoming::Run { id, result } => self.run_loaded(id, result),
+                Incoming::Live(m) => self.live_message(m),
+                Incoming::LiveClosed => {
+                    if self.source == Some(Source::Live) {
+                        self.message = "the live stream closed".to_string();
+                        self.live = None;
+                    }
+                }
+                Incoming::Swap(reply) => self.swap_reply = reply,
+            }
+        }
+    }
+
+    /// With nothing picked yet, shows the live run if there is one, else the last run.
+    fn runs_listed(&mut self, runs: Vec<RunSummary>) {
+        if self.source.is_none() {
+            match runs.iter().find(|r| r.live) {
+                Some(_) => self.connect_live(),
+                None => match runs.last() {
+                    Some(r) => self.load_run(r.id.clone()),
+                    None => self.message = "no runs under the served directory".to_string(),
+                },
+            }
+        }
+        self.runs = runs;
+    }
+
+    /// A run arrived; it is shown only if it is still the one asked for.
+    fn run_loaded(&mut self, id: String, result: Result<DashboardModel, String>) {
+        if self.source != Some(Source::Run(id.clone())) {
+            return;
+        }
+        match result {
+            Ok(model) => {
+                self.message = format!("run {id}");
+                self.failed = false;
+                self.page = 0;
+                self.set_model(Some(model));
+            }
+            Err(e) => self.fail(format!("run {id}: {e}")),
+        }
+    }
+
+    fn live_message(&mut self, m: LiveMessage) {
+        if self.source != Some(Source::Live) {
+            return;
+        }
+        match m {
+            LiveMessage::Flight {
+                run,
+                scenario,
+                mode,
+                started,
+                flight,
+                kind,
+            } => {
+                if self.live_run.as_deref() != Some(run.as_str()) || self.model.is_none() {
+                    let mut model = DashboardModel::live(&scenario, &mode);
+                    model.metrics.started = started;
+                    self.set_model(Some(model));
+                }
+                let model = self.model.as_mut().expect("set above");
+                if model.flight(&flight).is_none() {
+                    if let Err(e) = model.begin_flight(&flight, kind) {
+                        self.fail(format!("live: {e}"));
+                        return;
+                    }
+                }
+                self.live_run = Some(run.clone());
+                self.message = format!("live run {run}: {flight}");
+                if self.follow_live {
+                    self.show_flight(&flight);
+                }
+            }
+            LiveMessage::Rows {
+                flight,
+                rows,
+                dropped,
+            } => self.append_live_rows(&flight, rows, dropped),
+            LiveMessage::Ended { run } => {
+                self.message =
+                    format!("live run {run} ended; pick it from the list to see its metrics");
+                self.fetch_runs();
+            }
+            LiveMessage::Unavailable { run, reason } => {
+                self.message = format!("live run {run}: {reason}");
+            }
+        }
+    }
+
+    fn append_live_rows(&mut self, flight: &str, rows: Vec<TelemetryRow>, dropped: u64) {
+        let Some(model) = &mut self.model else { return };
+        self.live_dropped += dropped;
+        for row in rows {
+            if let Err(e) = model.push_row(flight, row) {
+                self.fail(format!("live: {e}"));
+                return;
+            }
+            self.live_rows += 1;
+        }
+    }
+
+    /// Turns to the overview page of a flight.
+    fn show_flight(&mut self, flight: &str) {
+        let Some(model) = &self.model else { return };
+        let Some(f) = model.flight(flight) else {
+            return;
+        };
+        let group = f.key.group();
+        if let Some(i) = model.pages().iter().position(|p| {
+            *p == Page::Overview {
+                group: group.clone(),
+            }
+        }) {
+            self.page = i;
+        }
+    }
+
+    pub(super) fn swap(&mut self) {
+        let body = serde_json::to_string(&SwapBody {
+            controller: self.swap_to.clone(),
+        })
+        .expect("plain struct");
+        self.swap_reply = format!("asking to swap to {} ...", self.swap_to);
+        let inbox = self.inbox.clone();
+        spawn_local(async move {
+            let reply = match post_json("api/swap", &body).await {
+                Ok(text) => text,
+                Err(e) => e,
+            };
+            inbox.push(Incoming::Swap(reply));
+        });
+    }
+
+    fn set_model(&mut self, model: Option<DashboardModel>) {
+        self.model = model;
+        self.generation += 1;
+    }
+
+    fn fail(&mut self, message: String) {
+        self.message = message;
+        self.failed = true;
+    }
+
+    /// What the view draws: the model, or its cut at the slider's time.
+    pub(super) fn shown(&self) -> Option<&DashboardModel> {
+        self.cut.as_ref().or(self.model.as_ref())
+    }
+
+    /// Re-cuts the model when it or the slider changed.
+    pub(super) fn update_cut(&mut self) {
+        let time = self.time_s.map(f64::to_bits);
+        let key = self
+            .model
+            .as_ref()
+            .map(|m| (self.generation, m.revision(), time));
+        if key == self.cut_for {
+            return;
+        }
+        let same_source = self.cut_for.map(|k| (k.0, k.2)) == key.map(|k| (k.0, k.2));
+        self.cut = match (&self.model, self.time_s) {
+            (Some(model), Some(t)) => Some(until(model, t)),
+            _ => None,
+        };
+        self.cut_for = key;
+        // A growing live model changes its revision, which the view notices;
+        // another model or cut may repeat a revision: make the view rebuild its scenes.
+        if !same_source || self.cut.is_some() {
+            let slots = std::mem::take(&mut self.state.scenes);
+            self.state
+                .stale_textures
+                .extend(slots.into_values().filter_map(|s| s.texture));
+        }
+    }
+
+    /// Drag rotates a 3D view, right-drag or shift-drag pans, scroll zooms,
+
+    /// Time of the last tick the page shows, s.
+    pub(super) fn shown_until(&self) -> Option<f64> {
+        let model = self.shown()?;
+        let pages = model.pages();
+        Some(page_end_s(model, pages.get(self.page)?))
+    }
+}
+
+/// Time of the last tick of the page's flights, s.
+pub(super) fn page_end_s(model: &DashboardModel, page: &Page) -> f64 {
+    let flights = match page {
+        Page::Overview { group } => model.group(group),
+        Page::Comparison { experiment } => model.experiment(experiment),
+    };
+    flights
+        .iter()
+        .filter_map(|f| f.rows.last())
+        .map(|r| r.t_s)
+        .fold(0.0, f64::max)
+}
+
+/// `model` with every flight cut at time `t_s`.
+fn until(model: &DashboardModel, t_s: f64) -> DashboardModel {
+    let mut cut = DashboardModel::default();
+    cut.metrics = model.metrics.clone();
+    for f in &model.flights {
+        cut.begin_flight(&f.name, f.kind)
+            .expect("names of a loaded model are valid and unique");
+        for r in f.rows.iter().take_while(|r| r.t_s <= t_s) {
+            cut.push_row(&f.name, r.clone())
+                .expect("flight begun above");
+        }
+    }
+    cut
+}

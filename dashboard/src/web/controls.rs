@@ -1,0 +1,141 @@
+//! The host controls above the view: run and page pickers, the time slider,
+//! and, for a live run, follow-live and the swap button.
+
+use super::{App, Source};
+use crate::model::Page;
+
+impl App {
+    pub(super) fn controls(&mut self, ui: &mut egui::Ui, pages: &[Page], end_s: f64) {
+        ui.horizontal_wrapped(|ui| {
+            self.run_picker(ui);
+            if !pages.is_empty() {
+                ui.separator();
+                self.page_picker(ui, pages);
+            }
+            if end_s > 0.0 {
+                ui.separator();
+                self.time_slider(ui, end_s);
+            }
+            if self.source == Some(Source::Live) {
+                ui.separator();
+                self.live_controls(ui);
+            }
+            ui.separator();
+            ui.label(&self.message);
+        });
+    }
+
+    /// The live run and every finished run, and a button to list them again.
+    fn run_picker(&mut self, ui: &mut egui::Ui) {
+        let current = match &self.source {
+            Some(Source::Run(id)) => id.clone(),
+            Some(Source::Live) => "● live run".to_string(),
+            None => "(none)".to_string(),
+        };
+        let mut pick: Option<Source> = None;
+        egui::ComboBox::from_label("run")
+            .selected_text(current)
+            .show_ui(ui, |ui| {
+                if self.runs.iter().any(|r| r.live)
+                    && ui
+                        .selectable_label(self.source == Some(Source::Live), "● live run")
+                        .clicked()
+                {
+                    pick = Some(Source::Live);
+                }
+                for r in &self.runs {
+                    let text = format!(
+                        "{} — {}{}",
+                        r.id,
+                        r.scenario,
+                        if r.complete { "" } else { " (incomplete)" }
+                    );
+                    if ui
+                        .selectable_label(self.source == Some(Source::Run(r.id.clone())), text)
+                        .clicked()
+                    {
+                        pick = Some(Source::Run(r.id.clone()));
+                    }
+                }
+            });
+        if ui
+            .button("⟳")
+            .on_hover_text("reload the list of runs")
+            .clicked()
+        {
+            self.fetch_runs();
+        }
+        match pick {
+            Some(Source::Live) => self.connect_live(),
+            Some(Source::Run(id)) => self.load_run(id),
+            None => {}
+        }
+    }
+
+    fn page_picker(&mut self, ui: &mut egui::Ui, pages: &[Page]) {
+        if ui.button("◀").clicked() {
+            self.page = (self.page + pages.len() - 1) % pages.len();
+        }
+        egui::ComboBox::from_label("page")
+            .selected_text(page_label(&pages[self.page]))
+            .show_ui(ui, |ui| {
+                for (i, p) in pages.iter().enumerate() {
+                    ui.selectable_value(&mut self.page, i, page_label(p));
+                }
+            });
+        if ui.button("▶").clicked() {
+            self.page = (self.page + 1) % pages.len();
+        }
+    }
+
+    /// Moving the slider cuts the run at its time and leaves follow-live mode.
+    fn time_slider(&mut self, ui: &mut egui::Ui, end_s: f64) {
+        let mut t = self.time_s.unwrap_or(end_s).min(end_s);
+        let slider = ui.add(
+            // No clamping: it would round the value and report a change
+            // nobody made, leaving follow-live mode on its own.
+            egui::Slider::new(&mut t, 0.0..=end_s)
+                .text("t [s]")
+                .max_decimals(2)
+                .clamping(egui::SliderClamping::Never),
+        );
+        if slider.changed() {
+            self.time_s = (t < end_s).then_some(t);
+            self.follow_live = false;
+        }
+    }
+
+    fn live_controls(&mut self, ui: &mut egui::Ui) {
+        if ui.checkbox(&mut self.follow_live, "follow live").changed() && self.follow_live {
+            self.time_s = None;
+        }
+        egui::ComboBox::from_id_salt("swap-to")
+            .selected_text(self.swap_to.clone())
+            .show_ui(ui, |ui| {
+                for k in shared_types::ControllerKind::MPC {
+                    ui.selectable_value(&mut self.swap_to, k.name().to_string(), k.label());
+                }
+            });
+        if ui
+            .button("swap MPC")
+            .on_hover_text("ask the live run to hand control to this controller")
+            .clicked()
+        {
+            self.swap();
+        }
+        if !self.swap_reply.is_empty() {
+            ui.label(&self.swap_reply);
+        }
+        ui.label(format!(
+            "{} ticks received, {} dropped",
+            self.live_rows, self.live_dropped
+        ));
+    }
+}
+
+fn page_label(page: &Page) -> String {
+    match page {
+        Page::Overview { group } => group.clone(),
+        Page::Comparison { experiment } => format!("{experiment} (comparison)"),
+    }
+}

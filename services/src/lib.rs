@@ -20,6 +20,7 @@ pub mod cpu;
 pub mod event_loop;
 pub mod hop;
 pub mod namespace;
+pub mod plant;
 pub mod topic;
 
 use anyhow::{Context, Result};

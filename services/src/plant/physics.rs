@@ -1,0 +1,84 @@
+//! The vehicle: the plant model flown one sample at a time under a
+//! zero-order hold, its sensors, and what the rotors made of the command.
+
+use crate::timed;
+use anyhow::{Result, bail};
+use quadmpc_model::{Divergence, Plant, Sensors, check_envelope};
+use shared_types::scenario::FlightPlan;
+use shared_types::{SensorReading, VehicleState};
+
+pub struct Physics {
+    plant: Plant,
+    sensors: Sensors,
+    ts: f64,
+    attitude_only: bool,
+    /// Command held over the current interval and what the rotors made of it.
+    held: [f64; 4],
+    applied: [f64; 4],
+    /// Wall time of the last integration, ns.
+    plant_ns: u64,
+    divergence: Option<Divergence>,
+}
+
+impl Physics {
+    pub fn for_flight(plan: &FlightPlan) -> Self {
+        Self {
+            plant: Plant::for_flight(plan),
+            sensors: Sensors::for_flight(plan),
+            ts: plan.ts_s(),
+            attitude_only: plan.is_attitude_only(),
+            held: [0.0; 4],
+            applied: [0.0; 4],
+            plant_ns: 0,
+            divergence: None,
+        }
+    }
+
+    /// The command held over the last interval.
+    pub fn held(&self) -> [f64; 4] {
+        self.held
+    }
+
+    /// What the rotors made of the held command.
+    pub fn applied(&self) -> [f64; 4] {
+        self.applied
+    }
+
+    pub fn plant_ns(&self) -> u64 {
+        self.plant_ns
+    }
+
+    pub fn state(&self) -> VehicleState {
+        self.plant.state()
+    }
+
+    /// How the vehicle left the flight envelope in the last interval.
+    pub fn divergence(&self) -> Option<&Divergence> {
+        self.divergence.as_ref()
+    }
+
+    pub fn diverged(&self) -> bool {
+        self.divergence.is_some()
+    }
+
+    /// Holds `u` over tick k's interval and integrates it.
+    pub fn fly(&mut self, k: u64, u: [f64; 4]) -> Result<()> {
+        if u.iter().any(|v| !v.is_finite()) {
+            bail!("tick {k}: non-finite command {u:?} (this is a bug: inputs are checked)");
+        }
+        self.held = u;
+        let (applied, ns) = timed(|| self.plant.advance(u, self.ts));
+        self.applied = applied;
+        self.plant_ns = ns;
+        self.divergence = check_envelope(&self.plant.state(), self.attitude_only).err();
+        Ok(())
+    }
+
+    /// The sensors' reading of `state` at tick k (time `t`), stamped with
+    /// what it cost.
+    pub fn measure(&mut self, k: u64, t: f64, state: &VehicleState) -> SensorReading {
+        let (mut reading, ns) = timed(|| self.sensors.measure(k, t, state, self.applied));
+        reading.stamp.compute_ns = ns;
+        reading
+    }
+}

@@ -403,8 +403,12 @@ fn fly_in(
     let ticks = o.rows.len() as u64;
     let wall_s = ticks as f64 / o.services.ticks_per_s;
     let tick_us = wall_s * 1e6 / ticks as f64;
-    let critical_compute_us =
-        o.rows.iter().map(flight::critical_path_us).sum::<f64>() / ticks as f64;
+    let critical_compute_us = o
+        .rows
+        .iter()
+        .map(shared_types::graph::critical_path_us)
+        .sum::<f64>()
+        / ticks as f64;
     let services = o
         .services
         .services

@@ -23,6 +23,7 @@ use quadmpc_services::event_loop::{self, Ending, Next};
 use quadmpc_services::namespace;
 use quadmpc_services::topic::{Inbox, Ipc, Outbox};
 use shared_types::api::{FlightKind, LIVE_FILE, LIVE_SCHEMA, LiveRun};
+use shared_types::graph;
 use shared_types::outputs::{
     EventRecord, FlightServices, ServiceMetrics, TelemetryRow, plan_file, telemetry_file,
 };
@@ -230,7 +231,7 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
     schedule.sort_by(|a, b| b.at.total_cmp(&a.at));
     let mut f = Flight {
         ctx,
-        recorder: Recorder::open(&node, &ctx.run_dir.join(&file))?,
+        recorder: Recorder::open(&node, &ctx.run_dir.join(&file), plan.ticks())?,
         control: Outbox::open(&node, &CONTROL)?,
         handover: Outbox::open(&node, &HANDOVER)?,
         swap_replies: Outbox::open(&node, &SWAP_REPLY)?,
@@ -928,17 +929,15 @@ impl Flight<'_> {
         }
         let dead_after = Duration::from_secs_f64(self.ctx.plan.graph.dead_after_s);
         let a = &self.recorder.answers;
-        let chain = [
-            (ServiceKind::Trajectory, None, a.setpoint),
-            (ServiceKind::Estimator, None, a.estimate),
-            (ServiceKind::PositionPid, None, a.attitude_command),
-            (
-                ServiceKind::AttitudeMpc,
-                Some(self.want),
-                a.actuator.get(&self.want).copied(),
-            ),
-        ];
-        for (kind, mpc, answer) in chain {
+        for node in graph::chain() {
+            let kind = node.service;
+            let (mpc, answer) = match kind {
+                ServiceKind::Trajectory => (None, a.setpoint),
+                ServiceKind::Estimator => (None, a.estimate),
+                ServiceKind::PositionPid => (None, a.attitude_command),
+                ServiceKind::AttitudeMpc => (Some(self.want), a.actuator.get(&self.want).copied()),
+                ServiceKind::Plant => continue,
+            };
             let Some(i) = self.graph.living(kind, mpc) else {
                 continue;
             };
@@ -1295,22 +1294,15 @@ fn missed_at(rows: &[TelemetryRow], t: f64) -> u64 {
         .map_or(0, |r| r.missed_ticks)
 }
 
-/// Compute on tick k's critical path, µs: the plant, then trajectory and
-/// estimator in parallel, then the position loop, then the attitude
-/// controller (each service's own step; the sensors are not included).
-pub fn critical_path_us(r: &TelemetryRow) -> f64 {
-    r.plant_us + r.trajectory_us.max(r.estimator_us) + r.position_pid_us + r.attitude_mpc_us
-}
-
 /// Ticks per wall second, and the share of that wall time not spent
-/// computing on a tick's critical path ([`critical_path_us`]): what the
+/// computing on a tick's critical path ([`graph::critical_path_us`]): what the
 /// messages and the waiting between the processes cost.
 pub fn throughput(rows: &[TelemetryRow], plant_wall_ns: u64) -> (f64, f64) {
     if rows.is_empty() || plant_wall_ns == 0 {
         return (0.0, 0.0);
     }
     let wall_us = plant_wall_ns as f64 / 1000.0;
-    let compute_us: f64 = rows.iter().map(critical_path_us).sum();
+    let compute_us: f64 = rows.iter().map(graph::critical_path_us).sum();
     (
         rows.len() as f64 / (wall_us / 1e6),
         (1.0 - compute_us / wall_us).clamp(0.0, 1.0),

@@ -11,12 +11,14 @@
 use anyhow::{Context, Result};
 use iceoryx2::prelude::Node;
 use quadmpc_services::topic::{Ipc, Subscription};
+use shared_types::graph;
 use shared_types::outputs::{LateTick, MAX_LATE_TICKS, TelemetryRow};
 use shared_types::services::{
-    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, RECORDER_BUFFER, SETPOINT, TRUE_STATE,
+    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, RECORDER_BUFFER, SETPOINT, TRUE_STATE, Topic,
 };
 use shared_types::{
-    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, Setpoint, StateEstimate, TrueState,
+    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, Setpoint, Stamp, StateEstimate,
+    TrueState,
 };
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -55,21 +57,26 @@ impl SentAt {
         let at = |ns: u64| (ns > 0).then_some(ns);
         let after =
             |end: Option<u64>, start: Option<u64>| Some(end?.saturating_sub(start?) as f64 / 1e6);
-        let truth = at(self.truth);
-        let (setpoint, estimate, attitude) =
-            (at(self.setpoint), at(self.estimate), at(self.attitude));
         let mpc = self
             .actuators
             .iter()
             .filter(|(id, _)| answer.is_none_or(|a| a == *id))
             .map(|(_, ns)| *ns)
             .max();
-        [
-            after(setpoint, truth),
-            after(estimate, truth),
-            after(attitude, setpoint.max(estimate)),
-            after(mpc, attitude.max(estimate)),
-        ]
+        // The plant publishes tick, sensor reading and true state at once.
+        let sent = |topic: &Topic| match *topic {
+            SETPOINT => at(self.setpoint),
+            ESTIMATE => at(self.estimate),
+            ATTITUDE_COMMAND => at(self.attitude),
+            ACTUATOR_COMMAND => mpc,
+            _ => at(self.truth),
+        };
+        let mut hops = [None; 4];
+        for (hop, node) in hops.iter_mut().zip(graph::chain()) {
+            let inputs = node.reads.iter().map(sent).max().flatten();
+            *hop = after(sent(&node.writes[0]), inputs);
+        }
+        hops
     }
 }
 
@@ -164,6 +171,8 @@ pub struct ProcessTiming {
 }
 
 pub struct Recorder {
+    /// Control ticks of the flight.
+    ticks: u64,
     truth: Subscription<TrueState>,
     setpoints: Subscription<Setpoint>,
     attitude: Subscription<AttitudeCommand>,
@@ -200,7 +209,8 @@ fn us(ns: u64) -> f64 {
 }
 
 impl Recorder {
-    pub fn open(node: &Node<Ipc>, csv_path: &Path) -> Result<Self> {
+    /// Records a flight of `ticks` control ticks into `csv_path`.
+    pub fn open(node: &Node<Ipc>, csv_path: &Path, ticks: u64) -> Result<Self> {
         let file = File::create(csv_path)
             .with_context(|| format!("cannot create {}", csv_path.display()))?;
         Self::with_writer(
@@ -209,16 +219,19 @@ impl Recorder {
                 file,
                 has_header: false,
             }),
+            ticks,
         )
     }
 
-    /// Assembles rows into [`Self::rows`] without writing a file.
+    /// Assembles rows into [`Self::rows`] without writing a file, for a
+    /// flight of any length.
     pub fn open_without_file(node: &Node<Ipc>) -> Result<Self> {
-        Self::with_writer(node, None)
+        Self::with_writer(node, None, u64::MAX)
     }
 
-    fn with_writer(node: &Node<Ipc>, writer: Option<TelemetryFile>) -> Result<Self> {
+    fn with_writer(node: &Node<Ipc>, writer: Option<TelemetryFile>, ticks: u64) -> Result<Self> {
         Ok(Self {
+            ticks,
             truth: Subscription::open(node, &TRUE_STATE, RECORDER_BUFFER)?,
             setpoints: Subscription::open(node, &SETPOINT, RECORDER_BUFFER)?,
             attitude: Subscription::open(node, &ATTITUDE_COMMAND, RECORDER_BUFFER)?,
@@ -236,6 +249,16 @@ impl Recorder {
             answer_latency_us: Vec::new(),
             late_ticks: Vec::new(),
         })
+    }
+
+    /// Counts an answer to one of the flight's ticks. The plant's state
+    /// after the last tick is answered too, but no interval follows it, and
+    /// whether those answers come before the stop is a race: not counted,
+    /// so a flight's counts do not depend on it.
+    fn count_answer(&mut self, stamp: &Stamp) {
+        if stamp.tick < self.ticks {
+            self.count(stamp.pid, stamp.compute_ns);
+        }
     }
 
     fn count(&mut self, pid: u32, compute_ns: u64) {
@@ -265,7 +288,7 @@ impl Recorder {
         }
         while let Some((m, sent)) = self.setpoints.receive_sent()? {
             if self.fit(&m) {
-                self.count(m.stamp.pid, m.stamp.compute_ns);
+                self.count_answer(&m.stamp);
                 advance(&mut self.answers.setpoint, m.stamp.tick);
                 let part = self.parts.entry(m.stamp.tick).or_default();
                 part.setpoint = Some(m);
@@ -274,7 +297,7 @@ impl Recorder {
         }
         while let Some((m, sent)) = self.attitude.receive_sent()? {
             if self.fit(&m) {
-                self.count(m.stamp.pid, m.stamp.compute_ns);
+                self.count_answer(&m.stamp);
                 advance(&mut self.answers.attitude_command, m.stamp.tick);
                 let part = self.parts.entry(m.stamp.tick).or_default();
                 part.attitude = Some(m);
@@ -283,7 +306,7 @@ impl Recorder {
         }
         while let Some((m, sent)) = self.estimates.receive_sent()? {
             if self.fit(&m) {
-                self.count(m.stamp.pid, m.stamp.compute_ns);
+                self.count_answer(&m.stamp);
                 advance(&mut self.answers.estimate, m.stamp.tick);
                 let part = self.parts.entry(m.stamp.tick).or_default();
                 part.estimate = Some(m);
@@ -293,7 +316,7 @@ impl Recorder {
         while let Some((m, sent)) = self.actuators.receive_sent()? {
             // Id 0 is the plant's own fallback, which publishes no commands.
             if self.fit(&m) && m.controller_id != 0 {
-                self.count(m.stamp.pid, m.stamp.compute_ns);
+                self.count_answer(&m.stamp);
                 let mut slot = self.answers.actuator.get(&m.controller_id).copied();
                 advance(&mut slot, m.stamp.tick);
                 self.answers
@@ -377,7 +400,10 @@ impl Recorder {
         self.late_ticks.push(LateTick {
             tick: k,
             t_s: truth.stamp.sim_time_s,
-            service: LateTick::CHAIN[silent.unwrap_or(slowest)].to_string(),
+            service: graph::chain()
+                .nth(silent.unwrap_or(slowest))
+                .map_or("", |n| n.service.name())
+                .to_string(),
             hops_ms: hops,
         });
     }

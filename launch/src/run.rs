@@ -402,8 +402,8 @@ fn print_lateness(s: &shared_types::outputs::FlightServices, real_time: bool) {
         );
     }
     for t in s.late_ticks.iter().take(5) {
-        let hops: Vec<String> = shared_types::outputs::LateTick::CHAIN
-            .iter()
+        let hops: Vec<String> = shared_types::graph::chain()
+            .map(|n| n.service.name())
             .zip(&t.hops_ms)
             .map(|(name, h)| match h {
                 Some(ms) => format!("{name} {ms:.2} ms"),

@@ -7,6 +7,7 @@ use crate::scenario_file;
 use anyhow::{Context, Result, bail};
 use quadmpc_sim::{FlightMetrics, FlightResult, fly};
 use shared_types::ControllerKind;
+use shared_types::graph;
 use shared_types::outputs::{
     FlightServices, RunMetrics, ServiceMetrics, TelemetryRow, rfc3339_utc, telemetry_file,
 };
@@ -138,26 +139,16 @@ fn write_telemetry(path: &Path, rows: &[TelemetryRow]) -> Result<()> {
     Ok(())
 }
 
-/// One telemetry column, read from a row.
-type Column = fn(&TelemetryRow) -> f64;
-
 /// Per-step compute times as the process graph reports per service; all
 /// steps run in this one process.
 fn services(r: &FlightResult) -> FlightServices {
     let pid = std::process::id();
     let ticks = r.telemetry.len() as u64;
-    let columns: [(&str, Column); 5] = [
-        ("trajectory", |t| t.trajectory_us),
-        ("position-pid", |t| t.position_pid_us),
-        ("attitude-mpc", |t| t.attitude_mpc_us),
-        ("plant", |t| t.plant_us),
-        ("estimator", |t| t.estimator_us),
-    ];
     let mut computing_s = 0.0;
-    let services = columns
+    let services = graph::LOOP
         .iter()
-        .map(|(name, f)| {
-            let samples: Vec<f64> = r.telemetry.iter().map(f).collect();
+        .map(|node| {
+            let samples: Vec<f64> = r.telemetry.iter().map(node.compute_us).collect();
             computing_s += samples.iter().sum::<f64>() * 1e-6;
             let m = ServiceMetrics {
                 pid,
@@ -166,7 +157,7 @@ fn services(r: &FlightResult) -> FlightServices {
                 rejected: 0,
                 lost: 0,
             };
-            (name.to_string(), m)
+            (node.service.name().to_string(), m)
         })
         .collect();
     FlightServices {

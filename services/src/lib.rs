@@ -25,8 +25,9 @@ pub mod topic;
 
 use anyhow::{Context, Result};
 use iceoryx2::prelude::*;
+use shared_types::graph::{self, Wake};
 use shared_types::scenario::FlightPlan;
-use shared_types::services::{CONTROL, LOOP_BUFFER, STATUS};
+use shared_types::services::{CONTROL, LOOP_BUFFER, STATUS, Topic};
 use shared_types::{ControlMessage, LoopControl, ServiceKind, ServiceState, ServiceStatus};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -111,6 +112,36 @@ impl Service {
         })
     }
 
+    /// A subscriber to `topic`, which the graph table must list among this
+    /// service's inputs: a shell cannot wire what the table does not say.
+    pub fn inbox<T: topic::Message>(&self, topic: &Topic) -> Result<Inbox<T>> {
+        self.declared(topic, |n| n.reads, "read")?;
+        Inbox::open(&self.node, topic, LOOP_BUFFER)
+    }
+
+    /// A publisher on `topic`, which the graph table must list among this
+    /// service's outputs.
+    pub fn outbox<T: topic::Message>(&self, topic: &Topic) -> Result<Outbox<T>> {
+        self.declared(topic, |n| n.writes, "write")?;
+        Outbox::open(&self.node, topic)
+    }
+
+    fn declared(
+        &self,
+        topic: &Topic,
+        side: fn(&graph::Node) -> &[Topic],
+        verb: &str,
+    ) -> Result<()> {
+        if side(graph::node(self.kind)).contains(topic) {
+            return Ok(());
+        }
+        anyhow::bail!(
+            "{} does not {verb} {} in the graph table (shared_types::graph::LOOP)",
+            self.kind.name(),
+            topic.name
+        )
+    }
+
     /// The launcher's control topic (history 1: a late starter sees the last command).
     pub fn control(&self) -> Result<Inbox<ControlMessage>> {
         Inbox::open(&self.node, &CONTROL, LOOP_BUFFER)
@@ -151,39 +182,26 @@ impl Service {
     }
 }
 
-/// Which inputs' arrivals wake a pair loop ([`Service::answer_pairs`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PairWake {
-    /// Either input may complete a pair (they come from independent services).
-    Either,
-    /// Only the first can: it is computed from the second's message of the
-    /// same tick, and a send delivers to every subscriber at once, so that
-    /// message is here before the first's sender could even read it. Not
-    /// waking on the second saves a wake-up per tick (what that saves:
-    /// docs/performance.md, 'How the targets were met'); the second is still
-    /// read at least every
-    /// [`event_loop::UNWATCHED_READ_PERIOD`].
-    First,
-}
-
 impl Service {
     /// The loop of a service that answers each tick once both of its inputs
     /// for that tick have come (position loop: setpoint + estimate; attitude
     /// MPC: attitude command + estimate). Every message is checked first; a
     /// bad one is counted and rejected, never answered. Blocks on the inputs'
-    /// events (as `wake` says) until the launcher says stop, then reports
-    /// Done with the last tick answered.
+    /// events (as the graph table's [`Wake`] says; an unwatched input is
+    /// still read at least every [`event_loop::UNWATCHED_READ_PERIOD`])
+    /// until the launcher says stop, then reports Done with the last tick
+    /// answered.
     pub fn answer_pairs<A, B>(
         &mut self,
         first: &Inbox<A>,
         second: &Inbox<B>,
-        wake: PairWake,
         mut answer: impl FnMut(&mut Self, A, B) -> Result<()>,
     ) -> Result<()>
     where
         A: topic::Message + shared_types::Finite + checks::Ticked,
         B: topic::Message + shared_types::Finite + checks::Ticked,
     {
+        let wake = graph::node(self.kind).wake;
         let control = self.control()?;
         self.report(ServiceState::Ready, 0, 0)?;
         let (mut check_a, mut check_b) = (
@@ -194,7 +212,7 @@ impl Service {
         let (mut seq, mut last_tick) = (0, 0);
         let listeners = [first.listener(), second.listener(), control.listener()];
         event_loop::run_watching(&listeners, |watched| {
-            watched[1] = wake == PairWake::Either;
+            watched[1] = wake == Wake::PairEither;
             while let Some(a) = first.receive()? {
                 match check_a.check(&a) {
                     Ok(()) => join.put_a(a),

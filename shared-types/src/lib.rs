@@ -8,6 +8,7 @@
 
 pub mod api;
 pub mod frames;
+pub mod graph;
 pub mod messages;
 pub mod outputs;
 pub mod scenario;

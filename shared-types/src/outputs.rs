@@ -265,17 +265,12 @@ pub struct LateTick {
     /// The first service of the chain that never answered, else the one
     /// whose hop took longest.
     pub service: String,
-    /// Each hop, ms, in chain order: trajectory and estimator from the
-    /// plant's publish, the position loop from the later of their answers,
-    /// the attitude MPC from the later of the position loop's and the
-    /// estimator's (`None`: no answer for this tick).
+    /// Each hop, ms, in the order of [`crate::graph::chain`]: from the last
+    /// of a service's inputs to its answer, so trajectory and estimator from
+    /// the plant's publish, the position loop from the later of their
+    /// answers, the attitude MPC from the later of the position loop's and
+    /// the estimator's (`None`: no answer for this tick).
     pub hops_ms: [Option<f64>; 4],
-}
-
-impl LateTick {
-    /// The services of [`LateTick::hops_ms`], in order.
-    pub const CHAIN: [&'static str; 4] =
-        ["trajectory", "estimator", "position-pid", "attitude-mpc"];
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

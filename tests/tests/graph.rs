@@ -74,12 +74,8 @@ fn a_short_circle_flies_through_five_processes_with_each_controller() {
         assert_eq!(pids.len(), 5);
         for kind in ServiceKind::ALL {
             let v = &s.services[kind.name()];
-            assert!(
-                v.messages >= plan.ticks(),
-                "{}: {} messages",
-                kind.name(),
-                v.messages
-            );
+            // One answer per control tick (the plant: one state per interval).
+            assert_eq!(v.messages, plan.ticks(), "{}", kind.name());
             assert!(v.compute_us.median > 0.0 && v.compute_us.p99 >= v.compute_us.median);
             assert_eq!(v.rejected, 0);
         }

@@ -7,9 +7,8 @@
 use anyhow::{Result, bail};
 use clap::Parser;
 use quadmpc_services::checks::Rejection;
-use quadmpc_services::topic::{Inbox, Outbox};
-use quadmpc_services::{GraphArgs, PairWake, Service, exit, timed};
-use shared_types::services::{ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, LOOP_BUFFER};
+use quadmpc_services::{GraphArgs, Service, exit, timed};
+use shared_types::services::{ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE};
 use shared_types::{
     ActuatorCommand, AttitudeCommand, ControllerKind, Finite, ServiceKind, StateEstimate,
 };
@@ -43,11 +42,11 @@ fn run(args: &Args) -> Result<()> {
     }
     let mut svc = Service::start(KIND, &args.graph, args.id)?;
     let mut controller = quadmpc_control::for_flight(&svc.plan, args.controller)?;
-    let commands = Inbox::<AttitudeCommand>::open(&svc.node, &ATTITUDE_COMMAND, LOOP_BUFFER)?;
-    let estimates = Inbox::<StateEstimate>::open(&svc.node, &ESTIMATE, LOOP_BUFFER)?;
-    let out = Outbox::<ActuatorCommand>::open(&svc.node, &ACTUATOR_COMMAND)?;
+    let commands = svc.inbox::<AttitudeCommand>(&ATTITUDE_COMMAND)?;
+    let estimates = svc.inbox::<StateEstimate>(&ESTIMATE)?;
+    let out = svc.outbox::<ActuatorCommand>(&ACTUATOR_COMMAND)?;
     // The position loop's command for tick k is computed from estimate k.
-    svc.answer_pairs(&commands, &estimates, PairWake::First, |svc, cmd, est| {
+    svc.answer_pairs(&commands, &estimates, |svc, cmd, est| {
         let (y, ns) = timed(|| controller.step(&cmd, &est));
         let mut stamp = est.stamp;
         stamp.compute_ns = ns;

@@ -4,9 +4,8 @@
 
 use anyhow::Result;
 use quadmpc_estimator::Estimator;
-use quadmpc_services::topic::{Inbox, Outbox};
 use quadmpc_services::{GraphArgs, Service, timed};
-use shared_types::services::{ESTIMATE, LOOP_BUFFER, SENSOR};
+use shared_types::services::{ESTIMATE, SENSOR};
 use shared_types::{SensorReading, ServiceKind, StateEstimate};
 use std::process::ExitCode;
 
@@ -19,8 +18,8 @@ fn main() -> ExitCode {
 fn run(args: &GraphArgs) -> Result<()> {
     let mut svc = Service::start(KIND, args, 0)?;
     let mut estimator = Estimator::for_flight(&svc.plan)?;
-    let readings = Inbox::<SensorReading>::open(&svc.node, &SENSOR, LOOP_BUFFER)?;
-    let out = Outbox::<StateEstimate>::open(&svc.node, &ESTIMATE)?;
+    let readings = svc.inbox::<SensorReading>(&SENSOR)?;
+    let out = svc.outbox::<StateEstimate>(&ESTIMATE)?;
     svc.answer_each(&readings, |_, r| {
         let (mut est, ns) = timed(|| estimator.step(&r));
         est.stamp.compute_ns = ns;

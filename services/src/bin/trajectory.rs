@@ -2,10 +2,9 @@
 //! (quadmpc_trajectory::Reference).
 
 use anyhow::Result;
-use quadmpc_services::topic::{Inbox, Outbox};
 use quadmpc_services::{GraphArgs, Service, timed};
 use quadmpc_trajectory::Reference;
-use shared_types::services::{LOOP_BUFFER, SETPOINT, TICK};
+use shared_types::services::{SETPOINT, TICK};
 use shared_types::{ServiceKind, Setpoint, Tick};
 use std::process::ExitCode;
 
@@ -22,8 +21,8 @@ fn main() -> ExitCode {
 fn run(args: &GraphArgs) -> Result<()> {
     let mut svc = Service::start(KIND, args, 0)?;
     let reference = Reference::new(&svc.plan)?;
-    let ticks = Inbox::<Tick>::open(&svc.node, &TICK, LOOP_BUFFER)?;
-    let setpoints = Outbox::<Setpoint>::open(&svc.node, &SETPOINT)?;
+    let ticks = svc.inbox::<Tick>(&TICK)?;
+    let setpoints = svc.outbox::<Setpoint>(&SETPOINT)?;
     svc.answer_each(&ticks, |_, tick| {
         let (mut sp, ns) = timed(|| reference.setpoint(tick.stamp.tick, tick.stamp.sim_time_s));
         sp.stamp.compute_ns = ns;

@@ -1,0 +1,341 @@
+//! The flights of a scenario: [`Scenario::flights`] expands the experiments
+//! into [`FlightPlan`]s, each with every setting it needs resolved, and the
+//! expansion is checked for what the run directory cannot hold.
+
+use super::error::{Invalid, short, shown};
+use super::limits::MAX_FLIGHTS;
+use super::{
+    AttitudeTest, AttitudeTestSettings, EstimatorSettings, Event, Experiment, ExperimentKind,
+    FallbackSettings, GraphSettings, HorizonOverride, MpcSettings, PlantSettings, PositionGains,
+    PositionSettings, ReferenceTiming, Scenario, SensorSettings, TrajectorySpec,
+};
+use crate::ControllerKind;
+use crate::vehicle::VehicleParams;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// What a flight follows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum FlightReference {
+    Path { name: String, spec: TrajectorySpec },
+    Attitude(AttitudeTest),
+}
+
+/// One flight with every setting it needs, resolved from the scenario once
+/// (by [`Scenario::flights`]): the launcher writes it to the run directory
+/// and every service of the flight reads it from there, so no process
+/// re-derives a setting and each number has one source.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlightPlan {
+    /// Index in [`Scenario::flights`].
+    pub index: usize,
+    /// `<experiment>/<trajectory or test>/<controller>[/sigma=..][/ff]`.
+    pub name: String,
+    /// Name of the scenario the flight belongs to.
+    pub scenario: String,
+    pub experiment: String,
+    pub reference: FlightReference,
+    pub controller: ControllerKind,
+    /// Settings of every MPC the flight may fly, its own and those it may be
+    /// swapped to, with the experiment's horizon override applied.
+    pub mpc: BTreeMap<ControllerKind, MpcSettings>,
+    pub fallback: FallbackSettings,
+    pub position_gains: PositionGains,
+    pub position: PositionSettings,
+    pub position_feedforward: bool,
+    pub disturbance_sigma_rad: f64,
+    pub duration_s: f64,
+    pub events: Vec<Event>,
+    pub vehicle: VehicleParams,
+    pub plant: PlantSettings,
+    pub sensors: SensorSettings,
+    pub estimator: EstimatorSettings,
+    pub graph: GraphSettings,
+    pub reference_timing: ReferenceTiming,
+    pub attitude_tests: AttitudeTestSettings,
+}
+
+impl FlightPlan {
+    pub fn is_attitude_only(&self) -> bool {
+        matches!(self.reference, FlightReference::Attitude(_))
+    }
+
+    /// Settings of the controller the flight starts with.
+    pub fn flying(&self) -> &MpcSettings {
+        &self.mpc[&self.controller]
+    }
+
+    /// Control sample time of the flight, s.
+    pub fn ts_s(&self) -> f64 {
+        self.flying().ts_s
+    }
+
+    /// Number of control ticks of the flight.
+    pub fn ticks(&self) -> u64 {
+        (self.duration_s / self.ts_s()).round() as u64
+    }
+
+    /// Plant steps per control tick.
+    pub fn substeps(&self, plant_step_s: f64) -> u32 {
+        (self.ts_s() / plant_step_s).round() as u32
+    }
+
+    /// Settings of `kind` for a swap within this flight (none for the
+    /// fallback, which needs no horizon).
+    pub fn settings_for(&self, kind: ControllerKind) -> Option<&MpcSettings> {
+        self.mpc.get(&kind)
+    }
+}
+
+pub(super) fn apply_override(base: &MpcSettings, o: &HorizonOverride) -> MpcSettings {
+    let mut s = base.clone();
+    if let Some(ts) = o.ts_s {
+        s.ts_s = ts;
+    }
+    if let Some(np) = o.np {
+        s.np = np;
+    }
+    if let Some(nc) = o.nc {
+        s.nc = nc;
+    }
+    s
+}
+
+/// Where in the scenario a flight comes from: its experiment and the index
+/// in each list that was expanded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FlightSource {
+    experiment: usize,
+    reference: usize,
+    sigma: usize,
+    /// `None` when the experiment has no `position_feedforward` list.
+    feedforward: Option<usize>,
+    controller: usize,
+}
+
+impl FlightSource {
+    fn entries(&self, kind: ExperimentKind) -> [(&'static str, Option<usize>); 4] {
+        let reference = match kind {
+            ExperimentKind::Tracking => "trajectories",
+            ExperimentKind::Attitude => "tests",
+        };
+        [
+            (reference, Some(self.reference)),
+            ("disturbance_sigma_rad", Some(self.sigma)),
+            ("position_feedforward", self.feedforward),
+            ("controllers", Some(self.controller)),
+        ]
+    }
+
+    fn describe(&self, kind: ExperimentKind) -> String {
+        let parts: Vec<String> = self
+            .entries(kind)
+            .iter()
+            .filter_map(|(list, i)| i.map(|i| format!("{list}[{i}]")))
+            .collect();
+        format!("experiments[{}] ({})", self.experiment, parts.join(", "))
+    }
+}
+
+impl Scenario {
+    /// Settings of every MPC with an experiment's horizon override applied:
+    /// the one place an override is applied.
+    fn mpc_settings(&self, horizon: &HorizonOverride) -> BTreeMap<ControllerKind, MpcSettings> {
+        ControllerKind::MPC
+            .into_iter()
+            .filter_map(|k| Some((k, apply_override(self.controllers.get(k)?, horizon))))
+            .collect()
+    }
+
+    /// Every flight of the scenario, in the order they are flown.
+    pub fn flights(&self) -> Vec<FlightPlan> {
+        self.expand().into_iter().map(|(plan, _)| plan).collect()
+    }
+
+    /// What the flights of `exp` follow, in the order of its list.
+    fn references(&self, exp: &Experiment) -> Vec<FlightReference> {
+        match exp.kind {
+            ExperimentKind::Tracking => exp
+                .trajectories
+                .iter()
+                .filter_map(|name| {
+                    self.trajectory(name).map(|spec| FlightReference::Path {
+                        name: name.clone(),
+                        spec,
+                    })
+                })
+                .collect(),
+            ExperimentKind::Attitude => exp
+                .tests
+                .iter()
+                .map(|t| FlightReference::Attitude(*t))
+                .collect(),
+        }
+    }
+
+    /// The flights with where each comes from.
+    fn expand(&self) -> Vec<(FlightPlan, FlightSource)> {
+        let mut out: Vec<(FlightPlan, FlightSource)> = Vec::new();
+        for (ei, exp) in self.experiments.iter().enumerate() {
+            let refs = self.references(exp);
+            let (feedforward, ff_listed) = if exp.position_feedforward.is_empty() {
+                (vec![self.position.feedforward], false)
+            } else {
+                (exp.position_feedforward.clone(), true)
+            };
+            let duration = self.flight_duration(exp);
+            for (ri, reference) in refs.iter().enumerate() {
+                for (si, &sigma) in exp.disturbance_sigma_rad.iter().enumerate() {
+                    for (fi, &ff) in feedforward.iter().enumerate() {
+                        for (ci, &controller) in exp.controllers.iter().enumerate() {
+                            if self.controllers.get(controller).is_none() {
+                                continue;
+                            }
+                            let source = FlightSource {
+                                experiment: ei,
+                                reference: ri,
+                                sigma: si,
+                                feedforward: ff_listed.then_some(fi),
+                                controller: ci,
+                            };
+                            let plan = FlightPlan {
+                                index: out.len(),
+                                name: flight_name(exp, reference, controller, sigma, ff),
+                                scenario: self.name.clone(),
+                                experiment: exp.name.clone(),
+                                reference: reference.clone(),
+                                controller,
+                                mpc: self.mpc_settings(&exp.horizon),
+                                fallback: self.controllers.fallback.clone(),
+                                position_gains: self.position_gains(controller),
+                                position: self.position.clone(),
+                                position_feedforward: ff,
+                                disturbance_sigma_rad: sigma,
+                                duration_s: duration,
+                                events: exp.events.clone(),
+                                vehicle: self.vehicle.clone(),
+                                plant: self.plant.clone(),
+                                sensors: self.sensors.clone(),
+                                estimator: self.estimator.clone(),
+                                graph: self.graph.clone(),
+                                reference_timing: self.reference.clone(),
+                                attitude_tests: self.attitude_tests.clone(),
+                            };
+                            out.push((plan, source));
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The expanded flights: not too many, and each with its own name (the
+    /// telemetry file and log directory are named after it).
+    pub(super) fn check_flights(&self) -> Result<(), Invalid> {
+        self.check_flight_count()?;
+        let mut seen: std::collections::HashMap<String, FlightSource> =
+            std::collections::HashMap::new();
+        for (plan, source) in self.expand() {
+            let kind = self.experiments[source.experiment].kind;
+            let file = crate::outputs::telemetry_file(&plan.name);
+            let file_name = file.trim_start_matches("telemetry/");
+            // The longest file name Linux file systems hold.
+            if file_name.len() > 255 {
+                return Err(Invalid::at(
+                    format!("experiments[{}].name", source.experiment),
+                    format!(
+                        "flight '{}' would be written to a telemetry file name of {} bytes; at most 255: shorten the names",
+                        shown(&plan.name),
+                        file_name.len()
+                    ),
+                ));
+            }
+            if let Some(first) = seen.get(&plan.name) {
+                return Err(Invalid::at(
+                    repeated_entry(first, &source, kind),
+                    format!(
+                        "flight '{}' comes twice, from {} and from {}: its telemetry would overwrite the other's; list each entry once",
+                        shown(&plan.name),
+                        first.describe(kind),
+                        source.describe(kind)
+                    ),
+                ));
+            }
+            seen.insert(plan.name, source);
+        }
+        Ok(())
+    }
+
+    /// At most [`MAX_FLIGHTS`], counted before any is expanded.
+    fn check_flight_count(&self) -> Result<(), Invalid> {
+        let mut total = 0usize;
+        for (i, e) in self.experiments.iter().enumerate() {
+            let references = match e.kind {
+                ExperimentKind::Tracking => e.trajectories.len(),
+                ExperimentKind::Attitude => e.tests.len(),
+            };
+            let n = [
+                references,
+                e.disturbance_sigma_rad.len(),
+                e.position_feedforward.len().max(1),
+                e.controllers.len(),
+            ]
+            .iter()
+            .fold(1usize, |acc, n| acc.saturating_mul(*n));
+            total = total.saturating_add(n);
+            if total > MAX_FLIGHTS {
+                return Err(Invalid::at(
+                    format!("experiments[{i}]"),
+                    format!(
+                        "the scenario expands to {} flights with this experiment's {n}; the limit is {MAX_FLIGHTS}",
+                        short(total as f64)
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `<experiment>/<trajectory or test>/<controller>[/sigma=..][/ff]`.
+fn flight_name(
+    exp: &Experiment,
+    reference: &FlightReference,
+    controller: ControllerKind,
+    sigma: f64,
+    ff: bool,
+) -> String {
+    let what = match reference {
+        FlightReference::Path { name, .. } => name.clone(),
+        FlightReference::Attitude(t) => t.name().to_string(),
+    };
+    let mut name = format!("{}/{}/{}", exp.name, what, controller.name());
+    if exp.disturbance_sigma_rad.len() > 1 || sigma != 0.0 {
+        name.push_str(&format!("/sigma={sigma}"));
+    }
+    if ff {
+        name.push_str("/ff");
+    }
+    name
+}
+
+/// The key of the entry that makes `source` a second flight of `first`'s
+/// name: in one experiment, the entry of the list in which the two differ;
+/// across experiments, the later experiment's name.
+fn repeated_entry(first: &FlightSource, source: &FlightSource, kind: ExperimentKind) -> String {
+    if first.experiment != source.experiment {
+        return format!("experiments[{}].name", source.experiment);
+    }
+    let ours = source.entries(kind);
+    let (list, index) = ours
+        .iter()
+        .zip(first.entries(kind))
+        .find(|(a, b)| a.1 != b.1)
+        .map_or(ours[3], |(a, _)| *a);
+    format!(
+        "experiments[{}].{list}[{}]",
+        source.experiment,
+        index.unwrap_or(0)
+    )
+}

@@ -35,6 +35,11 @@ pub fn pct(frac: f64) -> String {
     format!("{:.1} %", 100.0 * frac)
 }
 
+/// Shares in [`pct`] joined by `sep` (a torque's time at its limit, U2–U4).
+pub fn shares(fracs: &[f64], sep: &str) -> String {
+    fracs.iter().map(|&f| pct(f)).collect::<Vec<_>>().join(sep)
+}
+
 /// A time that may never have come (settling, rise): [`num`] or [`NEVER`].
 pub fn or_never(v: Option<f64>) -> String {
     v.map_or_else(|| NEVER.into(), num)
@@ -107,6 +112,7 @@ mod tests {
         assert_eq!(pct(0.0123), "1.2 %");
         assert_eq!(pct(1.0), "100.0 %");
         assert_eq!(pct(0.0), "0.0 %");
+        assert_eq!(shares(&[0.5, 0.001, 0.0456], ", "), "50.0 %, 0.1 %, 4.6 %");
     }
 
     #[test]

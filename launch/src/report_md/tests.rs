@@ -1,5 +1,6 @@
 use super::*;
 use shared_types::outputs::{AttitudeMetrics, Rpy, TrackingMetrics, Xyz};
+use shared_types::thesis;
 
 fn tracking(ctrl: &str, rmse: f64, ff: bool) -> TrackingMetrics {
     TrackingMetrics {
@@ -38,9 +39,9 @@ fn report_numbers_are_those_of_the_metrics() {
             pitch: 5.678,
             yaw: 0.0,
         },
-        ts_s: 0.1,
-        np: 20,
-        nc: 3,
+        ts_s: thesis::ATTITUDE_SETTINGS.ts_s,
+        np: thesis::ATTITUDE_SETTINGS.np,
+        nc: thesis::ATTITUDE_SETTINGS.nc,
         ..Default::default()
     }];
     let md = render(&m, None, &[]);
@@ -48,8 +49,14 @@ fn report_numbers_are_those_of_the_metrics() {
         assert!(md.contains(v), "{v} missing from the report");
     }
     // Thesis figures are beside ours.
-    assert!(md.contains("54.900"), "thesis LMPC roll overshoot");
-    assert!(md.contains("0.4164"), "thesis LMPC circle RMSE x");
+    let lmpc = ControllerKind::Lmpc;
+    let overshoot = thesis::step_transient(lmpc).unwrap().overshoot_pct.roll;
+    assert!(
+        md.contains(&format!("12.340 \\| {}", num(overshoot))),
+        "thesis LMPC roll overshoot"
+    );
+    let circle = thesis::tracking_rmse_pct("circle", lmpc).unwrap();
+    assert!(md.contains(&num(circle.x)), "thesis LMPC circle RMSE x");
     assert!(md.contains("**holds**"));
     assert!(md.contains("feed-forward"));
 }

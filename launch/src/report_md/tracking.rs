@@ -3,7 +3,7 @@
 
 use super::{diverged_mark, label, table_head, table_row};
 use quadmpc_metrics::findings::compares_with_thesis;
-use quadmpc_metrics::format::{MISSING, join, num, pct, xyz};
+use quadmpc_metrics::format::{MISSING, join, num, shares, xyz};
 use shared_types::outputs::TrackingMetrics;
 use shared_types::{ControllerKind, thesis};
 use std::collections::BTreeMap;
@@ -55,7 +55,7 @@ fn cells(path: &str, r: &TrackingMetrics) -> [String; 10] {
         thesis.map_or_else(|| MISSING.into(), |t| join(&[t.x, t.y, t.z], ", ")),
         xyz(&r.iae_m_s, ", "),
         xyz(&r.max_err_m, ", "),
-        [sat.u2, sat.u3, sat.u4].map(pct).join(", "),
+        shares(&[sat.u2, sat.u3, sat.u4], ", "),
         num(r.effort_abs.u1),
         r.missed_ticks.to_string(),
     ]

@@ -408,3 +408,95 @@ fn the_numbers_in_report_md_are_those_of_metrics_json() {
         assert!(line.contains(verdict), "{traj}: expected {verdict}: {line}");
     }
 }
+
+/// Fields of metrics.json that measure the machine, not the flight: wall
+/// time, process ids, compute and solve times, throughput, where the
+/// services ran and how late their answers were.
+const WALL_CLOCK: [&str; 11] = [
+    "started",
+    "wall_s",
+    "pid",
+    "compute_us",
+    "solve_us",
+    "ticks_per_s",
+    "ipc_share",
+    "placement",
+    "answer_latency_us",
+    "late_ticks",
+    "handover_ms",
+];
+
+fn without_wall_clock(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(map) => {
+            map.retain(|k, _| !WALL_CLOCK.contains(&k.as_str()));
+            map.values_mut().for_each(without_wall_clock);
+        }
+        serde_json::Value::Array(items) => items.iter_mut().for_each(without_wall_clock),
+        _ => {}
+    }
+}
+
+/// Paths where `a` and `b` differ (numbers within 1e-12 relative agree:
+/// the same arithmetic on another CPU of this kind may round a libm call
+/// differently, nothing else).
+fn differences(a: &serde_json::Value, b: &serde_json::Value, path: &str, out: &mut Vec<String>) {
+    use serde_json::Value::{Array, Number, Object};
+    match (a, b) {
+        (Object(x), Object(y)) => {
+            for k in x.keys().chain(y.keys().filter(|k| !x.contains_key(*k))) {
+                let p = format!("{path}.{k}");
+                match (x.get(k), y.get(k)) {
+                    (Some(u), Some(v)) => differences(u, v, &p, out),
+                    _ => out.push(format!("{p}: only on one side")),
+                }
+            }
+        }
+        (Array(x), Array(y)) if x.len() != y.len() => {
+            out.push(format!("{path}: {} on record, {} now", x.len(), y.len()));
+        }
+        (Array(x), Array(y)) => {
+            for (i, (u, v)) in x.iter().zip(y).enumerate() {
+                differences(u, v, &format!("{path}[{i}]"), out);
+            }
+        }
+        (Number(x), Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            if (x - y).abs() > 1e-12 * x.abs().max(y.abs()) {
+                out.push(format!("{path}: {x} on record, {y} now"));
+            }
+        }
+        _ if a != b => out.push(format!("{path}: {a} on record, {b} now")),
+        _ => {}
+    }
+}
+
+/// The default job's results are those on record in
+/// tests/golden/thesis-metrics.json, field for field, apart from the
+/// wall-clock ones: a restructuring that changes a result fails here. After
+/// a change that is meant to move results, record them again with
+/// `QUADMPC_BLESS=1 cargo test -p quadmpc-tests --test main_job` and say why
+/// in the commit.
+#[test]
+fn the_default_jobs_results_are_those_on_record() {
+    let (done, _, _) = main_job();
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/golden/thesis-metrics.json");
+    let text = std::fs::read_to_string(done.run.run_dir().join("metrics.json")).unwrap();
+    let mut now: serde_json::Value = serde_json::from_str(&text).unwrap();
+    without_wall_clock(&mut now);
+    if std::env::var_os("QUADMPC_BLESS").is_some() {
+        let pretty = serde_json::to_string_pretty(&now).unwrap() + "\n";
+        std::fs::write(path, pretty).unwrap();
+        return;
+    }
+    let recorded: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).expect("results on record")).unwrap();
+    let mut diff = Vec::new();
+    differences(&recorded, &now, "", &mut diff);
+    assert!(
+        diff.is_empty(),
+        "{} results differ from tests/golden/thesis-metrics.json:\n{}",
+        diff.len(),
+        diff.iter().take(20).cloned().collect::<Vec<_>>().join("\n")
+    );
+}

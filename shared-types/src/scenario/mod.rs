@@ -111,7 +111,7 @@ impl Scenario {
 
     /// How long the flights of `exp` are, s: its own duration, or that of
     /// its kind of reference.
-    pub(crate) fn flight_duration(&self, exp: &Experiment) -> f64 {
+    fn flight_duration(&self, exp: &Experiment) -> f64 {
         exp.duration_s.unwrap_or(match exp.kind {
             ExperimentKind::Tracking => self.reference.duration_s,
             ExperimentKind::Attitude => self.attitude_tests.duration_s,

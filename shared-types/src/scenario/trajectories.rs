@@ -134,16 +134,10 @@ impl TrajectorySpec {
                 short(speed_limit_m_s)
             )
         };
-        let fast = |speed: f64, runs: &str| {
-            (speed > speed_limit_m_s).then(|| {
-                Invalid::new(
-                    "rate_rad_s",
-                    format!("the path runs {runs}{} m/s, {}", short(speed), too_fast()),
-                )
-            })
-        };
-        match self {
-            Self::Waypoints { points } => waypoint_warnings(points, speed_limit_m_s, too_fast()),
+        let (speed, runs) = match self {
+            Self::Waypoints { points } => {
+                return waypoint_warnings(points, speed_limit_m_s, &too_fast());
+            }
             Self::Circle {
                 radius_m,
                 rate_rad_s,
@@ -153,18 +147,25 @@ impl TrajectorySpec {
                 radius_m,
                 rate_rad_s,
                 ..
-            } => fast(radius_m * rate_rad_s.abs(), "at ")
-                .into_iter()
-                .collect(),
+            } => (radius_m * rate_rad_s.abs(), "at"),
             Self::FigureEight {
                 amplitude_m,
                 rate_rad_s,
                 ..
-            } => {
-                let speed = std::f64::consts::SQRT_2 * amplitude_m * rate_rad_s.abs();
-                fast(speed, "at up to ").into_iter().collect()
-            }
-        }
+            } => (
+                std::f64::consts::SQRT_2 * amplitude_m * rate_rad_s.abs(),
+                "at up to",
+            ),
+        };
+        (speed > speed_limit_m_s)
+            .then(|| {
+                Invalid::new(
+                    "rate_rad_s",
+                    format!("the path runs {runs} {} m/s, {}", short(speed), too_fast()),
+                )
+            })
+            .into_iter()
+            .collect()
     }
 }
 
@@ -239,7 +240,7 @@ fn validate_waypoints(points: &[Waypoint]) -> Result<(), Invalid> {
 
 /// A waypoint beyond the envelope, and a leg flown faster than the limit
 /// (`too_fast` says why that matters).
-fn waypoint_warnings(points: &[Waypoint], speed_limit_m_s: f64, too_fast: String) -> Vec<Invalid> {
+fn waypoint_warnings(points: &[Waypoint], speed_limit_m_s: f64, too_fast: &str) -> Vec<Invalid> {
     let mut out = Vec::new();
     for (i, p) in points.iter().enumerate() {
         let key = format!("points[{i}]");

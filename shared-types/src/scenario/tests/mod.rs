@@ -1,0 +1,27 @@
+//! The scenario checks seen from the file: each test writes a scenario and
+//! asserts what `Scenario::parse` answers, key and line.
+
+use super::*;
+
+mod bounds;
+mod flights;
+mod parse;
+mod sections;
+mod warnings;
+
+pub(super) const MINIMAL: &str = r#"
+name = "minimal"
+
+[[experiments]]
+name = "track"
+kind = "tracking"
+trajectories = ["circle"]
+controllers = ["lmpc", "nmpc"]
+"#;
+
+pub(super) fn refused(src: &str) -> ScenarioError {
+    match Scenario::parse(src) {
+        Ok(_) => panic!("accepted:\n{src}"),
+        Err(e) => e,
+    }
+}

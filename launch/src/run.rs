@@ -143,7 +143,7 @@ pub fn fly_all(
                     let cpu = placer.place();
                     let update = |o: &FlightOutcome| {
                         let mut all = parts.lock().expect("not poisoned");
-                        all[plan.index] = Some(part(scenario, plan, o));
+                        all[plan.index] = Some(part(plan, o));
                         let mut metrics = assemble(&base, &all);
                         metrics.wall_s = started.elapsed().as_secs_f64();
                         if let Err(e) = write_metrics(dir, &metrics) {
@@ -215,14 +215,14 @@ fn assemble(base: &RunMetrics, parts: &[Option<RunMetrics>]) -> RunMetrics {
 }
 
 /// One flight's results (finished or so far) as its part of the run's metrics.
-fn part(scenario: &Scenario, plan: &FlightPlan, o: &FlightOutcome) -> RunMetrics {
+fn part(plan: &FlightPlan, o: &FlightOutcome) -> RunMetrics {
     let mut metrics = RunMetrics::default();
-    record(&mut metrics, scenario, plan, o);
+    record(&mut metrics, plan, o);
     metrics
 }
 
 /// Adds one flight's results to the run's metrics.
-fn record(metrics: &mut RunMetrics, scenario: &Scenario, plan: &FlightPlan, o: &FlightOutcome) {
+fn record(metrics: &mut RunMetrics, plan: &FlightPlan, o: &FlightOutcome) {
     let mut diagnosis = o.diagnosis.clone();
     let mut add = |text: String| {
         diagnosis = Some(match diagnosis.take() {
@@ -244,13 +244,13 @@ fn record(metrics: &mut RunMetrics, scenario: &Scenario, plan: &FlightPlan, o: &
     let finished =
         !(o.interrupted || o.fatal) && (o.diverged || o.rows.len() as u64 == plan.ticks());
     if plan.is_attitude_only() {
-        let mut m = quadmpc_metrics::attitude(plan, &scenario.attitude_tests, &o.rows);
+        let mut m = quadmpc_metrics::attitude(plan, &o.rows);
         m.diverged = o.diverged;
         m.diagnosis = diagnosis;
         m.complete = finished;
         metrics.attitude.push(m);
     } else {
-        let mut m = quadmpc_metrics::tracking(plan, &o.rows, scenario.vehicle.torque_limits_nm());
+        let mut m = quadmpc_metrics::tracking(plan, &o.rows);
         m.diverged = o.diverged;
         m.diagnosis = diagnosis;
         m.wall_s = o.wall_s;

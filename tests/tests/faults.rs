@@ -4,7 +4,6 @@
 use quadmpc_services::namespace;
 use quadmpc_services::topic::Outbox;
 use quadmpc_tests::{Run, max_error_from};
-use shared_types::outputs::LateTick;
 use shared_types::services::{ACTUATOR_COMMAND, ESTIMATE, SETPOINT};
 use shared_types::{ActuatorCommand, Setpoint, Stamp, StateEstimate};
 use std::time::Duration;
@@ -463,9 +462,8 @@ fn a_late_tick_in_real_time_names_the_service_that_was_late() {
     // Each late tick blames the first silent hop, else the slowest (on a
     // loaded machine other services are late too, now and then).
     for t in &s.late_ticks {
-        let i = LateTick::CHAIN
-            .iter()
-            .position(|c| *c == t.service)
+        let i = shared_types::graph::chain()
+            .position(|n| n.service.name() == t.service)
             .expect("a service of the chain");
         match t.hops_ms.iter().position(Option::is_none) {
             Some(silent) => assert_eq!(i, silent, "{t:?}"),

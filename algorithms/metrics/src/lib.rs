@@ -16,7 +16,7 @@ pub mod format;
 use shared_types::outputs::{
     AttitudeMetrics, Percentiles, Rpy, TelemetryRow, TrackingMetrics, U234, U1234, Xyz,
 };
-use shared_types::scenario::{AttitudeTest, AttitudeTestSettings, FlightPlan, FlightReference};
+use shared_types::scenario::{AttitudeTest, FlightPlan, FlightReference};
 
 /// Root mean square of `e` (0 for an empty signal).
 pub fn rmse(e: &[f64]) -> f64 {
@@ -176,15 +176,12 @@ fn column(rows: &[TelemetryRow], f: impl Fn(&TelemetryRow) -> f64) -> Vec<f64> {
 }
 
 /// Tracking metrics of a flight from its telemetry (errors = reference − true
-/// position). `torque_limits` are `[|U2|, |U3|, |U4|]` max (N·m). The caller
+/// position); torque saturation against the plan's vehicle limits. The caller
 /// sets what the telemetry cannot know: `diverged`, `diagnosis`, `wall_s`, and
 /// `controller` when another controller than the plan's flew.
-pub fn tracking(
-    plan: &FlightPlan,
-    rows: &[TelemetryRow],
-    torque_limits: [f64; 3],
-) -> TrackingMetrics {
+pub fn tracking(plan: &FlightPlan, rows: &[TelemetryRow]) -> TrackingMetrics {
     let dt = plan.ts_s();
+    let torque_limits = plan.vehicle.torque_limits_nm();
     let ex = column(rows, |r| r.ref_x_m - r.x_m);
     let ey = column(rows, |r| r.ref_y_m - r.y_m);
     let ez = column(rows, |r| r.ref_z_m - r.z_m);
@@ -257,12 +254,9 @@ pub fn tracking(
 /// are defined for the step test only; for the sine test they are 0 / `None`
 /// and `rmse_rad` is the measure. The caller sets `diverged`, `diagnosis` and
 /// `controller` as for [`tracking`].
-pub fn attitude(
-    plan: &FlightPlan,
-    settings: &AttitudeTestSettings,
-    rows: &[TelemetryRow],
-) -> AttitudeMetrics {
+pub fn attitude(plan: &FlightPlan, rows: &[TelemetryRow]) -> AttitudeMetrics {
     let dt = plan.ts_s();
+    let settings = &plan.attitude_tests;
     let t = column(rows, |r| r.t_s);
     let angles = [
         column(rows, |r| r.roll_rad),

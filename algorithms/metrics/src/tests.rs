@@ -163,7 +163,7 @@ fn tracking_metrics_from_telemetry() {
     let p = plan(
         "name = \"t\"\n[[experiments]]\nname = \"e\"\nkind = \"tracking\"\ntrajectories = [\"circle\"]\ncontrollers = [\"nmpc\"]\nduration_s = 2.0\n",
     );
-    let limits = [1.257, 1.257, 0.2145];
+    let limits = p.vehicle.torque_limits_nm();
     let rows: Vec<TelemetryRow> = (0..200)
         .map(|k| TelemetryRow {
             tick: k,
@@ -175,13 +175,13 @@ fn tracking_metrics_from_telemetry() {
             ref_z_m: 3.0,
             z_m: 3.0,
             u1_n: 15.0,
-            u2_nm: if k < 50 { 1.257 } else { 0.0 },
-            u4_nm: -0.2145,
+            u2_nm: if k < 50 { limits[0] } else { 0.0 },
+            u4_nm: -limits[2],
             missed_ticks: k / 100,
             ..Default::default()
         })
         .collect();
-    let m = tracking(&p, &rows, limits);
+    let m = tracking(&p, &rows);
     assert_eq!(m.flight, "e/circle/nmpc");
     assert_eq!(m.trajectory, "circle");
     assert!(close(m.rmse_m.x, 0.1, 1e-12) && close(m.rmse_m.y, 0.2, 1e-12) && m.rmse_m.z == 0.0);
@@ -195,7 +195,7 @@ fn tracking_metrics_from_telemetry() {
     );
     assert_eq!((m.ticks, m.missed_ticks, m.complete), (200, 1, true));
     assert_eq!((m.np, m.nc, m.ts_s), (20, 6, 0.01));
-    assert!(!tracking(&p, &rows[..150], limits).complete);
+    assert!(!tracking(&p, &rows[..150]).complete);
 }
 
 #[test]
@@ -203,7 +203,6 @@ fn attitude_metrics_from_telemetry() {
     let p = plan(
         "name = \"t\"\n[[experiments]]\nname = \"a\"\nkind = \"attitude\"\ntests = [\"step\"]\ncontrollers = [\"lmpc\"]\nduration_s = 10.0\nhorizon = { ts_s = 0.01 }\n",
     );
-    let settings = AttitudeTestSettings::default();
     let tau = [0.2, 0.3, 0.5];
     let rows: Vec<TelemetryRow> = (0..1000)
         .map(|k| {
@@ -224,7 +223,7 @@ fn attitude_metrics_from_telemetry() {
             }
         })
         .collect();
-    let m = attitude(&p, &settings, &rows);
+    let m = attitude(&p, &rows);
     assert_eq!((m.test.as_str(), m.controller.as_str()), ("step", "lmpc"));
     for (got, tau) in [
         (m.settling_s.roll, tau[0]),

@@ -197,14 +197,14 @@ pub fn fly(plan: &FlightPlan, attitude: Option<ControllerKind>) -> Result<Flight
     let wall_s = started.elapsed().as_secs_f64();
     let diagnosis = divergence.as_ref().map(|d| d.to_string());
     let metrics = if attitude_only {
-        let mut m = quadmpc_metrics::attitude(plan, &plan.attitude_tests, &telemetry);
+        let mut m = quadmpc_metrics::attitude(plan, &telemetry);
         m.controller = first.name().to_string();
         m.diverged = divergence.is_some();
         m.diagnosis = diagnosis;
         m.complete = true;
         FlightMetrics::Attitude(m)
     } else {
-        let mut m = quadmpc_metrics::tracking(plan, &telemetry, plan.vehicle.torque_limits_nm());
+        let mut m = quadmpc_metrics::tracking(plan, &telemetry);
         m.controller = first.name().to_string();
         m.diverged = divergence.is_some();
         m.diagnosis = diagnosis;

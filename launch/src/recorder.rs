@@ -10,7 +10,7 @@
 
 use anyhow::{Context, Result};
 use iceoryx2::prelude::Node;
-use quadmpc_services::topic::{Ipc, Subscription};
+use quadmpc_services::topic::{Ipc, Message, Subscription};
 use shared_types::graph;
 use shared_types::outputs::{LateTick, MAX_LATE_TICKS, TelemetryRow};
 use shared_types::services::{
@@ -204,6 +204,17 @@ fn hold<T: Copy + Default>(held: &mut Option<T>, got: Option<T>, gaps: &mut u64)
     held.unwrap_or_default()
 }
 
+/// A subscription to a topic the graph table says is recorded.
+fn recorded<T: Message>(node: &Node<Ipc>, topic: &Topic) -> Result<Subscription<T>> {
+    if !graph::RECORDED.contains(topic) {
+        anyhow::bail!(
+            "{} is not among the graph table's recorded topics",
+            topic.name
+        );
+    }
+    Subscription::open(node, topic, RECORDER_BUFFER)
+}
+
 fn us(ns: u64) -> f64 {
     ns as f64 / 1000.0
 }
@@ -232,11 +243,11 @@ impl Recorder {
     fn with_writer(node: &Node<Ipc>, writer: Option<TelemetryFile>, ticks: u64) -> Result<Self> {
         Ok(Self {
             ticks,
-            truth: Subscription::open(node, &TRUE_STATE, RECORDER_BUFFER)?,
-            setpoints: Subscription::open(node, &SETPOINT, RECORDER_BUFFER)?,
-            attitude: Subscription::open(node, &ATTITUDE_COMMAND, RECORDER_BUFFER)?,
-            estimates: Subscription::open(node, &ESTIMATE, RECORDER_BUFFER)?,
-            actuators: Subscription::open(node, &ACTUATOR_COMMAND, RECORDER_BUFFER)?,
+            truth: recorded(node, &TRUE_STATE)?,
+            setpoints: recorded(node, &SETPOINT)?,
+            attitude: recorded(node, &ATTITUDE_COMMAND)?,
+            estimates: recorded(node, &ESTIMATE)?,
+            actuators: recorded(node, &ACTUATOR_COMMAND)?,
             parts: BTreeMap::new(),
             writer,
             rows: Vec::new(),

@@ -5,10 +5,8 @@ use super::bars::Bars;
 use super::scene_view::trajectory_view;
 use super::tables::{attitude_table, service_table, tracking_table};
 use super::title::title;
-use super::{
-    CHART_H, COMPARISON_SCENE_H, ViewState, controller_color, controller_label, first_or_say,
-};
-use super::{sig, variant_label};
+use super::{CHART_H, COMPARISON_SCENE_H, ViewState, first_or_say};
+use super::{controller_color, controller_label, sig, variant_label};
 use crate::model::quantities::{mean, norm, unique};
 use crate::model::{DashboardModel, Flight, FlightKind};
 use egui::{RichText, Ui, Vec2, vec2};

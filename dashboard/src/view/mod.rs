@@ -4,8 +4,8 @@
 //! [`ViewState`]; the host renders them with
 //! [`crate::render::SceneRenderer`] and hands back texture ids.
 //!
-//! - [`overview`]: one experiment/subject/variant, all controllers together.
-//! - [`comparison`]: every flight of an experiment family side by side.
+//! - `overview`: one experiment/subject/variant, all controllers together.
+//! - `comparison`: every flight of an experiment family side by side.
 //! - `title`, `scene_view`, `plots`, `bars`, `tables`: the pieces pages are made of.
 
 mod bars;

@@ -331,22 +331,15 @@ fn services(flight: &str, rows: &[TelemetryRow]) -> FlightServices {
             max: at(1.0),
         }
     };
-    type Column = (&'static str, fn(&TelemetryRow) -> f64);
-    let columns: [Column; 5] = [
-        ("trajectory", |r| r.trajectory_us),
-        ("position-pid", |r| r.position_pid_us),
-        ("attitude-mpc", |r| r.attitude_mpc_us),
-        ("plant", |r| r.plant_us),
-        ("estimator", |r| r.estimator_us),
-    ];
-    let services: BTreeMap<String, ServiceMetrics> = columns
+    let services: BTreeMap<String, ServiceMetrics> = shared_types::graph::LOOP
         .iter()
         .enumerate()
-        .map(|(i, (name, f))| {
+        .map(|(i, node)| {
+            let name = node.service.name();
             let m = ServiceMetrics {
                 pid: 1000 + i as u32,
                 messages: rows.len() as u64,
-                compute_us: pct(*f),
+                compute_us: pct(node.compute_us),
                 rejected: 0,
                 lost: 0,
             };

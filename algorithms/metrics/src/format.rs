@@ -30,6 +30,46 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// Three significant digits, for a cell with little room (the dashboard's
+/// tables and plot labels); a non-finite value is [`MISSING`].
+pub fn short(v: f64) -> String {
+    if !v.is_finite() {
+        return MISSING.into();
+    }
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if a >= 100.0 {
+        format!("{v:.0}")
+    } else if a >= 10.0 {
+        format!("{v:.1}")
+    } else if a >= 1.0 {
+        format!("{v:.2}")
+    } else if a >= 0.001 {
+        format!("{v:.3}")
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
+/// Values in `digits` ([`num`] or [`short`]) joined by `sep`.
+pub fn join_in(values: &[f64], sep: &str, digits: fn(f64) -> String) -> String {
+    values
+        .iter()
+        .map(|&v| digits(v))
+        .collect::<Vec<_>>()
+        .join(sep)
+}
+
+/// Times that may never have come, in `digits`, joined by `sep`.
+pub fn join_or_never(values: &[Option<f64>], sep: &str, digits: fn(f64) -> String) -> String {
+    values
+        .iter()
+        .map(|v| v.map_or_else(|| NEVER.into(), digits))
+        .collect::<Vec<_>>()
+        .join(sep)
+}
+
 /// A share in 0..=1 as a percentage with one decimal: `0.0123` → `1.2 %`.
 pub fn pct(frac: f64) -> String {
     format!("{:.1} %", 100.0 * frac)
@@ -53,7 +93,7 @@ pub fn or_missing(v: Option<f64>) -> String {
 /// Values in [`num`] joined by `sep` (`", "` in report.md, `" / "` in the
 /// dashboard's cells).
 pub fn join(values: &[f64], sep: &str) -> String {
-    values.iter().map(|&v| num(v)).collect::<Vec<_>>().join(sep)
+    join_in(values, sep, num)
 }
 
 /// x, y, z in [`num`], joined by `sep`.
@@ -68,7 +108,7 @@ pub fn rpy(v: &Rpy<f64>, sep: &str) -> String {
 
 /// Roll, pitch, yaw times that may never have come, joined by `sep`.
 pub fn rpy_or_never(v: &Rpy<Option<f64>>, sep: &str) -> String {
-    [v.roll, v.pitch, v.yaw].map(or_never).join(sep)
+    join_or_never(&[v.roll, v.pitch, v.yaw], sep, num)
 }
 
 /// Median / p99 / max, the order every timing cell uses.
@@ -88,6 +128,22 @@ mod tests {
         assert_eq!(num(12.345), "12.345");
         assert_eq!(num(-123.45), "-123.5");
         assert_eq!(num(54.9), "54.900");
+    }
+
+    #[test]
+    fn short_numbers_keep_three_significant_digits() {
+        assert_eq!(short(0.0), "0");
+        assert_eq!(short(0.12345), "0.123");
+        assert_eq!(short(1.2345), "1.23");
+        assert_eq!(short(12.345), "12.3");
+        assert_eq!(short(-123.45), "-123");
+        assert_eq!(short(1.827e-13), "1.8e-13");
+        assert_eq!(short(f64::NAN), MISSING);
+        assert_eq!(join_in(&[1.0, 0.5], " / ", short), "1.00 / 0.500");
+        assert_eq!(
+            join_or_never(&[None, Some(0.5)], " / ", short),
+            "never / 0.500"
+        );
     }
 
     #[test]

@@ -19,19 +19,17 @@ mod title;
 use crate::model::{DashboardModel, Flight, FlightKind, Page};
 use crate::render::Scene;
 use egui::{Color32, Ui, Vec2, vec2};
+use quadmpc_metrics::format;
 use shared_types::ControllerKind;
+use shared_types::graph;
 use shared_types::outputs::Xyz;
 use std::collections::BTreeMap;
 use tables::table_height;
 
-/// Services in the order of the loop.
-pub const SERVICES: [&str; 5] = [
-    "trajectory",
-    "position-pid",
-    "attitude-mpc",
-    "plant",
-    "estimator",
-];
+/// Services in the order of the graph table.
+fn services() -> impl Iterator<Item = &'static str> {
+    graph::LOOP.iter().map(|n| n.service.name())
+}
 
 /// A 3D view the page asked for, and its texture once the host has drawn it.
 pub struct SceneSlot {
@@ -161,34 +159,15 @@ fn variant_label(variant: &str) -> String {
 
 // ------------------------------------------------------------- formatting
 
-/// Three significant digits, plain notation for everyday magnitudes.
-pub fn sig(v: f64) -> String {
-    if !v.is_finite() {
-        return format!("{v}");
-    }
-    let a = v.abs();
-    if a == 0.0 {
-        "0".into()
-    } else if a >= 100.0 {
-        format!("{v:.0}")
-    } else if a >= 10.0 {
-        format!("{v:.1}")
-    } else if a >= 1.0 {
-        format!("{v:.2}")
-    } else if a >= 0.001 {
-        format!("{v:.3}")
-    } else {
-        format!("{v:.1e}")
-    }
-}
+// A number in a cell: three significant digits, as everywhere in quadmpc.
+use quadmpc_metrics::format::short as sig;
 
 fn triple(v: [f64; 3]) -> String {
-    format!("{} / {} / {}", sig(v[0]), sig(v[1]), sig(v[2]))
+    format::join_in(&v, " / ", sig)
 }
 
 fn triple_opt(v: [Option<f64>; 3]) -> String {
-    let f = |x: Option<f64>| x.map(sig).unwrap_or_else(|| "never".into());
-    format!("{} / {} / {}", f(v[0]), f(v[1]), f(v[2]))
+    format::join_or_never(&v, " / ", sig)
 }
 
 fn xyz(v: Xyz) -> String {
@@ -207,16 +186,6 @@ fn display_time(rfc3339: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn numbers_keep_three_significant_digits() {
-        assert_eq!(sig(0.0), "0");
-        assert_eq!(sig(0.12345), "0.123");
-        assert_eq!(sig(1.2345), "1.23");
-        assert_eq!(sig(12.345), "12.3");
-        assert_eq!(sig(-123.45), "-123");
-        assert_eq!(sig(1.827e-13), "1.8e-13");
-    }
 
     #[test]
     fn run_start_time_is_shown_in_utc() {

@@ -2,7 +2,7 @@
 //! metrics beside the thesis's figures, and compute time per service.
 
 use super::{
-    ITEM_SPACING, SERVICES, controller_color, controller_label, sig, triple, triple_opt,
+    ITEM_SPACING, controller_color, controller_label, services, sig, triple, triple_opt,
     variant_label, xyz,
 };
 use crate::model::{DashboardModel, Flight};
@@ -306,7 +306,7 @@ pub(super) fn service_table(
         headers.extend(["path / test", "variant"]);
     }
     headers.push("controller");
-    headers.extend(SERVICES);
+    headers.extend(services());
     headers.extend(["ticks / wall s", "outside services"]);
     let rows = flights
         .iter()
@@ -329,7 +329,7 @@ fn service_row(model: &DashboardModel, f: &Flight, with_subject: bool) -> Vec<Ce
     }
     cells.push(controller_cell(&f.key.controller));
     let s = model.services(&f.name);
-    for svc in SERVICES {
+    for svc in services() {
         let text = s
             .and_then(|s| s.services.get(svc))
             .map(|m| {

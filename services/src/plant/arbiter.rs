@@ -159,7 +159,9 @@ impl Arbiter {
         let active = self.authority.active();
         let verdict = match (active, self.answer(active)) {
             (FALLBACK_ID, _) => {
-                self.missed += u64::from(!fallback_ready);
+                if !fallback_ready {
+                    self.missed += 1;
+                }
                 Verdict::Fallback
             }
             (_, Some(a)) => {

@@ -68,3 +68,41 @@ impl Fallback {
         self.controller.step(&cmd, &self.estimate).u
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::Stamp;
+    use shared_types::scenario::Scenario;
+
+    fn plan() -> FlightPlan {
+        let src = include_str!("../../../scenarios/thesis.toml");
+        Scenario::parse(src).unwrap().flights().remove(0)
+    }
+
+    #[test]
+    fn with_no_attitude_command_it_levels_the_vehicle_at_hover_thrust() {
+        let plan = plan();
+        let mut f = Fallback::for_flight(&plan).unwrap();
+        f.observe(&SensorReading::default());
+        assert!(!f.ready(0));
+        let u = f.fly();
+        assert_eq!(u[0], plan.vehicle.weight_n());
+        assert_eq!(&u[1..], &[0.0; 3], "level and still: no torque");
+    }
+
+    #[test]
+    fn it_flies_the_last_checked_attitude_command() {
+        let mut f = Fallback::for_flight(&plan()).unwrap();
+        let command = |tick, thrust| AttitudeCommand {
+            stamp: Stamp::new(tick, tick as f64 * 0.01),
+            thrust,
+            ..Default::default()
+        };
+        f.take(command(4, 5.0)).unwrap();
+        assert!(f.ready(4) && !f.ready(5));
+        assert!(f.take(command(5, f64::NAN)).is_err());
+        assert!(f.take(command(3, 6.0)).is_err(), "out of order");
+        assert_eq!(f.fly()[0], 5.0);
+    }
+}

@@ -82,3 +82,35 @@ impl Physics {
         reading
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::scenario::Scenario;
+
+    fn physics() -> (Physics, f64) {
+        let src = include_str!("../../../scenarios/thesis.toml");
+        let plan = Scenario::parse(src).unwrap().flights().remove(0);
+        (Physics::for_flight(&plan), plan.vehicle.weight_n())
+    }
+
+    #[test]
+    fn a_command_is_held_over_the_interval_and_hover_stays_in_the_envelope() {
+        let (mut p, weight) = physics();
+        let u = [weight, 0.0, 0.0, 0.0];
+        p.fly(0, u).unwrap();
+        assert_eq!(p.held(), u);
+        assert!(!p.diverged());
+        let reading = p.measure(1, 0.01, &p.state());
+        assert_eq!(reading.stamp.tick, 1);
+        assert_eq!(reading.applied, p.applied());
+    }
+
+    #[test]
+    fn a_non_finite_command_is_a_bug_and_is_not_held() {
+        let (mut p, weight) = physics();
+        p.fly(0, [weight, 0.0, 0.0, 0.0]).unwrap();
+        assert!(p.fly(1, [f64::NAN, 0.0, 0.0, 0.0]).is_err());
+        assert_eq!(p.held(), [weight, 0.0, 0.0, 0.0]);
+    }
+}

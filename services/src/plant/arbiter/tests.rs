@@ -12,6 +12,11 @@ fn answer(id: u32, tick: u64, u1: f64) -> ActuatorCommand {
     }
 }
 
+/// The verdict that flies `u1` (the tests' answers carry only U1).
+fn apply(u1: f64) -> Verdict {
+    Verdict::Apply([u1, 0.0, 0.0, 0.0])
+}
+
 fn handover(seq: u64, to: u32, on_time_ticks: u32) -> Handover {
     Handover {
         seq,
@@ -40,10 +45,7 @@ fn the_active_answer_for_the_collected_tick_flies_and_others_are_not_applied() {
     );
     a.take(answer(1, 3, 7.0), Some(3)).unwrap();
     assert!(a.complete(3, false));
-    assert_eq!(
-        a.conclude(3, t0, false),
-        Verdict::Apply([7.0, 0.0, 0.0, 0.0])
-    );
+    assert_eq!(a.conclude(3, t0, false), apply(7.0));
     assert_eq!((a.missed(), a.flew_fallback()), (0, false));
     assert!(!a.complete(4, false), "the answers of tick 3 are forgotten");
     a.take(answer(1, 4, 1.0), None).unwrap();
@@ -110,10 +112,7 @@ fn real_time_holds_the_last_command_until_the_active_instance_timed_out() {
     let ms = Duration::from_millis;
     let mut a = flying(Some(PATIENCE), t0);
     a.take(answer(1, 0, 5.0), Some(0)).unwrap();
-    assert_eq!(
-        a.conclude(0, t0 + ms(10), false),
-        Verdict::Apply([5.0, 0.0, 0.0, 0.0])
-    );
+    assert_eq!(a.conclude(0, t0 + ms(10), false), apply(5.0));
     assert_eq!(a.conclude(1, t0 + ms(20), false), Verdict::Hold);
     assert_eq!(a.conclude(2, t0 + ms(59), false), Verdict::Hold);
     assert_eq!((a.active(), a.missed(), a.flew_fallback()), (1, 2, false));
@@ -144,23 +143,14 @@ fn the_pending_instance_is_waited_for_from_the_first_tick_published_after_the_re
     );
     a.take(answer(2, 6, 2.0), Some(6)).unwrap();
     assert!(a.complete(6, false));
-    assert_eq!(
-        a.conclude(6, t0, false),
-        Verdict::Apply([1.0, 0.0, 0.0, 0.0])
-    );
+    assert_eq!(a.conclude(6, t0, false), apply(1.0));
     a.take(answer(1, 7, 1.0), Some(7)).unwrap();
-    assert_eq!(
-        a.conclude(7, t0, false),
-        Verdict::Apply([1.0, 0.0, 0.0, 0.0])
-    );
+    assert_eq!(a.conclude(7, t0, false), apply(1.0));
     // Its answer to tick 7 comes once tick 8 is collected: late, the count restarts.
     a.take(answer(2, 7, 2.0), Some(8)).unwrap();
     a.take(answer(1, 8, 1.0), Some(8)).unwrap();
     a.take(answer(2, 8, 2.0), Some(8)).unwrap();
-    assert_eq!(
-        a.conclude(8, t0, false),
-        Verdict::Apply([1.0, 0.0, 0.0, 0.0])
-    );
+    assert_eq!(a.conclude(8, t0, false), apply(1.0));
     assert_eq!(
         a.active(),
         1,
@@ -170,7 +160,7 @@ fn the_pending_instance_is_waited_for_from_the_first_tick_published_after_the_re
     a.take(answer(2, 9, 2.0), Some(9)).unwrap();
     assert_eq!(
         a.conclude(9, t0, false),
-        Verdict::Apply([2.0, 0.0, 0.0, 0.0]),
+        apply(2.0),
         "the second consecutive answer on time hands over, and that answer flies"
     );
     assert_eq!(a.active(), 2);

@@ -357,14 +357,18 @@ fn a_live_swap_request_swaps_the_mpc() {
 fn a_burst_of_scenario_swaps_is_coalesced_and_never_exceeds_the_ports() {
     // Six swaps inside one handover window: the first flies, the rest wait
     // in one slot where the latest wins; it is started once the first has
-    // taken over (here: nmpc, already flying, so it is not started at all).
+    // taken over and the MPC it replaced has exited (here: nmpc, already
+    // flying, so it is not started at all). On a busy machine that exit may
+    // come after the flight's end: then the last is recorded as not started
+    // for that reason, never dropped.
     let swaps = ["nmpc", "fbl-lmpc", "lmpc", "nmpc", "fbl-lmpc", "nmpc"]
         .iter()
         .enumerate()
         .map(|(i, c)| format!(r#"{{ at = {:.2}, swap = "{c}" }}"#, 2.0 + 0.01 * i as f64))
         .collect::<Vec<_>>()
         .join(", ");
-    let done = Run::start(&circle(r#""lmpc""#, &swaps)).wait(LIMIT);
+    let scenario = circle(r#""lmpc""#, &swaps).replace("duration_s = 5.0", "duration_s = 20.0");
+    let done = Run::start(&scenario).wait(LIMIT);
     done.expect_success();
     let m = done.metrics();
     let t = &m.tracking[0];
@@ -383,7 +387,10 @@ fn a_burst_of_scenario_swaps_is_coalesced_and_never_exceeds_the_ports() {
         );
     }
     assert!(
-        swaps[5].detail.contains("nmpc flies already"),
+        swaps[5].detail.contains("nmpc flies already")
+            || swaps[5]
+                .detail
+                .contains("the flight ended before the swap under way"),
         "{:?}",
         swaps[5]
     );

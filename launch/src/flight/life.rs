@@ -246,6 +246,7 @@ impl Flight<'_> {
 
     fn finish(mut self, how: Interruption) -> Result<FlightOutcome> {
         self.land(how != Interruption::None)?;
+        self.drop_queued_swap();
         self.resolve_events();
         let rows = std::mem::take(&mut self.recorder.rows);
         self.logbook

@@ -196,6 +196,15 @@ impl Flight<'_> {
         Ok(())
     }
 
+    /// A swap still waiting when the flight ends is recorded as not
+    /// started: a request is never lost without a trace.
+    pub(super) fn drop_queued_swap(&mut self) {
+        if let Some(to) = self.swaps.queued.take() {
+            let why = "the flight ended before the swap under way was done".to_string();
+            self.not_started(self.sim_time(), to, why);
+        }
+    }
+
     /// Records a swap to `to` that was not started, and why.
     fn not_started(&mut self, at_s: f64, to: ControllerKind, why: String) {
         let record = self.record(at_s, "swap", String::new(), format!("not started: {why}"));

@@ -28,8 +28,9 @@ pub(super) struct Swaps {
     pub(super) handover_sent: BTreeMap<u32, Instant>,
     /// A swap waiting for the one under way to finish.
     queued: Option<ControllerKind>,
-    /// Lock-step: a swap from the queue is on the schedule, not applied yet.
-    scheduled: bool,
+    /// Lock-step: the swap from the queue that is on the schedule, not
+    /// applied yet.
+    scheduled: Option<ControllerKind>,
 }
 
 impl Swaps {
@@ -43,7 +44,7 @@ impl Swaps {
             handing_over: None,
             handover_sent: BTreeMap::new(),
             queued: None,
-            scheduled: false,
+            scheduled: None,
         })
     }
 
@@ -69,7 +70,9 @@ impl Swaps {
 
     /// What flies once the swaps under way and waiting are done.
     fn target(&self) -> Option<ControllerKind> {
-        self.queued.or(self.names.get(&self.want).copied())
+        self.queued
+            .or(self.scheduled)
+            .or(self.names.get(&self.want).copied())
     }
 }
 
@@ -126,7 +129,7 @@ impl Flight<'_> {
     /// exited yet (the fallback flying after a crash counts too).
     fn swap_in_progress(&self) -> bool {
         let want = self.swaps.want;
-        self.swaps.scheduled
+        self.swaps.scheduled.is_some()
             || self.active() != Some(want)
             || self
                 .graph
@@ -153,7 +156,7 @@ impl Flight<'_> {
             kill: None,
             freeze: None,
         });
-        self.swaps.scheduled = true;
+        self.swaps.scheduled = Some(to);
         self.request_hold()
     }
 
@@ -161,7 +164,7 @@ impl Flight<'_> {
     /// handover — or, during another swap, queued; to what flies, recorded.
     pub(super) fn apply_swap(&mut self, to: ControllerKind, at_s: f64) -> Result<()> {
         // Whichever swap comes now, the scheduled one is among them.
-        self.swaps.scheduled = false;
+        self.swaps.scheduled = None;
         if self.swaps.target() == Some(to) {
             self.not_started(at_s, to, format!("{to} flies already (or is next)"));
             return Ok(());

@@ -15,6 +15,7 @@ use crate::placement::{self, Placer};
 use crate::scenario_file;
 use anyhow::{Context, Result, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use shared_types::ServiceKind;
 use shared_types::outputs::{RunMetrics, rfc3339_utc};
 use shared_types::scenario::{FlightPlan, LoopMode, Scenario};
 use std::path::{Path, PathBuf};
@@ -357,9 +358,12 @@ fn print_summary(m: &RunMetrics) {
             "attitude-mpc µs p50/p99"
         );
         for s in &m.services {
-            let mpc = s.services.get("attitude-mpc").map_or("-".to_string(), |m| {
-                format!("{:.0}/{:.0}", m.compute_us.median, m.compute_us.p99)
-            });
+            let mpc = s
+                .services
+                .get(ServiceKind::AttitudeMpc.name())
+                .map_or("-".to_string(), |m| {
+                    format!("{:.0}/{:.0}", m.compute_us.median, m.compute_us.p99)
+                });
             crate::say!(
                 "{:<44} {:>9.0} {:>9.1}% {:>22}",
                 s.flight,

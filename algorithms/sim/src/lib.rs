@@ -84,93 +84,132 @@ pub struct FlightResult {
 /// swap events then do not apply. Kill events concern processes and are
 /// ignored here.
 pub fn fly(plan: &FlightPlan, attitude: Option<ControllerKind>) -> Result<FlightResult, SimError> {
-    let flight = plan.name.clone();
     let started = Instant::now();
-    let ts = plan.ts_s();
-    let step = plan.plant.step_s;
-    let substeps = ts / step;
-    if !(ts > 0.0 && (substeps - substeps.round()).abs() < 1e-6 && substeps.round() >= 1.0) {
-        return Err(SimError::Plan {
-            flight,
-            message: format!(
-                "the control sample time {ts} s is not a whole multiple of the plant step {step} s"
-            ),
-        });
-    }
-    let attitude_only = plan.is_attitude_only();
-    let reference = Reference::new(plan).map_err(|source| SimError::Trajectory {
-        flight: flight.clone(),
-        source,
-    })?;
-    let control_err = |source| SimError::Control {
-        flight: flight.clone(),
-        source,
-    };
-    let mut position = PositionController::for_flight(plan).map_err(control_err)?;
+    check_sample_time(plan)?;
     let first = attitude.unwrap_or(plan.controller);
-    let make = |kind: ControllerKind| -> Result<Box<dyn AttitudeController>, SimError> {
-        quadmpc_control::for_flight(plan, kind).map_err(control_err)
-    };
-    let mut controller = make(first)?;
-    // Instance ids as the plant sees them: 0 is the fallback.
-    let mut controller_id = u32::from(first != ControllerKind::FallbackPd);
-    let mut swaps: Vec<(f64, ControllerKind)> = if attitude.is_some() {
-        Vec::new()
-    } else {
-        plan.events
-            .iter()
-            .filter_map(|e| e.swap.map(|to| (e.at, to)))
-            .collect()
-    };
-    swaps.sort_by(|a, b| b.0.total_cmp(&a.0));
-
-    let mut plant = Plant::for_flight(plan);
-    let mut sensors = Sensors::for_flight(plan);
+    let mut lp = Loop::new(plan, first, attitude.is_none())?;
     let ticks = plan.ticks();
     let mut telemetry = Vec::with_capacity(ticks as usize);
-    let mut estimator = Estimator::for_flight(plan).map_err(|source| SimError::Estimator {
-        flight: flight.clone(),
-        source,
-    })?;
-    let mut applied = [0.0; 4];
     let mut divergence = None;
-
     for tick in 0..ticks {
-        let t = tick as f64 * ts;
-        if swaps.last().is_some_and(|(at, _)| *at <= t) {
-            let (_, to) = swaps.pop().expect("checked");
-            controller = make(to)?;
-            controller_id += 1;
+        telemetry.push(lp.tick(tick)?);
+        if let Err(d) = check_envelope(&lp.plant.state(), plan.is_attitude_only()) {
+            let ts = plan.ts_s();
+            divergence = Some(DivergenceRecord {
+                tick: tick + 1,
+                t_s: tick as f64 * ts + ts,
+                quantity: d.quantity,
+                value: d.value,
+                limit: d.limit,
+            });
+            break;
         }
-        let truth = plant.state();
-        let reading = sensors.measure(tick, t, &truth, applied);
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    let metrics = metrics(plan, first, &telemetry, divergence.as_ref(), wall_s);
+    Ok(FlightResult {
+        flight: plan.name.clone(),
+        controller: first,
+        telemetry,
+        metrics,
+        divergence,
+        wall_s,
+    })
+}
 
-        let clock = Instant::now();
-        let est = estimator.step(&reading);
-        let estimator_us = micros(clock);
+/// The plant steps a whole number of times per control tick.
+fn check_sample_time(plan: &FlightPlan) -> Result<(), SimError> {
+    let (ts, step) = (plan.ts_s(), plan.plant.step_s);
+    let substeps = ts / step;
+    if ts > 0.0 && (substeps - substeps.round()).abs() < 1e-6 && substeps.round() >= 1.0 {
+        return Ok(());
+    }
+    Err(SimError::Plan {
+        flight: plan.name.clone(),
+        message: format!(
+            "the control sample time {ts} s is not a whole multiple of the plant step {step} s"
+        ),
+    })
+}
 
-        let clock = Instant::now();
-        let sp = reference.setpoint(tick, t);
-        let trajectory_us = micros(clock);
+/// The steps of one flight, built from its plan, and what one tick hands
+/// the next.
+struct Loop<'a> {
+    plan: &'a FlightPlan,
+    reference: Reference,
+    position: PositionController,
+    controller: Box<dyn AttitudeController>,
+    /// Instance id as the plant sees it: 0 is the fallback.
+    controller_id: u32,
+    /// Swap events still to come, latest first.
+    swaps: Vec<(f64, ControllerKind)>,
+    plant: Plant,
+    sensors: Sensors,
+    estimator: Estimator,
+    /// What the rotors made of the last command.
+    applied: [f64; 4],
+}
 
-        let clock = Instant::now();
-        let cmd = position.step(&sp, &est);
-        let position_pid_us = micros(clock);
+impl<'a> Loop<'a> {
+    fn new(plan: &'a FlightPlan, first: ControllerKind, swaps: bool) -> Result<Self, SimError> {
+        let flight = || plan.name.clone();
+        let reference = Reference::new(plan).map_err(|source| SimError::Trajectory {
+            flight: flight(),
+            source,
+        })?;
+        let position = PositionController::for_flight(plan).map_err(|e| control_error(plan, e))?;
+        let mut swaps: Vec<(f64, ControllerKind)> = if swaps {
+            plan.events
+                .iter()
+                .filter_map(|e| e.swap.map(|to| (e.at, to)))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        swaps.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let estimator = Estimator::for_flight(plan).map_err(|source| SimError::Estimator {
+            flight: flight(),
+            source,
+        })?;
+        Ok(Self {
+            plan,
+            reference,
+            position,
+            controller: quadmpc_control::for_flight(plan, first)
+                .map_err(|e| control_error(plan, e))?,
+            controller_id: u32::from(first != ControllerKind::FallbackPd),
+            swaps,
+            plant: Plant::for_flight(plan),
+            sensors: Sensors::for_flight(plan),
+            estimator,
+            applied: [0.0; 4],
+        })
+    }
 
-        let clock = Instant::now();
-        let out = controller.step(&cmd, &est);
-        let attitude_mpc_us = micros(clock);
-
-        let clock = Instant::now();
-        applied = plant.advance(out.u, ts);
-        let plant_us = micros(clock);
-        let rotors = plant.state().rotor_rpm;
-
-        telemetry.push(TelemetryRow {
+    /// Control tick `tick`: a due swap, then sensors, estimator, reference,
+    /// position loop, attitude controller and plant, each timed.
+    fn tick(&mut self, tick: u64) -> Result<TelemetryRow, SimError> {
+        let ts = self.plan.ts_s();
+        let t = tick as f64 * ts;
+        if let Some((_, to)) = self.swaps.pop_if(|(at, _)| *at <= t) {
+            self.controller = quadmpc_control::for_flight(self.plan, to)
+                .map_err(|e| control_error(self.plan, e))?;
+            self.controller_id += 1;
+        }
+        let truth = self.plant.state();
+        let reading = self.sensors.measure(tick, t, &truth, self.applied);
+        let (est, estimator_us) = timed(|| self.estimator.step(&reading));
+        let (sp, trajectory_us) = timed(|| self.reference.setpoint(tick, t));
+        let (cmd, position_pid_us) = timed(|| self.position.step(&sp, &est));
+        let (out, attitude_mpc_us) = timed(|| self.controller.step(&cmd, &est));
+        let (applied, plant_us) = timed(|| self.plant.advance(out.u, ts));
+        self.applied = applied;
+        let rotors = self.plant.state().rotor_rpm;
+        Ok(TelemetryRow {
             tick,
             t_s: t,
-            controller: controller.kind().name().to_string(),
-            controller_id,
+            controller: self.controller.kind().name().to_string(),
+            controller_id: self.controller_id,
             missed_ticks: 0,
             solver_iterations: out.iterations,
             solve_status: out.status as u32,
@@ -180,46 +219,50 @@ pub fn fly(plan: &FlightPlan, attitude: Option<ControllerKind>) -> Result<Flight
             plant_us,
             estimator_us,
             ..TelemetryRow::signals(&sp, &cmd, &truth, &est, applied, rotors)
-        });
-
-        if let Err(d) = check_envelope(&plant.state(), attitude_only) {
-            divergence = Some(DivergenceRecord {
-                tick: tick + 1,
-                t_s: t + ts,
-                quantity: d.quantity,
-                value: d.value,
-                limit: d.limit,
-            });
-            break;
-        }
+        })
     }
+}
 
-    let wall_s = started.elapsed().as_secs_f64();
-    let diagnosis = divergence.as_ref().map(|d| d.to_string());
-    let metrics = if attitude_only {
-        let mut m = quadmpc_metrics::attitude(plan, &telemetry);
+fn control_error(plan: &FlightPlan, source: ControlError) -> SimError {
+    SimError::Control {
+        flight: plan.name.clone(),
+        source,
+    }
+}
+
+/// The flight's metrics from its telemetry; `first` is the controller it
+/// started with.
+fn metrics(
+    plan: &FlightPlan,
+    first: ControllerKind,
+    telemetry: &[TelemetryRow],
+    divergence: Option<&DivergenceRecord>,
+    wall_s: f64,
+) -> FlightMetrics {
+    let diagnosis = divergence.map(|d| d.to_string());
+    if plan.is_attitude_only() {
+        let mut m = quadmpc_metrics::attitude(plan, telemetry);
         m.controller = first.name().to_string();
         m.diverged = divergence.is_some();
         m.diagnosis = diagnosis;
         m.complete = true;
         FlightMetrics::Attitude(m)
     } else {
-        let mut m = quadmpc_metrics::tracking(plan, &telemetry);
+        let mut m = quadmpc_metrics::tracking(plan, telemetry);
         m.controller = first.name().to_string();
         m.diverged = divergence.is_some();
         m.diagnosis = diagnosis;
         m.wall_s = wall_s;
         m.complete = true;
         FlightMetrics::Tracking(m)
-    };
-    Ok(FlightResult {
-        flight: plan.name.clone(),
-        controller: first,
-        telemetry,
-        metrics,
-        divergence,
-        wall_s,
-    })
+    }
+}
+
+/// The result of `f` and how long it took, µs.
+fn timed<R>(f: impl FnOnce() -> R) -> (R, f64) {
+    let clock = Instant::now();
+    let r = f();
+    (r, micros(clock))
 }
 
 fn micros(since: Instant) -> f64 {

@@ -299,6 +299,27 @@ fn summary_line(o: &FlightOutcome) -> String {
 
 /// The tables of the run on the terminal.
 fn print_summary(m: &RunMetrics) {
+    print_tracking(m);
+    print_attitude(m);
+    print_graph(m);
+    for e in &m.events {
+        crate::say!(
+            "event {} at {:.2} s: {} {} -> {}, missed {}, recovered {}, handover {} — {}",
+            e.flight,
+            e.at_s,
+            e.kind,
+            e.from,
+            e.to,
+            e.missed_ticks,
+            e.recovered,
+            e.handover_ms
+                .map_or("-".to_string(), |h| format!("{h:.1} ms")),
+            e.detail
+        );
+    }
+}
+
+fn print_tracking(m: &RunMetrics) {
     if !m.tracking.is_empty() {
         crate::say!(
             "\n{:<44} {:<9} {:>8} {:>8} {:>8} {:>8} {:>6}",
@@ -325,6 +346,9 @@ fn print_summary(m: &RunMetrics) {
             );
         }
     }
+}
+
+fn print_attitude(m: &RunMetrics) {
     if !m.attitude.is_empty() {
         crate::say!(
             "\n{:<44} {:<9} {:>22} {:>24}",
@@ -349,6 +373,11 @@ fn print_summary(m: &RunMetrics) {
             );
         }
     }
+}
+
+/// Per flight the loop's rate, its IPC share and the MPC's compute, then
+/// each flight's margin and late ticks.
+fn print_graph(m: &RunMetrics) {
     if !m.services.is_empty() {
         crate::say!(
             "\n{:<44} {:>9} {:>10} {:>22}",
@@ -375,21 +404,6 @@ fn print_summary(m: &RunMetrics) {
     }
     for s in &m.services {
         print_lateness(s, m.mode == "real-time");
-    }
-    for e in &m.events {
-        crate::say!(
-            "event {} at {:.2} s: {} {} -> {}, missed {}, recovered {}, handover {} — {}",
-            e.flight,
-            e.at_s,
-            e.kind,
-            e.from,
-            e.to,
-            e.missed_ticks,
-            e.recovered,
-            e.handover_ms
-                .map_or("-".to_string(), |h| format!("{h:.1} ms")),
-            e.detail
-        );
     }
 }
 

@@ -116,90 +116,143 @@ pub fn fly_all(
     let started = Instant::now();
     let run = RUNS.fetch_add(1, Ordering::Relaxed);
     let flights = scenario.flights();
-    let workers = (scenario.graph.parallel_flights.max(1) as usize).min(flights.len());
-    let bars = MultiProgress::new();
-    // Each flight's part of metrics.json as last known (in the air or
-    // finished), in flight order whatever order they finish in: the file is
-    // rewritten from these whenever one changes, so a killed launcher leaves
-    // every flight it started listed.
-    let parts: Mutex<Vec<Option<RunMetrics>>> = Mutex::new(flights.iter().map(|_| None).collect());
-    let failure: Mutex<Option<String>> = Mutex::new(None);
-    let fail = |why: String| {
-        failure.lock().expect("not poisoned").get_or_insert(why);
-    };
-    let next = AtomicUsize::new(0);
-    let cancel = AtomicBool::new(false);
     let placement = placement::decide(&scenario.graph, no_pin);
     crate::say!("placement: {}", placement.why);
-    let placer = Placer::new(placement.policy)?;
+    let state = Flights {
+        dir,
+        bins,
+        mode,
+        started,
+        run,
+        parts: Mutex::new(flights.iter().map(|_| None).collect()),
+        flights,
+        base,
+        bars: MultiProgress::new(),
+        failure: Mutex::new(None),
+        next: AtomicUsize::new(0),
+        cancel: AtomicBool::new(false),
+        placer: Placer::new(placement.policy)?,
+    };
+    let workers = (scenario.graph.parallel_flights.max(1) as usize).min(state.flights.len());
     std::thread::scope(|threads| {
         for _ in 0..workers {
-            threads.spawn(|| {
-                while !cancel.load(Ordering::Relaxed) {
-                    let Some(plan) = flights.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                        break;
-                    };
-                    let namespace = graph::flight_namespace(run, plan.index);
-                    let progress = bars.add(progress_bar(plan, flights.len()));
-                    let cpu = placer.place();
-                    let update = |o: &FlightOutcome| {
-                        let mut all = parts.lock().expect("not poisoned");
-                        all[plan.index] = Some(part(plan, o));
-                        let mut metrics = assemble(&base, &all);
-                        metrics.wall_s = started.elapsed().as_secs_f64();
-                        if let Err(e) = write_metrics(dir, &metrics) {
-                            fail(format!("{e:#}"));
-                            cancel.store(true, Ordering::Relaxed);
-                        }
-                    };
-                    let ctx = FlightContext {
-                        plan,
-                        run_dir: dir,
-                        namespace: &namespace,
-                        bins,
-                        progress: &progress,
-                        mode,
-                        started: &base.started,
-                        cancel: &cancel,
-                        cpu,
-                        checkpoint: &update,
-                    };
-                    let flown = flight::fly(&ctx);
-                    placer.release(cpu);
-                    let outcome = match flown {
-                        Ok(o) => o,
-                        Err(e) => {
-                            progress.abandon_with_message("failed");
-                            fail(format!("flight {}: {e:#}", plan.name));
-                            cancel.store(true, Ordering::Relaxed);
-                            break;
-                        }
-                    };
-                    progress.finish_with_message(summary_line(&outcome));
-                    if (outcome.interrupted && !outcome.cancelled) || outcome.fatal {
-                        fail(format!(
-                            "flight {}: {}",
-                            plan.name,
-                            outcome.diagnosis.clone().unwrap_or_default()
-                        ));
-                        cancel.store(true, Ordering::Relaxed);
-                    }
-                    update(&outcome);
-                }
-            });
+            threads.spawn(|| state.work());
         }
     });
-    let mut metrics = assemble(&base, &parts.into_inner().expect("not poisoned"));
-    metrics.wall_s = started.elapsed().as_secs_f64();
-    let failure = failure.into_inner().expect("not poisoned");
-    metrics.complete = failure.is_none();
-    write_metrics(dir, &metrics)?;
-    match failure {
-        None => Ok(metrics),
-        Some(why) => bail!(
-            "{why}\nwhat was recorded is in {} (metrics.json: complete = false)",
-            dir.display()
-        ),
+    state.finish()
+}
+
+/// The flights of one run and what their workers share.
+struct Flights<'a> {
+    dir: &'a Path,
+    bins: &'a Binaries,
+    mode: &'static str,
+    started: Instant,
+    /// This process's run number, for the namespaces.
+    run: u32,
+    flights: Vec<FlightPlan>,
+    base: RunMetrics,
+    bars: MultiProgress,
+    /// Each flight's part of metrics.json as last known (in the air or
+    /// finished), in flight order whatever order they finish in: the file
+    /// is rewritten from these whenever one changes, so a killed launcher
+    /// leaves every flight it started listed.
+    parts: Mutex<Vec<Option<RunMetrics>>>,
+    /// The first failure; it stops the other flights.
+    failure: Mutex<Option<String>>,
+    next: AtomicUsize,
+    cancel: AtomicBool,
+    placer: Placer,
+}
+
+impl Flights<'_> {
+    /// One worker: flies the next flight until none is left or the run is
+    /// cancelled.
+    fn work(&self) {
+        while !self.cancel.load(Ordering::Relaxed) {
+            let Some(plan) = self.flights.get(self.next.fetch_add(1, Ordering::Relaxed)) else {
+                break;
+            };
+            if !self.fly(plan) {
+                break;
+            }
+        }
+    }
+
+    /// Flies `plan`; whether this worker goes on.
+    fn fly(&self, plan: &FlightPlan) -> bool {
+        let namespace = graph::flight_namespace(self.run, plan.index);
+        let progress = self.bars.add(progress_bar(plan, self.flights.len()));
+        let cpu = self.placer.place();
+        let update = |o: &FlightOutcome| self.record(plan, o);
+        let ctx = FlightContext {
+            plan,
+            run_dir: self.dir,
+            namespace: &namespace,
+            bins: self.bins,
+            progress: &progress,
+            mode: self.mode,
+            started: &self.base.started,
+            cancel: &self.cancel,
+            cpu,
+            checkpoint: &update,
+        };
+        let flown = flight::fly(&ctx);
+        self.placer.release(cpu);
+        let outcome = match flown {
+            Ok(o) => o,
+            Err(e) => {
+                progress.abandon_with_message("failed");
+                self.fail(format!("flight {}: {e:#}", plan.name));
+                return false;
+            }
+        };
+        progress.finish_with_message(summary_line(&outcome));
+        if (outcome.interrupted && !outcome.cancelled) || outcome.fatal {
+            self.fail(format!(
+                "flight {}: {}",
+                plan.name,
+                outcome.diagnosis.clone().unwrap_or_default()
+            ));
+        }
+        self.record(plan, &outcome);
+        true
+    }
+
+    /// Keeps what `plan` has so far and rewrites metrics.json with it.
+    fn record(&self, plan: &FlightPlan, o: &FlightOutcome) {
+        let mut all = self.parts.lock().expect("not poisoned");
+        all[plan.index] = Some(part(plan, o));
+        let mut metrics = assemble(&self.base, &all);
+        metrics.wall_s = self.started.elapsed().as_secs_f64();
+        if let Err(e) = write_metrics(self.dir, &metrics) {
+            self.fail(format!("{e:#}"));
+        }
+    }
+
+    /// Notes the run's first failure and stops the other flights.
+    fn fail(&self, why: String) {
+        self.failure
+            .lock()
+            .expect("not poisoned")
+            .get_or_insert(why);
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+
+    /// The run's metrics, complete if nothing failed.
+    fn finish(self) -> Result<RunMetrics> {
+        let mut metrics = assemble(&self.base, &self.parts.into_inner().expect("not poisoned"));
+        metrics.wall_s = self.started.elapsed().as_secs_f64();
+        let failure = self.failure.into_inner().expect("not poisoned");
+        metrics.complete = failure.is_none();
+        write_metrics(self.dir, &metrics)?;
+        match failure {
+            None => Ok(metrics),
+            Some(why) => bail!(
+                "{why}\nwhat was recorded is in {} (metrics.json: complete = false)",
+                self.dir.display()
+            ),
+        }
     }
 }
 

@@ -134,13 +134,7 @@ pub struct Estimator {
 impl Estimator {
     /// The estimator of one flight.
     pub fn for_flight(plan: &FlightPlan) -> Result<Self, EstimatorError> {
-        Self::new(
-            &plan.estimator,
-            &plan.sensors,
-            &plan.vehicle,
-            plan.ts_s(),
-            plan.disturbance_sigma_rad,
-        )
+        Self::with_settings(plan, &plan.estimator)
     }
 
     /// A pass-through of the true state with the flight's timing: what the
@@ -150,10 +144,18 @@ impl Estimator {
             mode: EstimatorMode::Truth,
             ..plan.estimator.clone()
         };
+        Self::with_settings(plan, &truth)
+    }
+
+    fn with_settings(
+        plan: &FlightPlan,
+        settings: &EstimatorSettings,
+    ) -> Result<Self, EstimatorError> {
+        let (sensors, vehicle) = (&plan.sensors, &plan.vehicle);
         Self::new(
-            &truth,
-            &plan.sensors,
-            &plan.vehicle,
+            settings,
+            sensors,
+            vehicle,
             plan.ts_s(),
             plan.disturbance_sigma_rad,
         )

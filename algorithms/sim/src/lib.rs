@@ -136,6 +136,8 @@ fn check_sample_time(plan: &FlightPlan) -> Result<(), SimError> {
 /// the next.
 struct Loop<'a> {
     plan: &'a FlightPlan,
+    /// Control sample time, s.
+    ts: f64,
     reference: Reference,
     position: PositionController,
     controller: Box<dyn AttitudeController>,
@@ -173,6 +175,7 @@ impl<'a> Loop<'a> {
         })?;
         Ok(Self {
             plan,
+            ts: plan.ts_s(),
             reference,
             position,
             controller: quadmpc_control::for_flight(plan, first)
@@ -189,7 +192,7 @@ impl<'a> Loop<'a> {
     /// Control tick `tick`: a due swap, then sensors, estimator, reference,
     /// position loop, attitude controller and plant, each timed.
     fn tick(&mut self, tick: u64) -> Result<TelemetryRow, SimError> {
-        let ts = self.plan.ts_s();
+        let ts = self.ts;
         let t = tick as f64 * ts;
         if let Some((_, to)) = self.swaps.pop_if(|(at, _)| *at <= t) {
             self.controller = quadmpc_control::for_flight(self.plan, to)

@@ -198,8 +198,14 @@ pub struct StateEstimate {
     pub velocity: [f64; 3],
     pub attitude: [f64; 3],
     pub euler_rates: [f64; 3],
-    /// Estimated output disturbance on the measured angles, rad.
-    pub attitude_disturbance: [f64; 3],
+    /// Estimated input disturbance on the attitude, as Euler-angle
+    /// accelerations `[roll, pitch, yaw]`, rad/s² (0 when the estimator has
+    /// no disturbance state): what offset-free MPC predictions add.
+    pub angular_accel_disturbance: [f64; 3],
+    /// Estimated disturbance acceleration on the translation, world frame,
+    /// m/s² (wind, pushes, payload, model error; 0 when not estimated):
+    /// what an offset-free position loop subtracts from its demand.
+    pub accel_disturbance: [f64; 3],
     /// Echo of [`SensorReading::applied`] so controllers can start bumpless.
     pub applied: [f64; 4],
 }
@@ -550,7 +556,13 @@ impl Finite for StateEstimate {
             .or_else(|| bad("velocity", &self.velocity))
             .or_else(|| bad("attitude", &self.attitude))
             .or_else(|| bad("euler_rates", &self.euler_rates))
-            .or_else(|| bad("attitude_disturbance", &self.attitude_disturbance))
+            .or_else(|| {
+                bad(
+                    "angular_accel_disturbance",
+                    &self.angular_accel_disturbance,
+                )
+            })
+            .or_else(|| bad("accel_disturbance", &self.accel_disturbance))
             .or_else(|| bad("applied", &self.applied))
     }
 }

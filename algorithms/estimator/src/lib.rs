@@ -20,8 +20,8 @@
 //!   measured angle cannot be told from the angle itself (the angle is an
 //!   integrator, so the augmented model fails the detectability condition
 //!   rank [I − A, −B_d; C, C_d] = n + n_d of offset-free estimation); an
-//!   input disturbance passes it. `StateEstimate::attitude_disturbance` is
-//!   therefore 0; the estimate of w is [`Estimator::angular_accel_disturbance`].
+//!   input disturbance passes it. The estimate of w is published as
+//!   `StateEstimate::angular_accel_disturbance`.
 //! - position, per axis: state `[position, velocity]`, measurement position,
 //!   input the acceleration of the applied thrust along the estimated
 //!   attitude, minus gravity on z. The estimator knows the ground (z ≥ 0)
@@ -298,6 +298,7 @@ impl Estimator {
             out.euler_rates[i] = state.attitude[i][1];
             out.position[i] = state.position[i][0];
             out.velocity[i] = state.position[i][1];
+            out.angular_accel_disturbance[i] = state.attitude[i][2];
         }
         self.prev = Some(state);
         out

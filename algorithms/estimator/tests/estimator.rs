@@ -192,7 +192,7 @@ fn truth_mode_passes_the_measurements_through() {
         assert_eq!(x.est.attitude, x.reading.attitude);
         assert_eq!(x.est.position, x.reading.position);
         assert_eq!(x.est.applied, x.reading.applied);
-        assert_eq!(x.est.attitude_disturbance, [0.0; 3]);
+        assert_eq!(x.est.angular_accel_disturbance, [0.0; 3]);
         let [r, p, _] = x.reading.attitude;
         let eta = euler_rate_matrix(r, p) * nalgebra::Vector3::from(x.reading.body_rates);
         assert_eq!(x.est.euler_rates, <[f64; 3]>::from(eta));

@@ -64,7 +64,8 @@ pub fn fly(
             velocity: s.velocity,
             attitude: s.attitude,
             euler_rates: s.euler_rates,
-            attitude_disturbance: [0.0; 3],
+            angular_accel_disturbance: [0.0; 3],
+            accel_disturbance: [0.0; 3],
             applied,
         };
         let [roll, pitch, yaw] = reference(t);

@@ -40,6 +40,19 @@ pub enum NmpcMode {
     Converged,
 }
 
+/// The input constraints an MPC's QP knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RotorLimits {
+    /// The thesis: each torque in its own box, derived at hover, so the
+    /// axes stay separate QPs; the mixer may not deliver all three at once.
+    #[default]
+    Boxes,
+    /// 0 ≤ ωᵢ² ≤ ωmax² for each rotor through the mixer, at the commanded
+    /// thrust: what the rotors can really deliver, coupling the axes.
+    Coupled,
+}
+
 /// Settings of one attitude MPC. Keys marked "fbl-lmpc only" or "nmpc only"
 /// are ignored by the other controllers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -57,6 +70,11 @@ pub struct MpcSettings {
     pub angle_limits: bool,
     /// Weight of the angle-limit slack.
     pub slack_weight: f64,
+    /// The torque constraints: per-axis boxes (thesis) or the rotors'.
+    pub rotor_limits: RotorLimits,
+    /// Add the estimate's angular-acceleration disturbance to the
+    /// prediction, held over the horizon (offset-free MPC).
+    pub offset_free: bool,
     /// fbl-lmpc only.
     pub input_limits: FblInputLimits,
     /// fbl-lmpc only: the units `r` is given in.
@@ -79,6 +97,8 @@ impl MpcSettings {
             r: [0.1; 3],
             angle_limits: true,
             slack_weight: 1.0e4,
+            rotor_limits: RotorLimits::Boxes,
+            offset_free: false,
             input_limits: FblInputLimits::Clip,
             fbl_r_units: FblWeightUnits::Torque,
             mode: NmpcMode::Rti,

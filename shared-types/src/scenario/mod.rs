@@ -28,6 +28,7 @@ mod tests;
 
 pub use controllers::{
     ControllerSettings, FallbackSettings, FblInputLimits, FblWeightUnits, MpcSettings, NmpcMode,
+    RotorLimits,
 };
 pub use error::{Invalid, ScenarioError, ScenarioWarning, locate, too_large};
 pub use estimator::{EstimatorMode, EstimatorSettings};

@@ -101,6 +101,9 @@ pub struct PositionSettings {
     /// Time constant of the low-pass filter on the measured acceleration the
     /// inner (speed) loops differentiate for their D terms, s.
     pub derivative_filter_s: f64,
+    /// Subtract the estimate's disturbance acceleration from the demand
+    /// (offset-free), instead of leaving a constant offset to the integrators.
+    pub offset_free: bool,
     /// Gains used when no entry for the attitude controller exists.
     pub gains: PositionGains,
     /// Gains per attitude controller (`lmpc`, `fbl-lmpc`, `nmpc`), as the
@@ -117,6 +120,7 @@ impl Default for PositionSettings {
             integral_limit: 2.0,
             speed_limit_m_s: 5.0,
             derivative_filter_s: 0.02,
+            offset_free: false,
             gains: PositionGains::default(),
             per_controller: BTreeMap::new(),
         }

@@ -6,7 +6,7 @@ use crate::integrate::rk4_step;
 use crate::kinematics::{body_rate_matrix, euler_rate_matrix, rotation};
 use crate::mixer::Mixer;
 use nalgebra::{SVector, Vector3};
-use shared_types::scenario::{FlightPlan, PlantModel};
+use shared_types::scenario::{FlightPlan, PlantModel, StartState};
 use shared_types::{VehicleParams, VehicleState};
 
 /// Thesis state, eq. 3.30: `[φ, φ̇, θ, θ̇, ψ, ψ̇, x, ẋ, y, ẏ, z, ż]`.
@@ -36,12 +36,19 @@ pub struct Plant {
 impl Plant {
     /// The plant of one flight, at rest.
     pub fn for_flight(plan: &FlightPlan) -> Self {
-        Self::new(
+        let plant = Self::new(
             plan.plant.model,
             &plan.vehicle,
             plan.plant.step_s,
             plan.is_attitude_only(),
-        )
+        );
+        match &plan.start {
+            Some(start) => {
+                let state = in_the_air(start, &plant.params);
+                plant.with_state(&state)
+            }
+            None => plant,
+        }
     }
 
     /// At rest on the ground at the origin, rotors stopped. With
@@ -182,6 +189,20 @@ impl Plant {
                 }
             }
         }
+    }
+}
+
+/// A flight's start in the air, rotors at hover speed.
+fn in_the_air(start: &StartState, params: &VehicleParams) -> VehicleState {
+    let [roll, pitch, _] = start.attitude_rad;
+    let body = Vector3::from(start.body_rates_rad_s);
+    VehicleState {
+        position: start.position_m,
+        velocity: start.velocity_m_s,
+        attitude: start.attitude_rad,
+        euler_rates: (euler_rate_matrix(roll, pitch) * body).into(),
+        body_rates: start.body_rates_rad_s,
+        rotor_rpm: [params.hover_rpm(); 4],
     }
 }
 

@@ -7,7 +7,7 @@ use super::limits::{
     name_problem,
 };
 use super::plan::apply_override;
-use super::{MpcSettings, Scenario};
+use super::{MpcSettings, Scenario, StartState};
 use crate::ControllerKind;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -134,6 +134,12 @@ pub struct Experiment {
     pub duration_s: Option<f64>,
     #[serde(default)]
     pub events: Vec<Event>,
+    /// Overrides `attitude_tests.step_rad` for this experiment's steps, rad.
+    #[serde(default)]
+    pub step_rad: Option<f64>,
+    /// Start in the air from this state instead of on the ground at rest.
+    #[serde(default)]
+    pub start: Option<StartState>,
 }
 
 fn zero_list() -> Vec<f64> {
@@ -238,6 +244,17 @@ impl Experiment {
             && !(d.is_finite() && d > 0.0)
         {
             return invalid("duration_s", format!("must be > 0, got {d}"));
+        }
+        if let Some(step) = self.step_rad
+            && !(step.is_finite() && step.abs() < std::f64::consts::FRAC_PI_2)
+        {
+            return invalid(
+                "step_rad",
+                format!("a step must stay within (−π/2, π/2) rad, got {step}"),
+            );
+        }
+        if let Some(start) = &self.start {
+            start.validate().map_err(|e| e.within("start"))?;
         }
         Ok(())
     }

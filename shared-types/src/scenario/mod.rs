@@ -21,6 +21,7 @@ mod plant;
 mod position;
 mod reference;
 mod sensors;
+mod start;
 mod trajectories;
 
 #[cfg(test)]
@@ -44,6 +45,7 @@ pub use plant::{PlantModel, PlantSettings};
 pub use position::{CascadeGains, Pid, PositionGains, PositionSettings};
 pub use reference::{AttitudeTestSettings, ReferenceTiming, SampleInterpolation};
 pub use sensors::SensorSettings;
+pub use start::StartState;
 pub use trajectories::{TrajectorySpec, Waypoint};
 
 use crate::ControllerKind;

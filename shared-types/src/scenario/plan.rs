@@ -7,7 +7,7 @@ use super::limits::MAX_FLIGHTS;
 use super::{
     AttitudeTest, AttitudeTestSettings, EstimatorSettings, Event, Experiment, ExperimentKind,
     FallbackSettings, GraphSettings, HorizonOverride, MpcSettings, PlantSettings, PositionGains,
-    PositionSettings, ReferenceTiming, Scenario, SensorSettings, TrajectorySpec,
+    PositionSettings, ReferenceTiming, Scenario, SensorSettings, StartState, TrajectorySpec,
 };
 use crate::ControllerKind;
 use crate::vehicle::VehicleParams;
@@ -53,6 +53,8 @@ pub struct FlightPlan {
     pub graph: GraphSettings,
     pub reference_timing: ReferenceTiming,
     pub attitude_tests: AttitudeTestSettings,
+    /// Where the vehicle starts; `None`: at rest on the ground, rotors stopped.
+    pub start: Option<StartState>,
 }
 
 impl FlightPlan {
@@ -219,7 +221,11 @@ impl Scenario {
                                 estimator: self.estimator.clone(),
                                 graph: self.graph.clone(),
                                 reference_timing: self.reference.clone(),
-                                attitude_tests: self.attitude_tests.clone(),
+                                attitude_tests: AttitudeTestSettings {
+                                    step_rad: exp.step_rad.unwrap_or(self.attitude_tests.step_rad),
+                                    ..self.attitude_tests.clone()
+                                },
+                                start: exp.start.clone(),
                             };
                             out.push((plan, source));
                         }

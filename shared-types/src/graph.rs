@@ -14,8 +14,8 @@
 use crate::ServiceKind;
 use crate::outputs::TelemetryRow;
 use crate::services::{
-    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, HANDOVER, SENSOR, SETPOINT, TICK, TRUE_STATE,
-    Topic,
+    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, HANDOVER, PARAMETERS, SENSOR, SETPOINT, TICK,
+    TRUE_STATE, Topic,
 };
 
 /// What makes a service compute.
@@ -44,6 +44,15 @@ pub struct Node {
     pub step: &'static str,
     /// Topics it subscribes to, in the order its step takes them.
     pub reads: &'static [Topic],
+    /// Latest-value inputs: subscribed to, never woken by nor waited for.
+    /// At tick k the step takes the last sample of tick ≤ k. Each comes from
+    /// the writer of one of `reads`, whose shell sends it *before* that
+    /// input of the same tick, and a send delivers to every subscriber at
+    /// once: when the service has tick k's inputs, the context sample of
+    /// tick k is already here, in lock-step and in real time alike, so the
+    /// process graph and the in-process runner take the same one.
+    pub context: &'static [Topic],
+    /// Topics it publishes; the first is its answer on the critical path.
     pub writes: &'static [Topic],
     pub wake: Wake,
     /// Stage on a tick's critical path: stage n waits for stage n − 1, and
@@ -60,6 +69,7 @@ pub const LOOP: [Node; 5] = [
         service: ServiceKind::Trajectory,
         step: "reference setpoint",
         reads: &[TICK],
+        context: &[],
         writes: &[SETPOINT],
         wake: Wake::EachSample,
         stage: 1,
@@ -69,6 +79,7 @@ pub const LOOP: [Node; 5] = [
         service: ServiceKind::PositionPid,
         step: "position loop",
         reads: &[SETPOINT, ESTIMATE],
+        context: &[PARAMETERS],
         writes: &[ATTITUDE_COMMAND],
         wake: Wake::PairEither,
         stage: 2,
@@ -78,6 +89,7 @@ pub const LOOP: [Node; 5] = [
         service: ServiceKind::AttitudeMpc,
         step: "attitude controller",
         reads: &[ATTITUDE_COMMAND, ESTIMATE],
+        context: &[PARAMETERS],
         writes: &[ACTUATOR_COMMAND],
         wake: Wake::PairFirst,
         stage: 3,
@@ -87,6 +99,7 @@ pub const LOOP: [Node; 5] = [
         service: ServiceKind::Plant,
         step: "vehicle, sensors, clock, fallback",
         reads: &[ACTUATOR_COMMAND, ATTITUDE_COMMAND, HANDOVER],
+        context: &[],
         writes: &[TICK, SENSOR, TRUE_STATE],
         wake: Wake::Clock,
         stage: 0,
@@ -94,9 +107,10 @@ pub const LOOP: [Node; 5] = [
     },
     Node {
         service: ServiceKind::Estimator,
-        step: "state estimate",
+        step: "state and parameter estimate",
         reads: &[SENSOR],
-        writes: &[ESTIMATE],
+        context: &[],
+        writes: &[ESTIMATE, PARAMETERS],
         wake: Wake::EachSample,
         stage: 1,
         compute_us: |r| r.estimator_us,
@@ -104,11 +118,12 @@ pub const LOOP: [Node; 5] = [
 ];
 
 /// Topics the launcher records into a flight's telemetry.
-pub const RECORDED: [Topic; 5] = [
+pub const RECORDED: [Topic; 6] = [
     TRUE_STATE,
     SETPOINT,
     ATTITUDE_COMMAND,
     ESTIMATE,
+    PARAMETERS,
     ACTUATOR_COMMAND,
 ];
 
@@ -158,11 +173,16 @@ mod tests {
             .sum()
     }
 
+    /// What a service subscribes to: its inputs and its context.
+    fn subscribed(n: &Node) -> impl Iterator<Item = &'static Topic> {
+        n.reads.iter().chain(n.context)
+    }
+
     #[test]
     fn every_topic_has_room_for_the_services_the_table_attaches() {
         for topic in ALL {
             let writers = attached(&topic, |n| n.writes);
-            let readers = attached(&topic, |n| n.reads);
+            let readers = attached(&topic, |n| n.reads) + attached(&topic, |n| n.context);
             let restart = |n: usize| if n > 0 { n + MAX_RESTARTS_AT_ONCE } else { 0 };
             assert!(topic.max_publishers >= restart(writers), "{}", topic.name);
             assert!(topic.max_subscribers >= restart(readers), "{}", topic.name);
@@ -175,7 +195,7 @@ mod tests {
             for topic in n.writes {
                 let writers = LOOP.iter().filter(|w| w.writes.contains(topic)).count();
                 assert_eq!(writers, 1, "{}", topic.name);
-                let read = LOOP.iter().any(|r| r.reads.contains(topic));
+                let read = LOOP.iter().any(|r| subscribed(r).any(|t| t == topic));
                 assert!(
                     read || RECORDED.contains(topic),
                     "{} goes nowhere",
@@ -198,6 +218,25 @@ mod tests {
             };
             assert_eq!(n.reads.len(), inputs, "{}", n.service.name());
         }
+    }
+
+    #[test]
+    fn a_context_input_comes_with_an_input_of_the_same_tick_and_wakes_nothing() {
+        let mut seen = 0;
+        for n in &LOOP {
+            for topic in n.context {
+                seen += 1;
+                let name = n.service.name();
+                assert!(!n.reads.contains(topic), "{name} waits for {}", topic.name);
+                let writer = LOOP.iter().find(|w| w.writes.contains(topic)).unwrap();
+                assert!(
+                    n.reads.iter().any(|r| writer.writes.contains(r)),
+                    "{name}: {} comes with none of its inputs",
+                    topic.name
+                );
+            }
+        }
+        assert_eq!(seen, 2, "the position loop and the MPC read the parameters");
     }
 
     #[test]

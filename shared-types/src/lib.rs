@@ -33,10 +33,26 @@ pub enum ControllerKind {
     FblLmpc,
     #[serde(rename = "nmpc")]
     Nmpc,
+    /// FBL+LMPC on the online parameter estimate (docs/thesis.md,
+    /// 'Adaptive FBL+LMPC').
+    #[serde(rename = "adaptive-fbl-lmpc")]
+    AdaptiveFblLmpc,
 }
 
 impl ControllerKind {
-    pub const MPC: [ControllerKind; 3] = [Self::Lmpc, Self::FblLmpc, Self::Nmpc];
+    /// Every MPC a flight can fly or be swapped to.
+    pub const MPC: [ControllerKind; 4] =
+        [Self::Lmpc, Self::FblLmpc, Self::Nmpc, Self::AdaptiveFblLmpc];
+    /// The thesis's three MPCs: what its tables and findings compare.
+    pub const THESIS: [ControllerKind; 3] = [Self::Lmpc, Self::FblLmpc, Self::Nmpc];
+    /// Every controller, in order of declaration (the id a message carries).
+    pub const ALL: [ControllerKind; 5] = [
+        Self::FallbackPd,
+        Self::Lmpc,
+        Self::FblLmpc,
+        Self::Nmpc,
+        Self::AdaptiveFblLmpc,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -44,20 +60,22 @@ impl ControllerKind {
             Self::Lmpc => "lmpc",
             Self::FblLmpc => "fbl-lmpc",
             Self::Nmpc => "nmpc",
+            Self::AdaptiveFblLmpc => "adaptive-fbl-lmpc",
         }
     }
 
     /// The kind a message carries as `u32` (order of declaration).
     pub fn from_u32(v: u32) -> Option<Self> {
-        [Self::FallbackPd, Self::Lmpc, Self::FblLmpc, Self::Nmpc]
-            .into_iter()
-            .find(|k| *k as u32 == v)
+        Self::ALL.into_iter().find(|k| *k as u32 == v)
     }
 
     pub fn from_name(name: &str) -> Option<Self> {
-        [Self::FallbackPd, Self::Lmpc, Self::FblLmpc, Self::Nmpc]
-            .into_iter()
-            .find(|k| k.name() == name)
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// The MPCs' names, comma-separated, for messages that list them.
+    pub fn mpc_names() -> String {
+        Self::MPC.map(Self::name).join(", ")
     }
 
     /// Human-readable name as the thesis writes it, for tables.
@@ -67,6 +85,7 @@ impl ControllerKind {
             Self::Lmpc => "LMPC",
             Self::FblLmpc => "FBL+LMPC",
             Self::Nmpc => "NMPC",
+            Self::AdaptiveFblLmpc => "adaptive FBL+LMPC",
         }
     }
 }
@@ -81,7 +100,10 @@ impl std::str::FromStr for ControllerKind {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         Self::from_name(s).ok_or_else(|| {
-            format!("unknown controller '{s}' (expected one of: lmpc, fbl-lmpc, nmpc, fallback-pd)")
+            format!(
+                "unknown controller '{s}' (expected one of: {}, fallback-pd)",
+                Self::mpc_names()
+            )
         })
     }
 }

@@ -210,6 +210,31 @@ pub struct StateEstimate {
     pub applied: [f64; 4],
 }
 
+/// The estimator's online estimate of the vehicle's uncertain parameters
+/// (recursive least squares; quadmpc_estimator::parameters), what the
+/// adaptive controller linearises with and its position loop's thrust uses.
+/// Before any informative sample, and for a parameter never excited, the
+/// nominal value.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::ParameterEstimate")
+)]
+pub struct ParameterEstimate {
+    pub stamp: Stamp,
+    pub mass_kg: f64,
+    /// `[Ixx, Iyy, Izz]`, kg·m².
+    pub inertia_kg_m2: [f64; 3],
+    /// Standard deviations of the estimates relative to the values,
+    /// `[mass, Ixx, Iyy, Izz]` (from the least-squares covariance).
+    pub relative_sigma: [f64; 4],
+    /// Samples so far that updated `[mass, Ixx, Iyy, Izz]` (the others
+    /// carried too little excitation).
+    pub updates: [u32; 4],
+}
+
 /// Services of the graph, as carried in [`ServiceStatus`].
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -461,7 +486,9 @@ impl SwapVerdict {
             Self::OtherSampleTime => {
                 "refused: that controller runs at another sample time than this flight"
             }
-            Self::NotAnMpc => "refused: not one of the MPCs (lmpc, fbl-lmpc, nmpc)",
+            Self::NotAnMpc => {
+                "refused: not one of the MPCs (lmpc, fbl-lmpc, nmpc, adaptive-fbl-lmpc)"
+            }
         }
     }
 }
@@ -556,14 +583,19 @@ impl Finite for StateEstimate {
             .or_else(|| bad("velocity", &self.velocity))
             .or_else(|| bad("attitude", &self.attitude))
             .or_else(|| bad("euler_rates", &self.euler_rates))
-            .or_else(|| {
-                bad(
-                    "angular_accel_disturbance",
-                    &self.angular_accel_disturbance,
-                )
-            })
+            .or_else(|| bad("angular_accel_disturbance", &self.angular_accel_disturbance))
             .or_else(|| bad("accel_disturbance", &self.accel_disturbance))
             .or_else(|| bad("applied", &self.applied))
+    }
+}
+
+impl Finite for ParameterEstimate {
+    fn first_non_finite(&self) -> Option<&'static str> {
+        self.stamp
+            .first_non_finite()
+            .or_else(|| bad("mass_kg", &[self.mass_kg]))
+            .or_else(|| bad("inertia_kg_m2", &self.inertia_kg_m2))
+            .or_else(|| bad("relative_sigma", &self.relative_sigma))
     }
 }
 
@@ -580,6 +612,10 @@ mod tests {
         let mut est = StateEstimate::default();
         est.velocity[1] = f64::INFINITY;
         assert_eq!(est.first_non_finite(), Some("velocity"));
+        let mut p = ParameterEstimate::default();
+        assert_eq!(p.first_non_finite(), None);
+        p.inertia_kg_m2[2] = f64::NAN;
+        assert_eq!(p.first_non_finite(), Some("inertia_kg_m2"));
     }
 
     #[test]

@@ -64,6 +64,16 @@ pub struct TelemetryRow {
     pub attitude_mpc_us: f64,
     pub plant_us: f64,
     pub estimator_us: f64,
+    // The estimator's parameter estimate of this tick (0 in a run recorded
+    // before it existed).
+    #[serde(default)]
+    pub mass_estimate_kg: f64,
+    #[serde(default)]
+    pub inertia_estimate_xx_kg_m2: f64,
+    #[serde(default)]
+    pub inertia_estimate_yy_kg_m2: f64,
+    #[serde(default)]
+    pub inertia_estimate_zz_kg_m2: f64,
 }
 
 impl TelemetryRow {
@@ -116,6 +126,18 @@ impl TelemetryRow {
             rotor3_rpm: rotor_rpm[2],
             rotor4_rpm: rotor_rpm[3],
             ..Self::default()
+        }
+    }
+
+    /// The row with the parameter estimate's columns.
+    pub fn with_parameters(self, p: &crate::ParameterEstimate) -> Self {
+        let [xx, yy, zz] = p.inertia_kg_m2;
+        Self {
+            mass_estimate_kg: p.mass_kg,
+            inertia_estimate_xx_kg_m2: xx,
+            inertia_estimate_yy_kg_m2: yy,
+            inertia_estimate_zz_kg_m2: zz,
+            ..self
         }
     }
 }

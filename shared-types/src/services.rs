@@ -94,6 +94,10 @@ pub const SETPOINT: Topic = topic("quadmpc/setpoint", side(1, 0, 0), side(1, 1, 
 pub const SENSOR: Topic = topic("quadmpc/sensor", side(1, 0, 0), side(1, 0, 0), 0);
 /// Estimator → position loop and the MPCs; recorded.
 pub const ESTIMATE: Topic = topic("quadmpc/estimate", side(1, 0, 0), side(1 + MPC, 1, 1), 0);
+/// Estimator → position loop and the MPCs (read as context: the latest
+/// sample, never a wake-up); recorded. History 1: an MPC started for a swap
+/// or a restart sees the current estimate at once, not the nominal values.
+pub const PARAMETERS: Topic = topic("quadmpc/parameters", side(1, 0, 0), side(1 + MPC, 1, 1), 1);
 /// Position loop → the MPCs and the plant (its fallback); recorded.
 pub const ATTITUDE_COMMAND: Topic = topic(
     "quadmpc/attitude-command",
@@ -133,11 +137,12 @@ pub const SWAP_REQUEST: Topic = topic("quadmpc/swap-request", side(0, 0, 1), sid
 /// The launcher's answers to swap requests (publisher: the launcher).
 pub const SWAP_REPLY: Topic = topic("quadmpc/swap-reply", side(0, 1, 0), side(0, 0, 1), 0);
 
-pub const ALL: [Topic; 12] = [
+pub const ALL: [Topic; 13] = [
     TICK,
     SETPOINT,
     SENSOR,
     ESTIMATE,
+    PARAMETERS,
     ATTITUDE_COMMAND,
     ACTUATOR_COMMAND,
     TRUE_STATE,

@@ -62,7 +62,7 @@ pub fn step_transient(controller: ControllerKind) -> Option<Transient> {
             overshoot_pct: rpy(4.0, 4.0, 5.0),
             settling_s: rpy(0.26, 0.27, 0.24),
         }),
-        ControllerKind::FallbackPd => None,
+        ControllerKind::FallbackPd | ControllerKind::AdaptiveFblLmpc => None,
     }
 }
 
@@ -137,8 +137,8 @@ mod tests {
     }
 
     #[test]
-    fn every_mpc_has_attitude_figures_and_the_fallback_none() {
-        for c in ControllerKind::MPC {
+    fn every_thesis_mpc_has_attitude_figures_and_the_fallback_none() {
+        for c in ControllerKind::THESIS {
             assert!(step_transient(c).is_some());
             assert!(attitude_effort_signed("step", c).is_some());
             assert!(attitude_effort_signed("sine", c).is_some());

@@ -19,8 +19,9 @@ fn short(t: &Topic) -> &'static str {
     t.name.trim_start_matches("quadmpc/")
 }
 
-/// One box per service, one arrow per topic from its writer to each reader,
-/// dotted arrows to the launcher for what it records.
+/// One box per service, one arrow per topic from its writer to each reader
+/// (ending in a circle where the reader takes its latest value without
+/// waiting), dotted arrows to the launcher for what it records.
 fn mermaid() -> String {
     let mut out = String::from("```mermaid\nflowchart LR\n");
     for n in &LOOP {
@@ -33,6 +34,10 @@ fn mermaid() -> String {
             for reader in LOOP.iter().filter(|r| r.reads.contains(topic)) {
                 let (w, t, r) = (id(writer), short(topic), id(reader));
                 out.push_str(&format!("    {w} -- {t} --> {r}\n"));
+            }
+            for reader in LOOP.iter().filter(|r| r.context.contains(topic)) {
+                let (w, t, r) = (id(writer), short(topic), id(reader));
+                out.push_str(&format!("    {w} -- {t}, latest --o {r}\n"));
             }
             if RECORDED.contains(topic) {
                 let (w, t) = (id(writer), short(topic));
@@ -61,19 +66,24 @@ fn table() -> String {
             .join(", ")
     };
     let mut out = String::from(
-        "| service | step | reads | writes | woken by | stage |\n|---|---|---|---|---|---|\n",
+        "| service | step | reads | latest of | writes | woken by | stage |\n|---|---|---|---|---|---|---|\n",
     );
     for n in &LOOP {
         out.push_str(&format!(
-            "| `{}` | {} | {} | {} | {} | {} |\n",
+            "| `{}` | {} | {} | {} | {} | {} | {} |\n",
             n.service.name(),
             n.step,
             topics(n.reads),
+            topics(n.context),
             topics(n.writes),
             wake(n.wake),
             n.stage
         ));
     }
+    out.push_str(
+        "\n\"Latest of\": read without waiting, the last sample of the tick or before \
+         (it is sent before an input of the same tick, so it is there when that input is).\n",
+    );
     out.push_str(&format!(
         "\nEvery service also reads `{}` and writes `{}` (the launcher's supervision).\n",
         CONTROL.name, STATUS.name

@@ -53,8 +53,9 @@ pub enum RotorLimits {
     Coupled,
 }
 
-/// Settings of one attitude MPC. Keys marked "fbl-lmpc only" or "nmpc only"
-/// are ignored by the other controllers.
+/// Settings of one attitude MPC. Keys marked "fbl-lmpc only" (which
+/// adaptive-fbl-lmpc reads too) or "nmpc only" are ignored by the other
+/// controllers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MpcSettings {
@@ -228,6 +229,10 @@ pub struct ControllerSettings {
     #[serde(rename = "fbl-lmpc")]
     pub fbl_lmpc: MpcSettings,
     pub nmpc: MpcSettings,
+    /// FBL+LMPC on the online parameter estimate: the same keys as
+    /// `fbl-lmpc`, and its defaults.
+    #[serde(rename = "adaptive-fbl-lmpc")]
+    pub adaptive_fbl_lmpc: MpcSettings,
     pub fallback: FallbackSettings,
 }
 
@@ -237,6 +242,7 @@ impl Default for ControllerSettings {
             lmpc: MpcSettings::with(0.01, 30, 6),
             fbl_lmpc: MpcSettings::with(0.01, 30, 6),
             nmpc: MpcSettings::with(0.01, 20, 6),
+            adaptive_fbl_lmpc: MpcSettings::with(0.01, 30, 6),
             fallback: FallbackSettings::default(),
         }
     }
@@ -248,6 +254,7 @@ impl ControllerSettings {
             ControllerKind::Lmpc => Some(&self.lmpc),
             ControllerKind::FblLmpc => Some(&self.fbl_lmpc),
             ControllerKind::Nmpc => Some(&self.nmpc),
+            ControllerKind::AdaptiveFblLmpc => Some(&self.adaptive_fbl_lmpc),
             ControllerKind::FallbackPd => None,
         }
     }

@@ -102,7 +102,10 @@ impl Event {
             }
         }
         if self.swap == Some(ControllerKind::FallbackPd) {
-            return invalid("swap", "swap to an MPC: lmpc, fbl-lmpc or nmpc");
+            return invalid(
+                "swap",
+                format!("swap to an MPC: {}", ControllerKind::mpc_names()),
+            );
         }
         Ok(())
     }

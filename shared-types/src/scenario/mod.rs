@@ -32,7 +32,7 @@ pub use controllers::{
     RotorLimits,
 };
 pub use error::{Invalid, ScenarioError, ScenarioWarning, locate, too_large};
-pub use estimator::{EstimatorMode, EstimatorSettings};
+pub use estimator::{EstimatorMode, EstimatorSettings, ParameterEstimatorSettings};
 pub use experiments::{AttitudeTest, Event, Experiment, ExperimentKind, HorizonOverride};
 pub use graph::{GraphSettings, LoopMode};
 pub use limits::{

@@ -106,7 +106,8 @@ pub struct PositionSettings {
     pub offset_free: bool,
     /// Gains used when no entry for the attitude controller exists.
     pub gains: PositionGains,
-    /// Gains per attitude controller (`lmpc`, `fbl-lmpc`, `nmpc`), as the
+    /// Gains per attitude controller (`lmpc`, `fbl-lmpc`, `nmpc`,
+    /// `adaptive-fbl-lmpc`), as the
     /// thesis tuned one set per controller (Tables 5.6, 5.9, 5.12).
     pub per_controller: BTreeMap<String, PositionGains>,
 }
@@ -154,7 +155,10 @@ impl PositionSettings {
             if ControllerKind::from_name(k).is_none() {
                 return invalid(
                     &format!("per_controller.{k}"),
-                    "unknown controller (expected lmpc, fbl-lmpc or nmpc)",
+                    format!(
+                        "unknown controller (expected one of: {})",
+                        ControllerKind::mpc_names()
+                    ),
                 );
             }
         }

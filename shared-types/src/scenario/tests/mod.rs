@@ -5,6 +5,7 @@ use super::*;
 
 mod bounds;
 mod flights;
+mod parameters;
 mod parse;
 mod sections;
 mod warnings;

@@ -25,7 +25,19 @@
 //! - position, per axis: state `[position, velocity]`, measurement position,
 //!   input the acceleration of the applied thrust along the estimated
 //!   attitude, minus gravity on z. The estimator knows the ground (z ≥ 0)
-//!   as the plant does.
+//!   as the plant does. With `accel_disturbance_state` the state is
+//!   `[position, velocity, d]`: d is a slowly varying disturbance
+//!   acceleration in the world frame (wind, pushes, payload, model error;
+//!   random walk `accel_disturbance_walk_sigma_m_s2` per √s), entering like
+//!   the known acceleration. It passes the same detectability condition: with
+//!   A = [1 Ts; 0 1], B_d = [Ts²/2; Ts], C = [1 0], the matrix
+//!   [I − A, −B_d; C, 0] has full rank 3. Published as
+//!   `StateEstimate::accel_disturbance`, what an offset-free position loop
+//!   subtracts.
+//!
+//! While the vehicle is on the ground the ground carries it: the forces it
+//! exerts there are not a disturbance, so d keeps its value (on every axis)
+//! and does not learn the weight of a vehicle at rest.
 //!
 //! Process noise is white acceleration held over a sample
 //! (`angular_accel_sigma_rad_s2`, `accel_sigma_m_s2`); measurement noise is
@@ -37,7 +49,15 @@
 //! rates through T; the velocity is the backward difference of the
 //! position corrected by half a sample of the thrust's acceleration,
 //! `v(k) = (p(k) − p(k−1))/Ts + a·Ts/2`, exact while the acceleration is
-//! constant over the sample (zero on the first reading).
+//! constant over the sample (zero on the first reading). With
+//! `accel_disturbance_state`, d comes from a low-pass disturbance observer:
+//! the measured velocity change less the modelled acceleration,
+//! `d_raw(k) = (v(k) − v(k−1))/Ts − a(k)`, which for accelerations constant
+//! over each sample is exactly the mean disturbance of the last two samples,
+//! filtered with the time constant `accel_disturbance_filter_s`:
+//! `d += (d_raw − d)·Ts/(τ + Ts)`. It differentiates the position twice, so
+//! it is meant for the noise-free measurements truth mode stands for:
+//! position noise reaches it amplified by √6/Ts² before the filter.
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
 use quadmpc_model::{AttitudeCoefficients, euler_rate_matrix, rotation};
@@ -111,11 +131,97 @@ impl<const N: usize, const M: usize> SteadyStateFilter<N, M> {
     }
 }
 
+/// The position filter of one axis: `[position, velocity]`, or
+/// `[position, velocity, d]` with the disturbance state.
+#[derive(Debug, Clone)]
+enum PositionFilter {
+    Plain(SteadyStateFilter<2, 1>),
+    Disturbance(SteadyStateFilter<3, 1>),
+}
+
+impl PositionFilter {
+    /// `x` is `[position, velocity, d]`; the plain filter keeps d.
+    fn step(&self, x: &Vector3<f64>, input: f64, z: f64) -> Vector3<f64> {
+        let z = SVector::<f64, 1>::new(z);
+        match self {
+            Self::Plain(f) => {
+                let s = f.step(&x.fixed_rows::<2>(0).into_owned(), input, &z);
+                Vector3::new(s[0], s[1], x[2])
+            }
+            Self::Disturbance(f) => f.step(x, input, &z),
+        }
+    }
+}
+
+/// `[angle, rate, w]` driven by a known angular acceleration, held over a
+/// sample like w; measured: the angle and the rate.
+fn attitude_filter(
+    settings: &EstimatorSettings,
+    ts: f64,
+    sigma_alpha: f64,
+    r: Matrix2<f64>,
+) -> Result<SteadyStateFilter<3, 2>, EstimatorError> {
+    let walk = if settings.disturbance_state {
+        let sigma = settings.disturbance_walk_sigma_rad_s2;
+        sigma * sigma * ts
+    } else {
+        0.0
+    };
+    let g3 = held(ts);
+    let mut q3 = g3 * g3.transpose() * sigma_alpha * sigma_alpha;
+    q3[(2, 2)] = walk;
+    let h = SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+    SteadyStateFilter::new(with_disturbance(ts), g3, h, q3, r, "attitude")
+}
+
+/// `[position, velocity]`, or `[position, velocity, d]` with the
+/// disturbance state, driven by a known acceleration; measured: the position.
+fn position_filter(
+    settings: &EstimatorSettings,
+    ts: f64,
+    sigma_acc: f64,
+    sigma_pos: f64,
+) -> Result<PositionFilter, EstimatorError> {
+    let r = SMatrix::<f64, 1, 1>::new(sigma_pos * sigma_pos);
+    let g3 = held(ts);
+    if !settings.accel_disturbance_state {
+        let held = g3.fixed_rows::<2>(0).into_owned();
+        return SteadyStateFilter::new(
+            Matrix2::new(1.0, ts, 0.0, 1.0),
+            held,
+            SMatrix::<f64, 1, 2>::new(1.0, 0.0),
+            held * held.transpose() * sigma_acc * sigma_acc,
+            r,
+            "position",
+        )
+        .map(PositionFilter::Plain);
+    }
+    let mut q = g3 * g3.transpose() * sigma_acc * sigma_acc;
+    let walk = settings.accel_disturbance_walk_sigma_m_s2;
+    q[(2, 2)] = walk * walk * ts;
+    let h = SMatrix::<f64, 1, 3>::new(1.0, 0.0, 0.0);
+    SteadyStateFilter::new(with_disturbance(ts), g3, h, q, r, "position")
+        .map(PositionFilter::Disturbance)
+}
+
+/// How an input held over a sample moves `[value, rate, d]`: d is not moved.
+fn held(ts: f64) -> Vector3<f64> {
+    Vector3::new(ts * ts / 2.0, ts, 0.0)
+}
+
+/// `[value, rate, d]` with d acting like the held input.
+fn with_disturbance(ts: f64) -> Matrix3<f64> {
+    Matrix3::new(1.0, ts, ts * ts / 2.0, 0.0, 1.0, ts, 0.0, 0.0, 1.0)
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Previous {
     /// Filter states (Kalman) or the raw reading (truth).
     attitude: [Vector3<f64>; 3],
-    position: [Vector2<f64>; 3],
+    /// `[position, velocity, d]` per world axis.
+    position: [Vector3<f64>; 3],
+    /// False for the first reading, whose velocity is not a difference.
+    velocity_known: bool,
 }
 
 /// Turns sensor readings into state estimates; see the crate documentation.
@@ -127,7 +233,12 @@ pub struct Estimator {
     mass: f64,
     gravity: f64,
     /// Attitude and position filters; truth mode has none.
-    filters: Option<(SteadyStateFilter<3, 2>, SteadyStateFilter<2, 1>)>,
+    filters: Option<(SteadyStateFilter<3, 2>, PositionFilter)>,
+    /// Truth mode with the disturbance state: the observer's time constant, s.
+    observer_s: Option<f64>,
+    /// Below this estimated height the ground may be carrying the vehicle
+    /// (three position σ), and d is held, m.
+    ground_band_m: f64,
     prev: Option<Previous>,
 }
 
@@ -191,9 +302,17 @@ impl Estimator {
             settings.angular_accel_sigma_rad_s2,
         )?;
         let sigma_acc = check("accel_sigma_m_s2", settings.accel_sigma_m_s2)?;
-        let sigma_walk = check(
+        check(
             "disturbance_walk_sigma_rad_s2",
             settings.disturbance_walk_sigma_rad_s2,
+        )?;
+        check(
+            "accel_disturbance_walk_sigma_m_s2",
+            settings.accel_disturbance_walk_sigma_m_s2,
+        )?;
+        let tau = check(
+            "accel_disturbance_filter_s",
+            settings.accel_disturbance_filter_s,
         )?;
         let sigma_angle = check("attitude_sigma_rad", sensors.attitude_sigma_rad)?
             .hypot(check("disturbance_sigma_rad", disturbance_sigma_rad)?)
@@ -203,40 +322,14 @@ impl Estimator {
         let sigma_pos = check("position_sigma_m", sensors.position_sigma_m)?.max(SIGMA_FLOOR);
 
         let ts = ts_s;
-        let held = Vector2::new(ts * ts / 2.0, ts);
-        let walk = if settings.disturbance_state {
-            sigma_walk * sigma_walk * ts
-        } else {
-            0.0
-        };
-        let g3 = Vector3::new(held[0], held[1], 0.0);
-        let mut q3 = g3 * g3.transpose() * sigma_alpha * sigma_alpha;
-        q3[(2, 2)] = walk;
+        let r2 = Matrix2::new(sigma_angle * sigma_angle, 0.0, 0.0, sigma_rate * sigma_rate);
         // Truth mode never uses the filters: building them could only fail.
         let kalman = settings.mode == EstimatorMode::Kalman;
-        // w acts like the known angular acceleration, held over the sample.
-        let attitude_filter = || {
-            SteadyStateFilter::new(
-                Matrix3::new(1.0, ts, held[0], 0.0, 1.0, held[1], 0.0, 0.0, 1.0),
-                g3,
-                SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0),
-                q3,
-                Matrix2::new(sigma_angle * sigma_angle, 0.0, 0.0, sigma_rate * sigma_rate),
-                "attitude",
-            )
-        };
-        let position_filter = || {
-            SteadyStateFilter::new(
-                Matrix2::new(1.0, ts, 0.0, 1.0),
-                held,
-                SMatrix::<f64, 1, 2>::new(1.0, 0.0),
-                held * held.transpose() * sigma_acc * sigma_acc,
-                SMatrix::<f64, 1, 1>::new(sigma_pos * sigma_pos),
-                "position",
-            )
-        };
         let filters = if kalman {
-            Some((attitude_filter()?, position_filter()?))
+            Some((
+                attitude_filter(settings, ts, sigma_alpha, r2)?,
+                position_filter(settings, ts, sigma_acc, sigma_pos)?,
+            ))
         } else {
             None
         };
@@ -247,6 +340,8 @@ impl Estimator {
             mass: vehicle.mass_kg,
             gravity: vehicle.gravity_m_s2,
             filters,
+            observer_s: (!kalman && settings.accel_disturbance_state).then_some(tau),
+            ground_band_m: 3.0 * sigma_pos,
             prev: None,
         })
     }
@@ -258,6 +353,13 @@ impl Estimator {
             (EstimatorMode::Kalman, Some(p)) => [0, 1, 2].map(|i| p.attitude[i][2]),
             _ => [0.0; 3],
         }
+    }
+
+    /// The estimated disturbance acceleration, world frame, m/s² (0 with
+    /// `accel_disturbance_state = false`).
+    pub fn accel_disturbance(&self) -> [f64; 3] {
+        self.prev
+            .map_or([0.0; 3], |p| [0, 1, 2].map(|i| p.position[i][2]))
     }
 
     /// World-frame acceleration of thrust `u1` at attitude `euler`.
@@ -276,21 +378,12 @@ impl Estimator {
         };
         let measured = Previous {
             attitude: [0, 1, 2].map(|i| Vector3::new(reading.attitude[i], rates[i], 0.0)),
-            position: [0, 1, 2].map(|i| Vector2::new(reading.position[i], 0.0)),
+            position: [0, 1, 2].map(|i| Vector3::new(reading.position[i], 0.0, 0.0)),
+            velocity_known: false,
         };
         let state = match (self.mode, self.prev) {
             (_, None) => measured,
-            (EstimatorMode::Truth, Some(prev)) => {
-                let mid = [0, 1, 2].map(|i| 0.5 * (prev.attitude[i][0] + reading.attitude[i]));
-                let acc = self.acceleration(mid, reading.applied[0]);
-                let mut s = measured;
-                for i in 0..3 {
-                    let dp = reading.position[i] - prev.position[i][0];
-                    s.position[i][1] = dp / self.ts + 0.5 * acc[i] * self.ts;
-                }
-                on_ground(&mut s.position[2]);
-                s
-            }
+            (EstimatorMode::Truth, Some(prev)) => self.pass_through(&prev, measured, reading),
             (EstimatorMode::Kalman, Some(prev)) => self.filter(&prev, &measured, reading),
         };
         for i in 0..3 {
@@ -299,9 +392,35 @@ impl Estimator {
             out.position[i] = state.position[i][0];
             out.velocity[i] = state.position[i][1];
             out.angular_accel_disturbance[i] = state.attitude[i][2];
+            out.accel_disturbance[i] = state.position[i][2];
         }
         self.prev = Some(state);
         out
+    }
+
+    /// Truth mode: the measurements, the velocity from the positions, and
+    /// the observer's disturbance.
+    fn pass_through(&self, prev: &Previous, mut s: Previous, reading: &SensorReading) -> Previous {
+        let mid = [0, 1, 2].map(|i| 0.5 * (prev.attitude[i][0] + reading.attitude[i]));
+        let acc = self.acceleration(mid, reading.applied[0]);
+        for i in 0..3 {
+            let dp = reading.position[i] - prev.position[i][0];
+            s.position[i][1] = dp / self.ts + 0.5 * acc[i] * self.ts;
+        }
+        on_ground(&mut s.position[2]);
+        let observing = prev.velocity_known && s.position[2][0] > self.ground_band_m;
+        for i in 0..3 {
+            let d = prev.position[i][2];
+            s.position[i][2] = match self.observer_s {
+                Some(tau) if observing => {
+                    let raw = (s.position[i][1] - prev.position[i][1]) / self.ts - acc[i];
+                    d + (raw - d) * self.ts / (tau + self.ts)
+                }
+                _ => d,
+            };
+        }
+        s.velocity_known = true;
+        s
     }
 
     fn filter(&self, prev: &Previous, measured: &Previous, reading: &SensorReading) -> Previous {
@@ -318,17 +437,24 @@ impl Estimator {
         });
         let euler = [0, 1, 2].map(|i| prev.attitude[i][0]);
         let acc = self.acceleration(euler, reading.applied[0]);
-        let mut position = [0, 1, 2].map(|i| {
-            let z = SVector::<f64, 1>::new(measured.position[i][0]);
-            position_filter.step(&prev.position[i], acc[i], &z)
-        });
+        let mut position = [0, 1, 2]
+            .map(|i| position_filter.step(&prev.position[i], acc[i], measured.position[i][0]));
         on_ground(&mut position[2]);
-        Previous { attitude, position }
+        if position[2][0] <= self.ground_band_m {
+            for (now, before) in position.iter_mut().zip(&prev.position) {
+                now[2] = before[2];
+            }
+        }
+        Previous {
+            attitude,
+            position,
+            velocity_known: true,
+        }
     }
 }
 
-/// The ground carries the vehicle: `[z, vz]` cannot go below it.
-fn on_ground(z: &mut Vector2<f64>) {
+/// The ground carries the vehicle: `[z, vz, ..]` cannot go below it.
+fn on_ground(z: &mut Vector3<f64>) {
     if z[0] <= 0.0 {
         z[0] = 0.0;
         z[1] = z[1].max(0.0);

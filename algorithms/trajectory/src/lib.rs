@@ -5,7 +5,9 @@
 //! [`Scenario`], and answers the [`Setpoint`] at any time. Tracking references
 //! follow the thesis's path script (thesis appendix `path.m`; docs/thesis.md, 'Experiment matrix'):
 //!
-//! - before `takeoff_at_s` the vehicle is asked to stay on the ground (z = 0);
+//! - before `takeoff_at_s` the vehicle is asked to stay on the ground (z = 0),
+//!   unless the flight starts in the air (`start`): then there is no
+//!   take-off and the hold below begins at once;
 //! - from take-off until `path_start_s` it holds the path's first point's
 //!   height over the origin (x = y = 0);
 //! - from `path_start_s` it follows the path at path time τ = t − path_start_s;
@@ -59,7 +61,10 @@ impl Reference {
     pub fn new(plan: &FlightPlan) -> Result<Self, TrajectoryError> {
         let source = match &plan.reference {
             FlightReference::Path { name, spec } => {
-                let timing = plan.reference_timing.clone();
+                let mut timing = plan.reference_timing.clone();
+                if plan.start.is_some() {
+                    timing.takeoff_at_s = 0.0;
+                }
                 check_timing(&timing)?;
                 let path = Path::new(spec, timing.yaw_rad).map_err(|message| {
                     TrajectoryError::Invalid {

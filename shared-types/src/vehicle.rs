@@ -19,8 +19,12 @@ pub struct VehicleParams {
     pub km_nm_per_rpm2: f64,
     pub max_rotor_rpm: f64,
     pub gravity_m_s2: f64,
-    /// Translational drag Kt (diagonal), N·s/m. Full plant only.
+    /// Translational drag Kt (diagonal), N·s/m, on the air-relative
+    /// velocity (docs/robustness.md, 'Wind through drag'). The thesis plant
+    /// feels it only when some drag or wind is set.
     pub drag_force_n_s_m: [f64; 3],
+    /// Quadratic translational drag Kq (diagonal), N·s²/m²: −Kq·|v_a|·v_a.
+    pub drag_quadratic_n_s2_m2: [f64; 3],
     /// Rotational drag Kr (diagonal), N·m·s/rad. Full plant only.
     pub drag_moment_nm_s_rad: [f64; 3],
     /// First-order rotor lag time constant, s (0 = instantaneous). Full plant only.
@@ -39,6 +43,7 @@ impl Default for VehicleParams {
             max_rotor_rpm: 4720.0,
             gravity_m_s2: 9.81,
             drag_force_n_s_m: [0.0; 3],
+            drag_quadratic_n_s2_m2: [0.0; 3],
             drag_moment_nm_s_rad: [0.0; 3],
             rotor_time_constant_s: 0.0,
         }
@@ -46,6 +51,11 @@ impl Default for VehicleParams {
 }
 
 impl VehicleParams {
+    /// Whether any translational drag is set (linear or quadratic).
+    pub fn has_translational_drag(&self) -> bool {
+        self.drag_force_n_s_m != [0.0; 3] || self.drag_quadratic_n_s2_m2 != [0.0; 3]
+    }
+
     pub fn weight_n(&self) -> f64 {
         self.mass_kg * self.gravity_m_s2
     }
@@ -108,6 +118,7 @@ impl VehicleParams {
         }
         for (name, arr) in [
             ("drag_force_n_s_m", self.drag_force_n_s_m),
+            ("drag_quadratic_n_s2_m2", self.drag_quadratic_n_s2_m2),
             ("drag_moment_nm_s_rad", self.drag_moment_nm_s_rad),
         ] {
             if arr.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {

@@ -10,23 +10,29 @@
 //! relative to the section); [`Scenario::validate`] composes them in the
 //! order of the file and adds what needs two sections at once.
 
+mod conditions;
 mod controllers;
+mod disturbances;
 mod error;
 mod estimator;
 mod experiments;
 mod graph;
 mod limits;
+mod mismatch;
 mod plan;
 mod plant;
 mod position;
+mod pushes;
 mod reference;
 mod sensors;
 mod start;
 mod trajectories;
+mod wind;
 
 #[cfg(test)]
 mod tests;
 
+pub use conditions::TimedDisturbance;
 pub use controllers::{
     ControllerSettings, FallbackSettings, FblInputLimits, FblWeightUnits, MpcSettings, NmpcMode,
     RotorLimits,
@@ -40,13 +46,19 @@ pub use limits::{
     MAX_PARALLEL_FLIGHTS, MAX_PATH_EXTENT_M, MAX_PLANT_STEPS, MAX_RATE_RAD_S, MAX_SCENARIO_BYTES,
     MAX_WAIT_MS, TELEMETRY_BYTES_PER_TICK,
 };
+pub use mismatch::{Mismatch, Payload};
 pub use plan::{FlightPlan, FlightReference};
 pub use plant::{PlantModel, PlantSettings};
 pub use position::{CascadeGains, Pid, PositionGains, PositionSettings};
+pub use pushes::Push;
 pub use reference::{AttitudeTestSettings, ReferenceTiming, SampleInterpolation};
 pub use sensors::SensorSettings;
 pub use start::StartState;
 pub use trajectories::{TrajectorySpec, Waypoint};
+pub use wind::{
+    FOOT_M, Gust, MAX_TURBULENCE_ALTITUDE_M, MAX_WIND_M_S, Turbulence, TurbulenceIntensity,
+    WindSettings, WindSinusoid, WindStep,
+};
 
 use crate::ControllerKind;
 use crate::vehicle::VehicleParams;
@@ -84,6 +96,15 @@ pub struct Scenario {
     #[serde(default)]
     pub trajectories: BTreeMap<String, TrajectorySpec>,
     pub experiments: Vec<Experiment>,
+    /// The air every flight flies through (docs/robustness.md, 'Wind kinds').
+    #[serde(default)]
+    pub wind: WindSettings,
+    /// External impulses on the plant.
+    #[serde(default)]
+    pub pushes: Vec<Push>,
+    /// What the plant flies instead of `[vehicle]`.
+    #[serde(default)]
+    pub mismatch: Mismatch,
 }
 
 impl Scenario {
@@ -149,6 +170,7 @@ impl Scenario {
             .map_err(|e| e.within("attitude_tests"))?;
         self.validate_trajectories()?;
         self.validate_experiments()?;
+        self.validate_disturbances()?;
         self.check_flights()
     }
 

@@ -6,8 +6,9 @@ use super::error::{Invalid, short, shown};
 use super::limits::MAX_FLIGHTS;
 use super::{
     AttitudeTest, AttitudeTestSettings, EstimatorSettings, Event, Experiment, ExperimentKind,
-    FallbackSettings, GraphSettings, HorizonOverride, MpcSettings, PlantSettings, PositionGains,
-    PositionSettings, ReferenceTiming, Scenario, SensorSettings, StartState, TrajectorySpec,
+    FallbackSettings, GraphSettings, HorizonOverride, Mismatch, MpcSettings, PlantSettings,
+    PositionGains, PositionSettings, Push, ReferenceTiming, Scenario, SensorSettings, StartState,
+    TrajectorySpec, WindSettings,
 };
 use crate::ControllerKind;
 use crate::vehicle::VehicleParams;
@@ -55,11 +56,25 @@ pub struct FlightPlan {
     pub attitude_tests: AttitudeTestSettings,
     /// Where the vehicle starts; `None`: at rest on the ground, rotors stopped.
     pub start: Option<StartState>,
+    /// The air, the pushes and the plant's vehicle (docs/robustness.md).
+    #[serde(default)]
+    pub wind: WindSettings,
+    #[serde(default)]
+    pub pushes: Vec<Push>,
+    #[serde(default)]
+    pub mismatch: Mismatch,
 }
 
 impl FlightPlan {
     pub fn is_attitude_only(&self) -> bool {
         matches!(self.reference, FlightReference::Attitude(_))
+    }
+
+    /// The vehicle the plant flies at t = 0: `vehicle` (what the
+    /// controllers, the estimator and the position loop model) with the
+    /// mismatch applied.
+    pub fn plant_vehicle(&self) -> VehicleParams {
+        self.mismatch.vehicle_at(&self.vehicle, 0.0)
     }
 
     /// Settings of the controller the flight starts with.
@@ -226,6 +241,9 @@ impl Scenario {
                                     ..self.attitude_tests.clone()
                                 },
                                 start: exp.start.clone(),
+                                wind: self.wind.clone(),
+                                pushes: self.pushes.clone(),
+                                mismatch: self.mismatch.clone(),
                             };
                             out.push((plan, source));
                         }

@@ -4,6 +4,7 @@
 use super::*;
 
 mod bounds;
+mod disturbances;
 mod flights;
 mod parameters;
 mod parse;

@@ -2,6 +2,7 @@
 //! attitude controllers (inner) behind one trait, so the `attitude-mpc`
 //! service and the in-process runner can run any of them by name.
 
+pub mod adaptive;
 pub mod fallback;
 pub mod fbl;
 pub mod lmpc;
@@ -11,7 +12,9 @@ pub mod position;
 pub mod qp;
 
 use shared_types::scenario::{FallbackSettings, FlightPlan, MpcSettings};
-use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
+use shared_types::{
+    AttitudeCommand, ControllerKind, ParameterEstimate, SolveStatus, StateEstimate, VehicleParams,
+};
 
 /// What an attitude controller answers for one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,6 +43,20 @@ pub trait AttitudeController: Send {
     fn qp_solves(&self) -> qp::QpSolves {
         qp::QpSolves::default()
     }
+
+    /// The estimator's latest parameter estimate, given before the step of
+    /// each tick it is there for (`quadmpc/parameters`). Only the adaptive
+    /// controller uses it; the others fly the nominal vehicle.
+    fn set_parameters(&mut self, _estimate: &ParameterEstimate) {}
+}
+
+/// Whether the flight's position loop takes its thrust from the estimated
+/// mass: when it starts with the adaptive controller. The position loop does
+/// not know of swaps (they are the launcher's and the plant's business), so
+/// a flight swapped to it later keeps the nominal mass in the thrust, and
+/// one swapped away keeps the estimate.
+pub fn position_uses_parameter_estimate(plan: &FlightPlan) -> bool {
+    plan.controller == ControllerKind::AdaptiveFblLmpc
 }
 
 /// Builds controller `kind` with the settings a flight holds for it (the
@@ -63,6 +80,9 @@ pub fn build(
         ControllerKind::Lmpc => Box::new(lmpc::Lmpc::new(settings, vehicle)?),
         ControllerKind::FblLmpc => Box::new(fbl::FblLmpc::new(settings, vehicle)?),
         ControllerKind::Nmpc => Box::new(nmpc::Nmpc::new(settings, vehicle)?),
+        ControllerKind::AdaptiveFblLmpc => {
+            Box::new(adaptive::AdaptiveFblLmpc::new(settings, vehicle)?)
+        }
         ControllerKind::FallbackPd => Box::new(fallback::FallbackPd::new(fallback, vehicle)),
     })
 }

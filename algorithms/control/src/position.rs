@@ -130,6 +130,15 @@ impl PositionController {
         })
     }
 
+    /// The mass the thrust is computed for from now on, kg (an online
+    /// estimate, see [`crate::position_uses_parameter_estimate`]); a
+    /// non-positive or non-finite value is ignored.
+    pub fn set_mass(&mut self, mass_kg: f64) {
+        if mass_kg.is_finite() && mass_kg > 0.0 {
+            self.mass = mass_kg;
+        }
+    }
+
     /// Thrust and attitude references for one tick. Attitude-only setpoints
     /// pass their attitude through with hover thrust m·g.
     pub fn step(&mut self, sp: &Setpoint, est: &StateEstimate) -> AttitudeCommand {

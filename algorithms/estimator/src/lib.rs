@@ -59,6 +59,8 @@
 //! it is meant for the noise-free measurements truth mode stands for:
 //! position noise reaches it amplified by √6/Ts² before the filter.
 
+pub mod parameters;
+
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
 use quadmpc_model::{AttitudeCoefficients, euler_rate_matrix, rotation};
 use shared_types::scenario::{EstimatorMode, EstimatorSettings, FlightPlan, SensorSettings};

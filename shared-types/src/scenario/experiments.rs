@@ -1,5 +1,6 @@
 //! `[[experiments]]` and their timed events: what to fly, as the product of
-//! lists (trajectories or tests × σ × feed-forward × controllers).
+//! lists (trajectories or tests × σ × feed-forward × offset-free ×
+//! controllers).
 
 use super::error::{Invalid, bytes, invalid, short};
 use super::limits::{
@@ -130,6 +131,11 @@ pub struct Experiment {
     /// Fly with and/or without the position loop's feed-forward.
     #[serde(default)]
     pub position_feedforward: Vec<bool>,
+    /// Fly with and/or without offset-free control: sets
+    /// `position.offset_free` and every MPC's `offset_free` of the flight
+    /// (docs/robustness.md, 'Offset-free control').
+    #[serde(default)]
+    pub offset_free: Vec<bool>,
     #[serde(default)]
     pub horizon: HorizonOverride,
     /// Overrides the reference / attitude-test duration, s.
@@ -258,6 +264,24 @@ impl Experiment {
         }
         if let Some(start) = &self.start {
             start.validate().map_err(|e| e.within("start"))?;
+        }
+        self.validate_offset_free(scenario)
+    }
+
+    /// An offset-free position loop needs the estimator's disturbance
+    /// acceleration: without it the loop would subtract 0 and fly as if off.
+    fn validate_offset_free(&self, scenario: &Scenario) -> Result<(), Invalid> {
+        if scenario.estimator.estimates_accel_disturbance() {
+            return Ok(());
+        }
+        let needs = "offset-free control needs the estimator's disturbance acceleration: \
+                     set estimator.accel_disturbance_state = true (and, in Kalman mode, \
+                     accel_disturbance_walk_sigma_m_s2 > 0)";
+        if self.offset_free.contains(&true) {
+            return invalid("offset_free", needs);
+        }
+        if self.offset_free.is_empty() && scenario.position.offset_free {
+            return Err(Invalid::at("position.offset_free", needs));
         }
         Ok(())
     }

@@ -30,7 +30,7 @@ pub enum FlightReference {
 pub struct FlightPlan {
     /// Index in [`Scenario::flights`].
     pub index: usize,
-    /// `<experiment>/<trajectory or test>/<controller>[/sigma=..][/ff]`.
+    /// `<experiment>/<trajectory or test>/<controller>[/sigma=..][/ff][/offset-free]`.
     pub name: String,
     /// Name of the scenario the flight belongs to.
     pub scenario: String,
@@ -127,11 +127,13 @@ struct FlightSource {
     sigma: usize,
     /// `None` when the experiment has no `position_feedforward` list.
     feedforward: Option<usize>,
+    /// `None` when the experiment has no `offset_free` list.
+    offset_free: Option<usize>,
     controller: usize,
 }
 
 impl FlightSource {
-    fn entries(&self, kind: ExperimentKind) -> [(&'static str, Option<usize>); 4] {
+    fn entries(&self, kind: ExperimentKind) -> [(&'static str, Option<usize>); 5] {
         let reference = match kind {
             ExperimentKind::Tracking => "trajectories",
             ExperimentKind::Attitude => "tests",
@@ -140,6 +142,7 @@ impl FlightSource {
             (reference, Some(self.reference)),
             ("disturbance_sigma_rad", Some(self.sigma)),
             ("position_feedforward", self.feedforward),
+            ("offset_free", self.offset_free),
             ("controllers", Some(self.controller)),
         ]
     }
@@ -200,10 +203,28 @@ impl Scenario {
             } else {
                 (exp.position_feedforward.clone(), true)
             };
+            // `None`: not listed, the scenario's settings fly as they are.
+            let offset_free: Vec<Option<bool>> = if exp.offset_free.is_empty() {
+                vec![None]
+            } else {
+                exp.offset_free.iter().copied().map(Some).collect()
+            };
+            // Feed-forward × offset-free, feed-forward outer.
+            let variants: Vec<(usize, bool, usize, Option<bool>)> = feedforward
+                .iter()
+                .enumerate()
+                .flat_map(|(fi, &ff)| {
+                    let offset_free = &offset_free;
+                    offset_free
+                        .iter()
+                        .enumerate()
+                        .map(move |(oi, &of)| (fi, ff, oi, of))
+                })
+                .collect();
             let duration = self.flight_duration(exp);
             for (ri, reference) in refs.iter().enumerate() {
                 for (si, &sigma) in exp.disturbance_sigma_rad.iter().enumerate() {
-                    for (fi, &ff) in feedforward.iter().enumerate() {
+                    for &(fi, ff, oi, of) in &variants {
                         for (ci, &controller) in exp.controllers.iter().enumerate() {
                             if self.controllers.get(controller).is_none() {
                                 continue;
@@ -213,11 +234,19 @@ impl Scenario {
                                 reference: ri,
                                 sigma: si,
                                 feedforward: ff_listed.then_some(fi),
+                                offset_free: of.map(|_| oi),
                                 controller: ci,
                             };
-                            let plan = FlightPlan {
+                            let mut plan = FlightPlan {
                                 index: out.len(),
-                                name: flight_name(exp, reference, controller, sigma, ff),
+                                name: flight_name(
+                                    exp,
+                                    reference,
+                                    controller,
+                                    sigma,
+                                    ff,
+                                    of == Some(true),
+                                ),
                                 scenario: self.name.clone(),
                                 experiment: exp.name.clone(),
                                 reference: reference.clone(),
@@ -245,6 +274,9 @@ impl Scenario {
                                 pushes: self.pushes.clone(),
                                 mismatch: self.mismatch.clone(),
                             };
+                            if let Some(on) = of {
+                                set_offset_free(&mut plan, on);
+                            }
                             out.push((plan, source));
                         }
                     }
@@ -303,6 +335,7 @@ impl Scenario {
                 references,
                 e.disturbance_sigma_rad.len(),
                 e.position_feedforward.len().max(1),
+                e.offset_free.len().max(1),
                 e.controllers.len(),
             ]
             .iter()
@@ -322,13 +355,14 @@ impl Scenario {
     }
 }
 
-/// `<experiment>/<trajectory or test>/<controller>[/sigma=..][/ff]`.
+/// `<experiment>/<trajectory or test>/<controller>[/sigma=..][/ff][/offset-free]`.
 fn flight_name(
     exp: &Experiment,
     reference: &FlightReference,
     controller: ControllerKind,
     sigma: f64,
     ff: bool,
+    offset_free: bool,
 ) -> String {
     let what = match reference {
         FlightReference::Path { name, .. } => name.clone(),
@@ -341,7 +375,19 @@ fn flight_name(
     if ff {
         name.push_str("/ff");
     }
+    if offset_free {
+        name.push_str("/offset-free");
+    }
     name
+}
+
+/// The experiment's offset-free choice for the flight's position loop and
+/// every MPC it may fly (docs/robustness.md, 'Offset-free control').
+fn set_offset_free(plan: &mut FlightPlan, on: bool) {
+    plan.position.offset_free = on;
+    for mpc in plan.mpc.values_mut() {
+        mpc.offset_free = on;
+    }
 }
 
 /// The key of the entry that makes `source` a second flight of `first`'s
@@ -356,7 +402,7 @@ fn repeated_entry(first: &FlightSource, source: &FlightSource, kind: ExperimentK
         .iter()
         .zip(first.entries(kind))
         .find(|(a, b)| a.1 != b.1)
-        .map_or(ours[3], |(a, _)| *a);
+        .map_or(ours[4], |(a, _)| *a);
     format!(
         "experiments[{}].{list}[{}]",
         source.experiment,

@@ -22,6 +22,13 @@
 //! kick them. Anti-windup: each integrator is clamped to `integral_limit` and
 //! stops integrating while its loop's output is saturated (speed clamp, tilt
 //! clamp, thrust limits) in the direction its error pushes.
+//!
+//! Offset-free (`offset_free`): the estimate's disturbance acceleration d̂
+//! (world frame) is what the air or a load adds to the thrust's
+//! acceleration, so the loop asks the thrust for the demand minus d̂:
+//! a_world − d̂ on x and y before the angles are formed, m·(g + a_ff − d̂_z)
+//! on z. The integrators then only hold what d̂ misses. Saturation is judged
+//! on the whole demand, so anti-windup stays as it is.
 
 use crate::ControlError;
 use shared_types::scenario::{FlightPlan, Pid, PositionGains, PositionSettings};
@@ -71,6 +78,7 @@ pub struct PositionController {
     integral_limit: f64,
     speed_limit: f64,
     derivative_filter_s: f64,
+    offset_free: bool,
     mass: f64,
     gravity: f64,
     max_thrust: f64,
@@ -121,6 +129,7 @@ impl PositionController {
             integral_limit: settings.integral_limit,
             speed_limit: settings.speed_limit_m_s,
             derivative_filter_s: settings.derivative_filter_s,
+            offset_free: settings.offset_free,
             mass: vehicle.mass_kg,
             gravity: vehicle.gravity_m_s2,
             max_thrust: vehicle.max_thrust_n(),
@@ -156,6 +165,12 @@ impl PositionController {
         let (dt, g) = (self.ts, self.gravity);
         let ff = if self.feedforward { 1.0 } else { 0.0 };
         let axes = [self.gains.x, self.gains.y, self.gains.z];
+        // Subtracting +0 changes no bit: without offset_free the demand is as before.
+        let d = if self.offset_free {
+            est.accel_disturbance
+        } else {
+            [0.0; 3]
+        };
 
         // Outer loops: position error → speed reference.
         let mut speed_ref = [0.0; 3];
@@ -176,10 +191,11 @@ impl PositionController {
             inner_out[i] = pid(&axes[i].inner, speed_err[i], self.inner[i].integral, accel);
         }
 
-        // x, y: world acceleration demand → yaw frame → angles, clamped.
+        // x, y: world acceleration demand (less the disturbance's) → yaw
+        // frame → angles, clamped.
         let a_world = [
-            g * inner_out[0] + ff * sp.acceleration[0],
-            g * inner_out[1] + ff * sp.acceleration[1],
+            g * inner_out[0] + ff * sp.acceleration[0] - d[0],
+            g * inner_out[1] + ff * sp.acceleration[1] - d[1],
         ];
         let (sy, cy) = est.attitude[2].sin_cos();
         let a_yaw = [
@@ -201,8 +217,8 @@ impl PositionController {
             self.inner[i].integrate(speed_err[i], excess, dt, self.integral_limit);
         }
 
-        // z: m·(g + a_ff) + correction, tilt-compensated, within the rotors' reach.
-        let mut thrust_raw = self.mass * (g + ff * sp.acceleration[2]) + inner_out[2];
+        // z: m·(g + a_ff − d_z) + correction, tilt-compensated, within the rotors' reach.
+        let mut thrust_raw = self.mass * (g + ff * sp.acceleration[2] - d[2]) + inner_out[2];
         if self.tilt_compensation {
             // Floor the divisor at the tilt limit so a large transient tilt
             // cannot ask for unbounded thrust.
@@ -441,6 +457,39 @@ mod tests {
         assert!(on.pitch.abs() < 1e-12, "{on:?}");
         let expected = -(1.0 / v.gravity_m_s2).atan();
         assert!((on.roll - expected).abs() < 1e-12, "{on:?}");
+    }
+
+    #[test]
+    fn offset_free_asks_the_thrust_for_the_demand_less_the_disturbance() {
+        let v = VehicleParams::default();
+        let g = v.gravity_m_s2;
+        let mut est = hover_at([0.0, 0.0, 3.0], 0.0);
+        // The air pushes +x at 1 m/s², a load pulls down at 2 m/s².
+        est.accel_disturbance = [1.0, 0.0, -2.0];
+        let sp = target([0.0, 0.0, 3.0]);
+        let on = PositionSettings {
+            offset_free: true,
+            ..Default::default()
+        };
+        let cmd = controller(0.0, &on, false).step(&sp, &est);
+        assert!((cmd.pitch - (-1.0 / g).atan()).abs() < 1e-12, "{cmd:?}");
+        assert!(cmd.roll.abs() < 1e-12, "{cmd:?}");
+        // Tilt-compensated: m·(g + 2) along the tilted thrust axis is asked
+        // for at the estimate's (level) attitude.
+        assert!((cmd.thrust - v.mass_kg * (g + 2.0)).abs() < 1e-9, "{cmd:?}");
+        // Off, the disturbance is not looked at.
+        let off = controller(0.0, &PositionSettings::default(), false).step(&sp, &est);
+        assert_eq!((off.roll, off.pitch), (0.0, 0.0));
+        assert_eq!(off.thrust, v.weight_n());
+        // A disturbance beyond the tilt limit saturates the angle, and the
+        // integrators stop as for any saturated demand.
+        est.accel_disturbance = [-50.0, 0.0, 0.0];
+        let mut c = controller(1.0, &on, false);
+        for _ in 0..500 {
+            let cmd = c.step(&target([1.0, 0.0, 3.0]), &est);
+            assert_eq!(cmd.pitch, on.tilt_limit_rad, "{cmd:?}");
+        }
+        assert_eq!(c.inner[0].integral, 0.0, "the x speed integrator wound up");
     }
 
     #[test]

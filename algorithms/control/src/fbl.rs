@@ -27,6 +27,18 @@
 //! limits exactly; later moves keep the same bounds, an approximation (the
 //! rates they would meet are not known in a linear QP).
 //!
+//! Rotor limits (`rotor_limits = "coupled"`, which needs `input_limits =
+//! "state-dependent"`): the rows 0 ≤ ωᵢ² ≤ ωmax² on U of the LMPC enter
+//! through the same map at the current rates, U = D(v − c − d) with
+//! D = diag(1/b): lo + G·D(c + d) ≤ G·D·v ≤ hi + G·D(c + d). Exact for the
+//! first move, the same approximation as the boxes for later ones.
+//!
+//! Offset-free prediction (`offset_free = true`): the estimate's
+//! angular-acceleration disturbance d is cancelled in the map as the
+//! coupling is, U = (v − c − d)/b, and counted in
+//! v(k−1) = c(k−1) + d(k−1) + b·U_applied(k−1), so the double integrator
+//! in v stays the model of what the plant does.
+//!
 //! Units of R: a weight on Δv is per (rad/s²)², one on Δu per (N·m)², and
 //! Δv = b·Δu (b = 1/I). By default (`fbl_r_units = "torque"`) the
 //! scenario's r is read as a weight on torque moves and applied to Δv as
@@ -37,12 +49,12 @@
 //! ≈ 1260 (yaw) times heavier move penalty in physical terms, and a much
 //! slower controller.
 
-use crate::lmpc::{InputBounds, VelocityFormMpc};
-use crate::mpc::{Limits, applied_torques, attitude_state, reference};
+use crate::lmpc::{InputBounds, InputRows, VelocityFormMpc};
+use crate::mpc::{Limits, applied_torques, attitude_state, disturbance, reference};
 use crate::{AttitudeController, ControlError, ControlOutput};
-use nalgebra::{Matrix6, Matrix6x3, Vector3};
+use nalgebra::{Matrix3, Matrix6, Matrix6x3, Vector3};
 use quadmpc_model::AttitudeCoefficients;
-use shared_types::scenario::{FblInputLimits, FblWeightUnits, MpcSettings};
+use shared_types::scenario::{FblInputLimits, FblWeightUnits, MpcSettings, RotorLimits};
 use shared_types::{AttitudeCommand, ControllerKind, StateEstimate, VehicleParams};
 
 /// Torques `[U2, U3, U4]` that give the angular accelerations `v` at the
@@ -55,19 +67,60 @@ pub fn fbl_torques(c: &AttitudeCoefficients, v: [f64; 3], rates: [f64; 3]) -> [f
 
 pub struct FblLmpc {
     mpc: VelocityFormMpc,
+    settings: MpcSettings,
     coeffs: AttitudeCoefficients,
     gains: Vector3<f64>,
     limits: Limits,
-    input_limits: FblInputLimits,
-    /// `(tick, Euler rates)` of the last step.
-    last: Option<(u64, [f64; 3])>,
+    /// `(tick, Euler rates, d)` of the last step.
+    last: Option<(u64, [f64; 3], Vector3<f64>)>,
 }
 
 impl FblLmpc {
     pub fn new(settings: &MpcSettings, vehicle: &VehicleParams) -> Result<Self, ControlError> {
-        let coeffs = AttitudeCoefficients::new(vehicle);
+        Self::with_coefficients(settings, vehicle, AttitudeCoefficients::new(vehicle))
+    }
+
+    /// The controller on coefficients `coeffs` (b1..b3 and a1..a5 of
+    /// another inertia than `vehicle`'s, e.g. an estimate of it); the
+    /// torque and rotor limits stay `vehicle`'s.
+    pub fn with_coefficients(
+        settings: &MpcSettings,
+        vehicle: &VehicleParams,
+        coeffs: AttitudeCoefficients,
+    ) -> Result<Self, ControlError> {
+        let limits = Limits::new(vehicle);
+        Ok(Self {
+            mpc: Self::qp(settings, &coeffs, &limits)?,
+            settings: settings.clone(),
+            gains: Vector3::new(coeffs.b1, coeffs.b2, coeffs.b3),
+            coeffs,
+            limits,
+            last: None,
+        })
+    }
+
+    /// Replaces the coefficients: the map from then on, and the QP (its
+    /// weights on Δv and its rotor rows depend on b) rebuilt at once, so
+    /// the next step starts it as after a swap (x(k−1) from the model).
+    pub fn set_coefficients(&mut self, coeffs: AttitudeCoefficients) -> Result<(), ControlError> {
+        self.mpc = Self::qp(&self.settings, &coeffs, &self.limits)?;
+        self.gains = Vector3::new(coeffs.b1, coeffs.b2, coeffs.b3);
+        self.coeffs = coeffs;
+        Ok(())
+    }
+
+    /// The coefficients the map uses.
+    pub fn coefficients(&self) -> &AttitudeCoefficients {
+        &self.coeffs
+    }
+
+    /// The velocity-form LMPC on the double integrators in v (eq. 4.47).
+    fn qp(
+        settings: &MpcSettings,
+        coeffs: &AttitudeCoefficients,
+        limits: &Limits,
+    ) -> Result<VelocityFormMpc, ControlError> {
         let gains = Vector3::new(coeffs.b1, coeffs.b2, coeffs.b3);
-        // Eq. 4.47: three double integrators with unit gain.
         let mut a = Matrix6::zeros();
         let mut b = Matrix6x3::zeros();
         for axis in 0..3 {
@@ -78,16 +131,32 @@ impl FblLmpc {
             FblWeightUnits::Torque => [0, 1, 2].map(|i| settings.r[i] / (gains[i] * gains[i])),
             FblWeightUnits::Virtual => settings.r,
         };
-        let input_rows = settings.input_limits == FblInputLimits::StateDependent;
-        Ok(Self {
-            mpc: VelocityFormMpc::new(&a, &b, settings, r, input_rows)?,
-            coeffs,
-            gains,
-            limits: Limits::new(vehicle),
-            input_limits: settings.input_limits,
-            last: None,
-        })
+        let coupled = settings.rotor_limits == RotorLimits::Coupled;
+        let rows = InputRows {
+            boxes: coupled || settings.input_limits == FblInputLimits::StateDependent,
+            coupled: coupled.then(|| limits.rotors.torque * torque_per_v(&gains)),
+        };
+        VelocityFormMpc::new((&a, &b, None), settings, r, rows)
     }
+
+    /// Bounds on v: the torque limits (and the rotor rows) mapped through
+    /// U = D(v − shift) at the current rates, shift = c + d.
+    fn bounds(&self, shift: &Vector3<f64>, thrust_n: f64) -> InputBounds {
+        let reach = self.gains.component_mul(&self.limits.torque);
+        let mut bounds = InputBounds::boxes(shift - reach, shift + reach);
+        if self.settings.rotor_limits == RotorLimits::Coupled {
+            let (lo, hi) = self.limits.rotors.bounds(thrust_n);
+            let g_shift = self.limits.rotors.torque * torque_per_v(&self.gains) * shift;
+            bounds.coupled_lower = lo + g_shift;
+            bounds.coupled_upper = hi + g_shift;
+        }
+        bounds
+    }
+}
+
+/// D = diag(1/b): torque per unit of v.
+fn torque_per_v(gains: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::from_diagonal(&gains.map(|g| 1.0 / g))
 }
 
 impl AttitudeController for FblLmpc {
@@ -99,36 +168,37 @@ impl AttitudeController for FblLmpc {
         let rates = est.euler_rates;
         let coupling_at = |r| Vector3::from(self.coeffs.angular_acceleration(r, [0.0; 3], 0.0));
         let coupling = coupling_at(rates);
-        let prev_rates = match self.last {
-            Some((t, r)) if est.stamp.tick == t.wrapping_add(1) => r,
-            _ => rates,
+        let offset_free = self.settings.offset_free;
+        let d = if offset_free {
+            disturbance(est)
+        } else {
+            Vector3::zeros()
+        };
+        let (prev_rates, d_prev) = match self.last {
+            Some((t, r, dp)) if est.stamp.tick == t.wrapping_add(1) => (r, dp),
+            _ => (rates, d),
         };
         self.last = rates
             .iter()
             .all(|r| r.is_finite())
-            .then_some((est.stamp.tick, rates));
-        let v_prev = coupling_at(prev_rates) + self.gains.component_mul(&applied_torques(est));
-        let bounds = match self.input_limits {
-            FblInputLimits::StateDependent => {
-                let reach = self.gains.component_mul(&self.limits.torque);
-                InputBounds {
-                    lower: coupling - reach,
-                    upper: coupling + reach,
-                }
-            }
-            // Unused: the QP has no input rows.
-            FblInputLimits::Clip => InputBounds {
-                lower: Vector3::zeros(),
-                upper: Vector3::zeros(),
-            },
-        };
+            .then_some((est.stamp.tick, rates, d));
+        let mut v_prev = coupling_at(prev_rates) + self.gains.component_mul(&applied_torques(est));
+        // The coupling and d are what U must cancel; with offset_free off
+        // d is not added at all, so nothing changes by a rounding.
+        let mut shift = coupling;
+        if offset_free {
+            v_prev += d_prev;
+            shift += d;
+        }
+        let bounds = self.bounds(&shift, self.limits.thrust(cmd));
         let (v, status, iterations) = self.mpc.step(
             est.stamp.tick,
             &attitude_state(est),
-            &v_prev,
+            (&v_prev, &Vector3::zeros()),
             &reference(cmd),
             &bounds,
         );
+        let v = if offset_free { v - d } else { v };
         let u = fbl_torques(&self.coeffs, v.into(), rates);
         self.limits
             .output(cmd, &Vector3::from(u), status, iterations)

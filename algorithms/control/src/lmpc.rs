@@ -39,23 +39,58 @@
 
 use crate::mpc::{
     ANGLE_LIMITS_RAD, ANGLE_ROWS, InputPlan, Limits, SoftAngleQp, applied_torques, attitude_state,
-    check_settings, reference,
+    check_settings, disturbance, disturbance_input, reference,
 };
 use crate::qp::{QpSolves, SparsePattern};
 use crate::{AttitudeController, ControlError, ControlOutput};
-use nalgebra::{DMatrix, DVector, Matrix6, Matrix6x3, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix4x3, Matrix6, Matrix6x3, Vector3, Vector4, Vector6};
 use quadmpc_model::{AttitudeCoefficients, discretise_zoh, hover_linearisation, wrap_angle};
-use shared_types::scenario::MpcSettings;
+use shared_types::scenario::{MpcSettings, RotorLimits};
 use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
 
 /// Augmented state size: Δx (6) and y (3).
 const NA: usize = 9;
 
-/// Bounds on the absolute input over the control horizon, per axis.
+/// Bounds on the absolute input over the control horizon: per axis, and
+/// on the coupled rows G·u (see [`InputRows`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct InputBounds {
     pub lower: Vector3<f64>,
     pub upper: Vector3<f64>,
+    pub coupled_lower: Vector4<f64>,
+    pub coupled_upper: Vector4<f64>,
+}
+
+impl InputBounds {
+    /// Per-axis bounds only (the QP has no coupled rows).
+    pub fn boxes(lower: Vector3<f64>, upper: Vector3<f64>) -> Self {
+        Self {
+            lower,
+            upper,
+            coupled_lower: Vector4::zeros(),
+            coupled_upper: Vector4::zeros(),
+        }
+    }
+}
+
+/// The input constraints a [`VelocityFormMpc`] carries on every move of
+/// the control horizon.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct InputRows {
+    /// A box on each input.
+    pub boxes: bool,
+    /// `G` of rows lo ≤ G·u ≤ hi that join the axes (the rotors).
+    pub coupled: Option<Matrix4x3<f64>>,
+}
+
+/// The prediction's response to a disturbance input held over the horizon.
+struct Disturbance {
+    /// Its discrete input matrix.
+    bdd: Matrix6x3<f64>,
+    /// Free response of the angles to a change Δd at this sample, `3Np × 3`.
+    phi_d: DMatrix<f64>,
+    /// Its share of q, `3Nc × 3`.
+    kd: DMatrix<f64>,
 }
 
 /// The condensed velocity-form MPC of a linear 6-state, 3-input model whose
@@ -72,13 +107,14 @@ pub(crate) struct VelocityFormMpc {
     /// q of the moves = `kx·x_a + kr·r`.
     kx: DMatrix<f64>,
     kr: DMatrix<f64>,
-    input_rows: bool,
+    input_rows: InputRows,
+    disturbance: Option<Disturbance>,
     angle_rows: bool,
     /// The whole QP, or one block per axis when it separates.
     blocks: Vec<QpBlock>,
     plan: InputPlan,
-    /// `(tick, x)` of the last step.
-    last: Option<(u64, Vector6<f64>)>,
+    /// `(tick, x, d)` of the last step.
+    last: Option<(u64, Vector6<f64>, Vector3<f64>)>,
     xa: DVector<f64>,
     fx: DVector<f64>,
     q_moves: DVector<f64>,
@@ -150,6 +186,79 @@ impl QpBlock {
     }
 }
 
+impl InputRows {
+    /// How many rows they take over `nc` moves.
+    fn count(&self, nc: usize) -> usize {
+        let boxes = if self.boxes { 6 * nc } else { 0 };
+        boxes + self.coupled.map_or(0, |_| 8 * nc)
+    }
+
+    /// Their entries in the leading rows of A: Σₗ≤ⱼ Δuₗ (the boxes), then
+    /// G·Σₗ≤ⱼ Δuₗ (the coupled rows), each once with + (upper) and once
+    /// with − (lower); [`VelocityFormMpc::step`] writes their b.
+    fn fill(&self, am: &mut DMatrix<f64>, nc: usize) {
+        let mut o = 0;
+        if self.boxes {
+            for j in 0..nc {
+                for l in 0..=j {
+                    for ax in 0..3 {
+                        am[(3 * j + ax, 3 * l + ax)] = 1.0;
+                        am[(3 * nc + 3 * j + ax, 3 * l + ax)] = -1.0;
+                    }
+                }
+            }
+            o = 6 * nc;
+        }
+        let Some(g) = self.coupled else { return };
+        for j in 0..nc {
+            for l in 0..=j {
+                for (k, ax) in (0..4).flat_map(|k| (0..3).map(move |ax| (k, ax))) {
+                    am[(o + 4 * j + k, 3 * l + ax)] = g[(k, ax)];
+                    am[(o + 4 * nc + 4 * j + k, 3 * l + ax)] = -g[(k, ax)];
+                }
+            }
+        }
+    }
+}
+
+impl Disturbance {
+    /// `a`, `e`: the continuous model's A and the disturbance's input
+    /// matrix; `aa`, `ca`, `c`: the augmented model's A and output matrix
+    /// and the angles' rows of x; `qphi`: Q̄Φ of the cost.
+    fn new(
+        a: &Matrix6<f64>,
+        e: &Matrix6x3<f64>,
+        ts: f64,
+        (aa, ca, c): (&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>),
+        qphi: &DMatrix<f64>,
+    ) -> Self {
+        let (_, bdd) = discretise_zoh(
+            &DMatrix::from_column_slice(6, 6, a.as_slice()),
+            &DMatrix::from_column_slice(6, 3, e.as_slice()),
+            ts,
+        );
+        let mut bad = DMatrix::zeros(NA, 3);
+        bad.view_mut((0, 0), (6, 3)).copy_from(&bdd);
+        bad.view_mut((6, 0), (3, 3)).copy_from(&(c * &bdd));
+        // A change Δd at sample k acts as a move would: rows C_a A_a^i B_ad.
+        let np = qphi.nrows() / 3;
+        let mut phi_d = DMatrix::zeros(3 * np, 3);
+        let mut ca_pow = ca.clone();
+        for i in 0..np {
+            phi_d
+                .view_mut((3 * i, 0), (3, 3))
+                .copy_from(&(&ca_pow * &bad));
+            ca_pow = &ca_pow * aa;
+        }
+        let kd = qphi.transpose() * &phi_d * 2.0;
+        Self {
+            bdd: Matrix6x3::from_column_slice(bdd.as_slice()),
+            phi_d,
+            kd,
+        }
+    }
+}
+
 /// The variables and constraint rows of each axis if the QP separates by
 /// axis (move `3j + a` and slack `a` belong to axis `a`): no entry of P and
 /// no constraint row joins two axes. `None` if one does.
@@ -180,26 +289,26 @@ fn axis_blocks(
 }
 
 impl VelocityFormMpc {
-    /// `a`, `b`: the continuous model; `r`: weights on the moves of its
-    /// input; `input_rows`: whether the QP carries input bounds.
+    /// `a`, `b`: the continuous model; `e`: the input matrix of a
+    /// disturbance d held over the horizon (ẋ = A x + B u + E d), if the
+    /// prediction has one; `r`: weights on the moves of its input;
+    /// `input_rows`: the input constraints of the QP.
     pub fn new(
-        a: &Matrix6<f64>,
-        b: &Matrix6x3<f64>,
+        (a, b, e): (&Matrix6<f64>, &Matrix6x3<f64>, Option<&Matrix6x3<f64>>),
         s: &MpcSettings,
         r: [f64; 3],
-        input_rows: bool,
+        input_rows: InputRows,
     ) -> Result<Self, ControlError> {
-        Self::build(a, b, s, r, input_rows, true)
+        Self::build((a, b, e), s, r, input_rows, true)
     }
 
     /// [`Self::new`]; `split_by_axis == false` keeps the whole QP even
     /// when it separates (the reference the split is tested against).
     fn build(
-        a: &Matrix6<f64>,
-        b: &Matrix6x3<f64>,
+        (a, b, e): (&Matrix6<f64>, &Matrix6x3<f64>, Option<&Matrix6x3<f64>>),
         s: &MpcSettings,
         r: [f64; 3],
-        input_rows: bool,
+        input_rows: InputRows,
         split_by_axis: bool,
     ) -> Result<Self, ControlError> {
         check_settings(s)?;
@@ -258,6 +367,7 @@ impl VelocityFormMpc {
         let kx = qphi.transpose() * &f * 2.0;
         let stack = DMatrix::from_fn(3 * np, 3, |i, j| f64::from(u8::from(i % 3 == j)));
         let kr = qphi.transpose() * stack * -2.0;
+        let disturbance = e.map(|e| Disturbance::new(a, e, s.ts_s, (&aa, &ca, &c), &qphi));
 
         let angle_rows = s.angle_limits;
         let ns = if angle_rows { 3 } else { 0 };
@@ -268,20 +378,10 @@ impl VelocityFormMpc {
             p[(3 * nc + a, 3 * nc + a)] = 2.0 * s.slack_weight;
         }
 
-        let m_in = if input_rows { 6 * nc } else { 0 };
+        let m_in = input_rows.count(nc);
         let m_ang = if angle_rows { 6 * np } else { 0 };
         let mut am = DMatrix::zeros(m_in + m_ang, n);
-        if input_rows {
-            // Σₗ≤ⱼ Δuₗ, once with + (upper) and once with − (lower).
-            for j in 0..nc {
-                for l in 0..=j {
-                    for ax in 0..3 {
-                        am[(3 * j + ax, 3 * l + ax)] = 1.0;
-                        am[(3 * nc + 3 * j + ax, 3 * l + ax)] = -1.0;
-                    }
-                }
-            }
-        }
+        input_rows.fill(&mut am, nc);
         if angle_rows {
             let o = m_in;
             am.view_mut((o, 0), (3 * np, 3 * nc)).copy_from(&phi);
@@ -317,6 +417,7 @@ impl VelocityFormMpc {
             kx,
             kr,
             input_rows,
+            disturbance,
             angle_rows,
             blocks,
             plan: InputPlan::new(nc),
@@ -341,30 +442,32 @@ impl VelocityFormMpc {
             .fold(QpSolves::default(), |a, b| a + b)
     }
 
-    /// How many QPs a step solves: 3 when split by axis, else 1.
-    #[cfg(test)]
-    pub fn qp_blocks(&self) -> usize {
-        self.blocks.len()
-    }
-
-    /// One sample: the new input `u(k)` from the state `x(k)`, the input
-    /// really applied over the last interval `u(k−1)` and the angle
-    /// reference. `bounds` is used only if the QP was built with input rows.
-    /// The iterations returned are those of all its QPs together.
-    pub fn step(
+    /// The augmented state, the free response of the angles and q.
+    ///
+    /// With a disturbance d held from sample k on, x(k+1) = Ad x + Bd u +
+    /// Bdd d becomes Δx(k+1) = Ad Δx(k) + Bd Δu(k) + Bdd Δd(k) in the
+    /// velocity form: a constant d cancels (the velocity form rejects it
+    /// by itself), what the estimate adds is its change since the last
+    /// sample, met one sample before Δx shows it, and d in x(k−1) when it
+    /// has to be taken from the model.
+    fn predict(
         &mut self,
         tick: u64,
         x: &Vector6<f64>,
-        u_prev: &Vector3<f64>,
+        (u_prev, d): (&Vector3<f64>, &Vector3<f64>),
         r: &Vector3<f64>,
-        bounds: &InputBounds,
-    ) -> (Vector3<f64>, SolveStatus, u32) {
-        let x_prev = match self.last {
-            Some((t, xp)) if tick == t.wrapping_add(1) => xp,
-            _ => self.ad_inv * (x - self.bd * u_prev),
+    ) {
+        let (x_prev, d_prev) = match self.last {
+            Some((t, xp, dp)) if tick == t.wrapping_add(1) => (xp, dp),
+            _ => match &self.disturbance {
+                Some(dist) => (self.ad_inv * (x - self.bd * u_prev - dist.bdd * d), *d),
+                None => (self.ad_inv * (x - self.bd * u_prev), *d),
+            },
         };
         // A non-finite estimate must not poison the next step's Δx.
-        self.last = x.iter().all(|v| v.is_finite()).then_some((tick, *x));
+        let finite = x.iter().all(|v| v.is_finite())
+            && (self.disturbance.is_none() || d.iter().all(|v| v.is_finite()));
+        self.last = finite.then_some((tick, *x, *d));
         let dx = x - x_prev;
         self.xa.rows_mut(0, 6).copy_from(&dx);
         for (i, &row) in ANGLE_ROWS.iter().enumerate() {
@@ -380,18 +483,38 @@ impl VelocityFormMpc {
         self.fx.gemv(1.0, &self.f_angles, &self.xa, 0.0);
         self.q_moves.gemv(1.0, &self.kx, &self.xa, 0.0);
         self.q_moves.gemv(1.0, &self.kr, &self.r_buf, 1.0);
-
+        if let Some(dist) = &self.disturbance {
+            let change = d - d_prev;
+            self.fx.gemv(1.0, &dist.phi_d, &change, 1.0);
+            self.q_moves.gemv(1.0, &dist.kd, &change, 1.0);
+        }
         let nc3 = 3 * self.nc;
         self.q[..nc3].copy_from_slice(self.q_moves.as_slice());
+    }
+
+    /// b of the input rows (from `u(k−1)`) and of the angle rows (from the
+    /// free response).
+    fn write_bounds(&mut self, u_prev: &Vector3<f64>, bounds: &InputBounds) {
+        let (nc, nc3) = (self.nc, 3 * self.nc);
         let mut row = 0;
-        if self.input_rows {
-            for j in 0..self.nc {
+        if self.input_rows.boxes {
+            for j in 0..nc {
                 for ax in 0..3 {
                     self.b[3 * j + ax] = bounds.upper[ax] - u_prev[ax];
                     self.b[nc3 + 3 * j + ax] = u_prev[ax] - bounds.lower[ax];
                 }
             }
             row = 2 * nc3;
+        }
+        if let Some(g) = &self.input_rows.coupled {
+            let gu = g * u_prev;
+            for j in 0..nc {
+                for k in 0..4 {
+                    self.b[row + 4 * j + k] = bounds.coupled_upper[k] - gu[k];
+                    self.b[row + 4 * nc + 4 * j + k] = gu[k] - bounds.coupled_lower[k];
+                }
+            }
+            row += 8 * nc;
         }
         if self.angle_rows {
             let n = self.fx.len();
@@ -401,6 +524,29 @@ impl VelocityFormMpc {
                 self.b[row + n + i] = lim + fx;
             }
         }
+    }
+
+    /// How many QPs a step solves: 3 when split by axis, else 1.
+    #[cfg(test)]
+    pub fn qp_blocks(&self) -> usize {
+        self.blocks.len()
+    }
+
+    /// One sample: the new input `u(k)` from the state `x(k)`, the input
+    /// really applied over the last interval `u(k−1)`, the angle reference
+    /// and the disturbance estimate `d` (read only if the model has one).
+    /// `bounds` is used only if the QP was built with input rows. The
+    /// iterations returned are those of all its QPs together.
+    pub fn step(
+        &mut self,
+        tick: u64,
+        x: &Vector6<f64>,
+        (u_prev, d): (&Vector3<f64>, &Vector3<f64>),
+        r: &Vector3<f64>,
+        bounds: &InputBounds,
+    ) -> (Vector3<f64>, SolveStatus, u32) {
+        self.predict(tick, x, (u_prev, d), r);
+        self.write_bounds(u_prev, bounds);
         let (mut iterations, mut solved) = (0, true);
         for blk in &mut self.blocks {
             for (q, &v) in blk.q.iter_mut().zip(&blk.vars) {
@@ -446,18 +592,30 @@ pub(crate) fn within_angle_limits(y: &[f64]) -> bool {
         .all(|(i, v)| v.abs() <= ANGLE_LIMITS_RAD[i % 3])
 }
 
-/// LMPC on the attitude model linearised at hover (docs/thesis.md, 'LMPC').
+/// LMPC on the attitude model linearised at hover (docs/thesis.md, 'LMPC';
+/// docs/controllers.md for `rotor_limits` and `offset_free`).
 pub struct Lmpc {
     mpc: VelocityFormMpc,
     limits: Limits,
+    rotor_limits: RotorLimits,
+    offset_free: bool,
 }
 
 impl Lmpc {
     pub fn new(settings: &MpcSettings, vehicle: &VehicleParams) -> Result<Self, ControlError> {
         let (a, b) = hover_linearisation(&AttitudeCoefficients::new(vehicle));
+        let limits = Limits::new(vehicle);
+        let rows = InputRows {
+            boxes: true,
+            coupled: (settings.rotor_limits == RotorLimits::Coupled)
+                .then_some(limits.rotors.torque),
+        };
+        let e = settings.offset_free.then(disturbance_input);
         Ok(Self {
-            mpc: VelocityFormMpc::new(&a, &b, settings, settings.r, true)?,
-            limits: Limits::new(vehicle),
+            mpc: VelocityFormMpc::new((&a, &b, e.as_ref()), settings, settings.r, rows)?,
+            limits,
+            rotor_limits: settings.rotor_limits,
+            offset_free: settings.offset_free,
         })
     }
 }
@@ -468,14 +626,20 @@ impl AttitudeController for Lmpc {
     }
 
     fn step(&mut self, cmd: &AttitudeCommand, est: &StateEstimate) -> ControlOutput {
-        let bounds = InputBounds {
-            lower: -self.limits.torque,
-            upper: self.limits.torque,
+        let mut bounds = InputBounds::boxes(-self.limits.torque, self.limits.torque);
+        if self.rotor_limits == RotorLimits::Coupled {
+            (bounds.coupled_lower, bounds.coupled_upper) =
+                self.limits.rotors.bounds(self.limits.thrust(cmd));
+        }
+        let d = if self.offset_free {
+            disturbance(est)
+        } else {
+            Vector3::zeros()
         };
         let (u, status, iterations) = self.mpc.step(
             est.stamp.tick,
             &attitude_state(est),
-            &applied_torques(est),
+            (&applied_torques(est), &d),
             &reference(cmd),
             &bounds,
         );

@@ -4,7 +4,8 @@
 
 use crate::qp::{Qp, QpSolves, SparsePattern};
 use crate::{ControlError, ControlOutput};
-use nalgebra::{DMatrix, Vector3, Vector6};
+use nalgebra::{DMatrix, Matrix4x3, Matrix6x3, Vector3, Vector4, Vector6};
+use quadmpc_model::Mixer;
 use shared_types::scenario::MpcSettings;
 use shared_types::{AttitudeCommand, SolveStatus, StateEstimate, VehicleParams};
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -52,6 +53,7 @@ pub(crate) struct Limits {
     /// `[|U2|max, |U3|max, |U4|max]`, N·m.
     pub torque: Vector3<f64>,
     pub max_thrust: f64,
+    pub rotors: RotorRows,
 }
 
 impl Limits {
@@ -59,7 +61,13 @@ impl Limits {
         Self {
             torque: Vector3::from(v.torque_limits_nm()),
             max_thrust: v.max_thrust_n(),
+            rotors: RotorRows::new(v),
         }
+    }
+
+    /// The thrust the answer will carry (see [`Self::output`]).
+    pub fn thrust(&self, cmd: &AttitudeCommand) -> f64 {
+        cmd.thrust.clamp(0.0, self.max_thrust)
     }
 
     /// The final answer: torques clamped to their limits, the commanded
@@ -79,10 +87,46 @@ impl Limits {
         };
         let t = torque.zip_map(&self.torque, |u, l| u.clamp(-l, l));
         ControlOutput {
-            u: [cmd.thrust.clamp(0.0, self.max_thrust), t[0], t[1], t[2]],
+            u: [self.thrust(cmd), t[0], t[1], t[2]],
             status,
             iterations,
         }
+    }
+}
+
+/// The rotor limits 0 ≤ ωᵢ² ≤ ωmax² on the torques at a given thrust,
+/// through the mixer's linear map (eq. 3.34): lo(U1) ≤ G·[U2, U3, U4] ≤
+/// hi(U1), each row in units of ωmax² so that it weighs like a box row.
+///
+/// At hover the set is larger than the torque boxes on each axis alone (a
+/// box keeps the other rotors at hover speed, one rotor may instead stop)
+/// and smaller on combinations (no rotor below 0 rpm), so the MPCs keep the
+/// boxes and add these rows: the intersection is what they respect.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RotorRows {
+    /// G: ωᵢ²/ωmax² per N·m of each torque.
+    pub torque: Matrix4x3<f64>,
+    /// ωᵢ²/ωmax² per N of thrust.
+    thrust: Vector4<f64>,
+}
+
+impl RotorRows {
+    pub fn new(v: &VehicleParams) -> Self {
+        let mixer = Mixer::new(v);
+        let m = mixer.squared_speed_map();
+        let scale = 1.0 / mixer.max_squared_speed();
+        Self {
+            torque: Matrix4x3::from_fn(|i, j| m[i][j + 1] * scale),
+            thrust: Vector4::from_fn(|i, _| m[i][0] * scale),
+        }
+    }
+
+    /// `(lo, hi)` of G·U at thrust `thrust_n`: the thrust's share of each
+    /// rotor leaves −t ≤ G·U ≤ 1 − t. Both contain U = 0 for a thrust
+    /// within [0, max], so the rows are always feasible.
+    pub fn bounds(&self, thrust_n: f64) -> (Vector4<f64>, Vector4<f64>) {
+        let t = self.thrust * thrust_n;
+        (-t, Vector4::repeat(1.0) - t)
     }
 }
 
@@ -91,6 +135,21 @@ pub(crate) fn attitude_state(est: &StateEstimate) -> Vector6<f64> {
     let [r, p, y] = est.attitude;
     let [rr, pr, yr] = est.euler_rates;
     Vector6::new(r, rr, p, pr, y, yr)
+}
+
+/// The estimate's angular-acceleration disturbance `[φ̈, θ̈, ψ̈]`, rad/s².
+pub(crate) fn disturbance(est: &StateEstimate) -> Vector3<f64> {
+    Vector3::from(est.angular_accel_disturbance)
+}
+
+/// E of ẋ = f(x, u) + E·d: the disturbance adds to the Euler-angle
+/// accelerations, the rate rows of the attitude state.
+pub(crate) fn disturbance_input() -> Matrix6x3<f64> {
+    let mut e = Matrix6x3::zeros();
+    for (axis, &row) in ANGLE_ROWS.iter().enumerate() {
+        e[(row + 1, axis)] = 1.0;
+    }
+    e
 }
 
 /// The torques `[U2, U3, U4]` the plant really applied last interval.

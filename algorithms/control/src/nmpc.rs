@@ -22,6 +22,14 @@
 //! with the torque limits on u and the angle limits soft on every predicted
 //! angle, solved lazily, as in [`crate::lmpc`].
 //!
+//! **Rotor limits and disturbance** (`rotor_limits = "coupled"`,
+//! `offset_free = true`; docs/controllers.md): the rows 0 ≤ ωᵢ² ≤ ωmax² on
+//! every planned input at the commanded thrust join the torque boxes (they
+//! are linear in the inputs, so the QP holds them exactly), and the
+//! estimate's angular-acceleration disturbance d is added to the model's
+//! φ̈, θ̈, ψ̈ over the whole horizon, which removes the steady offset a
+//! constant unmodelled torque leaves (the NMPC has no integrator of its own).
+//!
 //! **Solver.** SQP in single-shooting (condensed) form: the decision space
 //! is only 3·Nc (+3) long, so eliminating the states is cheaper than
 //! carrying them. Each iteration rolls the model out along the current
@@ -40,14 +48,14 @@
 
 use crate::lmpc::within_angle_limits;
 use crate::mpc::{
-    ANGLE_LIMITS_RAD, ANGLE_ROWS, InputPlan, Limits, SoftAngleQp, applied_torques, attitude_state,
-    check_settings, reference,
+    ANGLE_LIMITS_RAD, ANGLE_ROWS, InputPlan, Limits, RotorRows, SoftAngleQp, applied_torques,
+    attitude_state, check_settings, disturbance, disturbance_input, reference,
 };
 use crate::qp::SparsePattern;
 use crate::{AttitudeController, ControlError, ControlOutput};
 use nalgebra::{DMatrix, DVector, DVectorView, Matrix6, Matrix6x3, Vector3, Vector6};
 use quadmpc_model::{AttitudeCoefficients, attitude_dynamics, attitude_jacobians, wrap_angle};
-use shared_types::scenario::{MpcSettings, NmpcMode};
+use shared_types::scenario::{MpcSettings, NmpcMode, RotorLimits};
 use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
 
 /// One RK4 step of the attitude model over `h` with the torques held, and
@@ -58,17 +66,33 @@ pub fn rk4_with_jacobians(
     u: &Vector3<f64>,
     h: f64,
 ) -> (Vector6<f64>, Matrix6<f64>, Matrix6x3<f64>) {
+    rk4_disturbed(c, x, u, None, h)
+}
+
+/// [`rk4_with_jacobians`] with a constant acceleration `e_d` (E·d, state
+/// units per s) added to the model; the Jacobians do not depend on it.
+fn rk4_disturbed(
+    c: &AttitudeCoefficients,
+    x: &Vector6<f64>,
+    u: &Vector3<f64>,
+    e_d: Option<&Vector6<f64>>,
+    h: f64,
+) -> (Vector6<f64>, Matrix6<f64>, Matrix6x3<f64>) {
+    let f = |s: &Vector6<f64>| match e_d {
+        Some(e_d) => attitude_dynamics(c, s, u) + e_d,
+        None => attitude_dynamics(c, s, u),
+    };
     let eye = Matrix6::identity();
-    let k1 = attitude_dynamics(c, x, u);
+    let k1 = f(x);
     let (a1, b1) = attitude_jacobians(c, x, u);
     let x2 = x + k1 * (h / 2.0);
-    let k2 = attitude_dynamics(c, &x2, u);
+    let k2 = f(&x2);
     let (a2, b2) = attitude_jacobians(c, &x2, u);
     let x3 = x + k2 * (h / 2.0);
-    let k3 = attitude_dynamics(c, &x3, u);
+    let k3 = f(&x3);
     let (a3, b3) = attitude_jacobians(c, &x3, u);
     let x4 = x + k3 * h;
-    let k4 = attitude_dynamics(c, &x4, u);
+    let k4 = f(&x4);
     let (a4, b4) = attitude_jacobians(c, &x4, u);
     // kᵢ depends on x and u through its stage point: chain rule stage by stage.
     let k2x = a2 * (eye + a1 * (h / 2.0));
@@ -90,6 +114,13 @@ pub fn rk4_with_jacobians(
 struct Problem {
     coeffs: AttitudeCoefficients,
     torque_limits: Vector3<f64>,
+    /// The rotor rows on every move, if `rotor_limits = "coupled"`.
+    rotors: Option<RotorRows>,
+    /// The commanded thrust the rotor rows hold over the horizon, N.
+    thrust_n: f64,
+    /// E·d, the estimate's disturbance held over the horizon, if
+    /// `offset_free`.
+    e_d: Option<Vector6<f64>>,
     ts: f64,
     np: usize,
     nc: usize,
@@ -121,12 +152,14 @@ struct Problem {
 }
 
 impl Problem {
-    fn new(settings: &MpcSettings, vehicle: &VehicleParams) -> Self {
+    fn new(settings: &MpcSettings, limits: &Limits, vehicle: &VehicleParams) -> Self {
         let (np, nc) = (settings.np as usize, settings.nc as usize);
         let angle_rows = settings.angle_limits;
         let ns = if angle_rows { 3 } else { 0 };
         let n = 3 * nc + ns;
-        let m = 6 * nc + if angle_rows { 6 * np } else { 0 };
+        let rotors = (settings.rotor_limits == RotorLimits::Coupled).then_some(limits.rotors);
+        let m_in = 6 * nc + if rotors.is_some() { 8 * nc } else { 0 };
+        let m = m_in + if angle_rows { 6 * np } else { 0 };
 
         // The constant entries of A and P; the rest is filled by `linearise`.
         let mut a = DMatrix::zeros(m, n);
@@ -138,8 +171,20 @@ impl Problem {
                 }
             }
         }
-        if angle_rows {
+        if let Some(rot) = &rotors {
+            let g = &rot.torque;
             let o = 6 * nc;
+            for j in 0..nc {
+                for l in 0..=j {
+                    for (k, ax) in (0..4).flat_map(|k| (0..3).map(move |ax| (k, ax))) {
+                        a[(o + 4 * j + k, 3 * l + ax)] = g[(k, ax)];
+                        a[(o + 4 * nc + 4 * j + k, 3 * l + ax)] = -g[(k, ax)];
+                    }
+                }
+            }
+        }
+        if angle_rows {
+            let o = m_in;
             for i in 0..3 * np {
                 a[(o + i, 3 * nc + i % 3)] = -1.0;
                 a[(o + 3 * np + i, 3 * nc + i % 3)] = -1.0;
@@ -151,7 +196,10 @@ impl Problem {
         }
         Self {
             coeffs: AttitudeCoefficients::new(vehicle),
-            torque_limits: Vector3::from(vehicle.torque_limits_nm()),
+            torque_limits: limits.torque,
+            rotors,
+            thrust_n: 0.0,
+            e_d: None,
             ts: settings.ts_s,
             np,
             nc,
@@ -185,16 +233,26 @@ impl Problem {
         SparsePattern::from_mask(n, n, |r, c| r <= c && (c < nc3 || r == c))
     }
 
+    /// Input rows: the boxes (6Nc), then the rotors (8Nc, if any).
+    fn input_rows(&self) -> usize {
+        6 * self.nc + self.rotors.map_or(0, |_| 8 * self.nc)
+    }
+
     /// Every entry of A that can ever be nonzero.
     fn a_pattern(&self) -> SparsePattern {
         let (nc3, np3) = (3 * self.nc, 3 * self.np);
+        let m_in = self.input_rows();
         SparsePattern::from_mask(self.a.nrows(), self.a.ncols(), |row, col| {
             if row < 2 * nc3 {
                 // Input rows: Σₗ≤ⱼ Δuₗ per axis.
                 let (j, ax) = ((row % nc3) / 3, row % 3);
                 return col < nc3 && col % 3 == ax && col / 3 <= j;
             }
-            let r = row - 2 * nc3;
+            if row < m_in {
+                // Rotor rows: G·Σₗ≤ⱼ Δuₗ, constant (set in `new`).
+                return self.a[(row, col)] != 0.0;
+            }
+            let r = row - m_in;
             // The angle at step i + 1 depends on the moves l ≤ i of every
             // axis (the coupling), and on its own slack.
             let (i, ax) = ((r % np3) / 3, r % 3);
@@ -220,8 +278,13 @@ impl Problem {
         }
         self.states[0] = *x0;
         for i in 0..np {
-            let (x, jx, ju) =
-                rk4_with_jacobians(&self.coeffs, &self.states[i], &self.inputs[i], self.ts);
+            let (x, jx, ju) = rk4_disturbed(
+                &self.coeffs,
+                &self.states[i],
+                &self.inputs[i],
+                self.e_d.as_ref(),
+                self.ts,
+            );
             self.states[i + 1] = x;
             self.jac_x[i] = jx;
             self.jac_u[i] = ju;
@@ -268,8 +331,19 @@ impl Problem {
                 self.b[nc3 + 3 * j + ax] = lim + u_prev[ax];
             }
         }
-        if self.angle_rows {
+        if let Some(rot) = &self.rotors {
+            let (lo, hi) = rot.bounds(self.thrust_n);
+            let gu = rot.torque * u_prev;
             let o = 2 * nc3;
+            for j in 0..nc {
+                for k in 0..4 {
+                    self.b[o + 4 * j + k] = hi[k] - gu[k];
+                    self.b[o + 4 * nc + 4 * j + k] = gu[k] - lo[k];
+                }
+            }
+        }
+        if self.angle_rows {
+            let o = self.input_rows();
             for c in 0..nc3 {
                 for i in 0..np3 {
                     let v = self.sy[(i, c)];
@@ -292,6 +366,7 @@ pub struct Nmpc {
     qp: SoftAngleQp,
     plan: InputPlan,
     limits: Limits,
+    offset_free: bool,
     mode: NmpcMode,
     max_iterations: u32,
     tolerance: f64,
@@ -300,7 +375,8 @@ pub struct Nmpc {
 impl Nmpc {
     pub fn new(settings: &MpcSettings, vehicle: &VehicleParams) -> Result<Self, ControlError> {
         check_settings(settings)?;
-        let mut problem = Problem::new(settings, vehicle);
+        let limits = Limits::new(vehicle);
+        let mut problem = Problem::new(settings, &limits, vehicle);
         // Set the QP up (and let clarabel equilibrate it) on the data at rest.
         problem.linearise(&Vector6::zeros(), &Vector3::zeros(), &Vector3::zeros());
         let qp = SoftAngleQp::new(
@@ -311,14 +387,15 @@ impl Nmpc {
             problem.a_pattern(),
             &problem.b,
             3 * problem.nc,
-            6 * problem.nc,
+            problem.input_rows(),
             problem.angle_rows,
         )?;
         Ok(Self {
             qp,
             plan: InputPlan::new(problem.nc),
             problem,
-            limits: Limits::new(vehicle),
+            limits,
+            offset_free: settings.offset_free,
             mode: settings.mode,
             max_iterations: settings.max_iterations,
             tolerance: settings.tolerance,
@@ -371,6 +448,10 @@ impl AttitudeController for Nmpc {
         // the current one as 0 and aim the short way round (as the LMPC).
         r[2] = wrap_angle(r[2] - x0[ANGLE_ROWS[2]]);
         x0[ANGLE_ROWS[2]] = 0.0;
+        self.problem.thrust_n = self.limits.thrust(cmd);
+        if self.offset_free {
+            self.problem.e_d = Some(disturbance_input() * disturbance(est));
+        }
         self.plan.shift();
         self.plan
             .moves_from(&u_prev, self.problem.moves.as_mut_slice());

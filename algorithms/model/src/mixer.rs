@@ -44,6 +44,27 @@ impl Mixer {
         })
     }
 
+    /// The linear map of eq. 3.34 before any clamp: row i gives the squared
+    /// speed of rotor i (rpm²) as Σⱼ `m[i][j]`·Uⱼ for `[U1, U2, U3, U4]`. At a
+    /// given thrust U1 it is affine in the torques, so a controller can bound
+    /// 0 ≤ ωᵢ² ≤ ωmax² ([`Self::max_squared_speed`]) in a QP.
+    pub fn squared_speed_map(&self) -> [[f64; 4]; 4] {
+        let t = 1.0 / (4.0 * self.kf);
+        let tilt = 1.0 / (2.0 * self.arm * self.kf);
+        let yaw = 1.0 / (4.0 * self.km);
+        [
+            [t, 0.0, tilt, yaw],
+            [t, -tilt, 0.0, -yaw],
+            [t, 0.0, -tilt, yaw],
+            [t, tilt, 0.0, -yaw],
+        ]
+    }
+
+    /// ωmax² (rpm²), the upper bound of every row of [`Self::squared_speed_map`].
+    pub fn max_squared_speed(&self) -> f64 {
+        self.max_rpm * self.max_rpm
+    }
+
     /// `[U1..U4]` produced by rotor speeds (eq. 3.33).
     pub fn wrench(&self, rpm: [f64; 4]) -> [f64; 4] {
         let w = rpm.map(|r| r * r);
@@ -86,6 +107,18 @@ mod tests {
         let out = m.saturate(u);
         for (a, b) in u.iter().zip(out) {
             assert!((a - b).abs() < 1e-9, "{u:?} -> {out:?}");
+        }
+    }
+
+    #[test]
+    fn the_squared_speed_map_is_the_unclamped_mixer() {
+        let m = Mixer::new(&VehicleParams::default());
+        let u = [16.0, 0.5, -0.7, 0.1];
+        let rpm = m.rotor_speeds(u);
+        for (row, r) in m.squared_speed_map().iter().zip(rpm) {
+            let w2: f64 = row.iter().zip(u).map(|(a, b)| a * b).sum();
+            assert!((w2 - r * r).abs() < 1e-6 * r * r, "{w2} vs {}", r * r);
+            assert!(w2 <= m.max_squared_speed());
         }
     }
 

@@ -2,9 +2,14 @@ use super::*;
 use quadmpc_model::{Plant, attitude_jacobians};
 use shared_types::scenario::PlantModel;
 
+const BOXES: InputRows = InputRows {
+    boxes: true,
+    coupled: None,
+};
+
 fn hover_mpc(s: &MpcSettings, split: bool) -> VelocityFormMpc {
     let (a, b) = hover_linearisation(&AttitudeCoefficients::new(&VehicleParams::default()));
-    VelocityFormMpc::build(&a, &b, s, s.r, true, split).unwrap()
+    VelocityFormMpc::build((&a, &b, None), s, s.r, BOXES, split).unwrap()
 }
 
 #[test]
@@ -16,7 +21,7 @@ fn the_hover_qp_splits_by_axis_and_a_coupled_model_does_not() {
     let c = AttitudeCoefficients::new(&VehicleParams::default());
     let x = Vector6::new(0.1, 2.0, -0.1, 1.5, 0.3, -3.0);
     let (a, b) = attitude_jacobians(&c, &x, &Vector3::zeros());
-    let coupled = VelocityFormMpc::new(&a, &b, &s, s.r, true).unwrap();
+    let coupled = VelocityFormMpc::new((&a, &b, None), &s, s.r, BOXES).unwrap();
     assert_eq!(coupled.qp_blocks(), 1);
 }
 
@@ -87,10 +92,7 @@ fn split_vs_coupled(s: &MpcSettings, reference: Vector3<f64>) -> Agreement {
     let v = VehicleParams::default();
     let (mut coupled, mut split) = (hover_mpc(s, false), hover_mpc(s, true));
     let limits = Limits::new(&v);
-    let bounds = InputBounds {
-        lower: -limits.torque,
-        upper: limits.torque,
-    };
+    let bounds = InputBounds::boxes(-limits.torque, limits.torque);
     let mut plant = Plant::new(PlantModel::Thesis, &v, 0.001, true);
     let mut applied = Vector3::zeros();
     let mut out = Agreement::default();
@@ -104,8 +106,9 @@ fn split_vs_coupled(s: &MpcSettings, reference: Vector3<f64>) -> Agreement {
             st.attitude[2],
             st.euler_rates[2],
         );
-        let (u, status, iterations) = coupled.step(tick, &x, &applied, &reference, &bounds);
-        let (u_split, status_split, _) = split.step(tick, &x, &applied, &reference, &bounds);
+        let inputs = (&applied, &Vector3::zeros());
+        let (u, status, iterations) = coupled.step(tick, &x, inputs, &reference, &bounds);
+        let (u_split, status_split, _) = split.step(tick, &x, inputs, &reference, &bounds);
         assert_eq!(
             (status, status_split),
             (SolveStatus::Solved, SolveStatus::Solved)

@@ -6,6 +6,7 @@
 
 mod attitude;
 mod discussion;
+mod robustness;
 mod timing;
 mod tracking;
 
@@ -15,6 +16,7 @@ use quadmpc_metrics::format::num;
 use quadmpc_model::AttitudeCoefficients;
 use shared_types::ControllerKind;
 use shared_types::outputs::RunMetrics;
+use shared_types::scenario::Scenario;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -25,42 +27,38 @@ pub fn write(dir: &Path) -> Result<PathBuf> {
         .with_context(|| format!("cannot read {}", path.display()))?;
     let metrics: RunMetrics = serde_json::from_str(&text)
         .with_context(|| format!("{} is not a quadmpc metrics file", path.display()))?;
-    // The run's own scenario gives the vehicle the discussion speaks of, and
+    // The run's own scenario gives the vehicles the report speaks of, and
     // what its check warned about.
     let scenario = std::fs::read_to_string(dir.join("scenario.toml"))
         .ok()
         .and_then(|src| {
-            let s = shared_types::scenario::Scenario::parse(&src).ok()?;
+            let s = Scenario::parse(&src).ok()?;
             Some((s.warnings(&src), s))
         });
-    let vehicle = scenario
-        .as_ref()
-        .map(|(_, s)| AttitudeCoefficients::new(&s.vehicle));
     let warnings: Vec<String> = scenario
         .iter()
         .flat_map(|(w, _)| w.iter().map(ToString::to_string))
         .collect();
-    let md = render(&metrics, vehicle.as_ref(), &warnings);
+    let md = render(&metrics, scenario.as_ref().map(|(_, s)| s), &warnings);
     let out = dir.join("report.md");
     std::fs::write(&out, md).with_context(|| format!("cannot write {}", out.display()))?;
     Ok(out)
 }
 
-/// The report of `m`; `vehicle` (the run's attitude coefficients) lets the
-/// discussion say why LMPC and NMPC agree or differ, and `warnings` (of
-/// `quadmpc check` on the run's scenario) qualify what the envelope says.
-pub fn render(
-    m: &RunMetrics,
-    vehicle: Option<&AttitudeCoefficients>,
-    warnings: &[String],
-) -> String {
-    let findings = Findings::new(m, vehicle.map(coupling));
+/// The report of `m`; the run's `scenario` gives the vehicle, whose
+/// attitude coefficients let the discussion say why LMPC and NMPC agree or
+/// differ, and the plant's vehicle beside it; `warnings` (of `quadmpc
+/// check` on the scenario) qualify what the envelope says.
+pub fn render(m: &RunMetrics, scenario: Option<&Scenario>, warnings: &[String]) -> String {
+    let vehicle = scenario.map(|s| AttitudeCoefficients::new(&s.vehicle));
+    let findings = Findings::new(m, vehicle.as_ref().map(coupling));
     let mut s = String::new();
     header(&mut s, m);
     attitude::section(&mut s, &m.attitude, &findings.attitude_settings);
     tracking::section(&mut s, &m.tracking);
     timing::services_section(&mut s, &m.services);
     timing::events_section(&mut s, &m.events);
+    robustness::section(&mut s, &m.robustness, &findings.robustness, scenario);
     discussion::section(&mut s, &findings, warnings);
     s
 }

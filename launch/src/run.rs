@@ -264,6 +264,7 @@ fn assemble(base: &RunMetrics, parts: &[Option<RunMetrics>]) -> RunMetrics {
         metrics.attitude.extend(p.attitude.iter().cloned());
         metrics.services.extend(p.services.iter().cloned());
         metrics.events.extend(p.events.iter().cloned());
+        metrics.robustness.extend(p.robustness.iter().cloned());
     }
     metrics
 }
@@ -297,6 +298,10 @@ fn record(metrics: &mut RunMetrics, plan: &FlightPlan, o: &FlightOutcome) {
     }
     let finished =
         !(o.interrupted || o.fatal) && (o.diverged || o.rows.len() as u64 == plan.ticks());
+    let divergence = o.diagnosis.as_deref().filter(|_| o.diverged);
+    metrics
+        .robustness
+        .extend(quadmpc_metrics::robustness(plan, &o.rows, divergence));
     if plan.is_attitude_only() {
         let mut m = quadmpc_metrics::attitude(plan, &o.rows);
         m.diverged = o.diverged;

@@ -68,6 +68,13 @@ pub fn main_with(
             write_telemetry(&dir.join(telemetry_file(&result.flight)), &result.telemetry)?;
         }
         run.services.push(services(&result));
+        let divergence = result.divergence.as_ref().map(ToString::to_string);
+        if let Some(mut r) =
+            quadmpc_metrics::robustness(plan, &result.telemetry, divergence.as_deref())
+        {
+            r.controller = result.controller.name().to_string();
+            run.robustness.push(r);
+        }
         match result.metrics {
             FlightMetrics::Tracking(m) => run.tracking.push(m),
             FlightMetrics::Attitude(m) => run.attitude.push(m),

@@ -332,9 +332,67 @@ pub struct RunMetrics {
     pub attitude: Vec<AttitudeMetrics>,
     pub services: Vec<FlightServices>,
     pub events: Vec<EventRecord>,
+    /// Flights beyond the thesis's regime (disturbances, mismatch, the full
+    /// plant, a start in the air), in flight order; absent when there are none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub robustness: Vec<RobustnessMetrics>,
     /// False when the run was interrupted or ended on an error.
     pub complete: bool,
     pub wall_s: f64,
+}
+
+/// How one flight came through what it met beyond the thesis
+/// (docs/robustness.md).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RobustnessMetrics {
+    pub flight: String,
+    pub experiment: String,
+    /// The controller the flight started with.
+    pub controller: String,
+    pub offset_free: bool,
+    /// "boxes" or "coupled".
+    pub rotor_limits: String,
+    /// What the plant met for the whole flight, one phrase each.
+    pub conditions: Vec<String>,
+    /// One per disturbance at a set time, in time order.
+    pub recoveries: Vec<Recovery>,
+    /// Tracking: 3-D position error from the path's start on, m; attitude
+    /// tests: the norm of the roll, pitch, yaw error, rad.
+    pub rmse: f64,
+    pub max_err: f64,
+    /// "m" or "rad".
+    pub unit: String,
+    /// Largest tilt from level, rad.
+    pub max_tilt_rad: f64,
+    /// Share of ticks with some rotor at 0 rpm or at its top speed.
+    pub rotor_sat_frac: f64,
+    /// The attitude controller's compute per tick, µs.
+    pub solve_us: Percentiles,
+    /// Diverged, left the envelope or touched the ground after take-off.
+    pub failed: bool,
+    pub failure: Option<String>,
+}
+
+/// How a flight recovered from a disturbance at `t0_s`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Recovery {
+    /// What struck, e.g. "wind step (0, 4, 0) m/s".
+    pub what: String,
+    /// When it struck, s.
+    pub t0_s: f64,
+    /// Largest 3-D position error from t0 on, m.
+    pub peak_err_m: f64,
+    /// Largest |z error| from t0 on, m.
+    pub peak_err_z_m: f64,
+    /// Time from t0 until the 3-D error is back within the recovery band
+    /// and stays there (0 if it never left); `None`: not back by the end
+    /// (or by the next disturbance).
+    pub back_within_s: Option<f64>,
+    /// Length of the window of `mean_err_z_m`, s.
+    pub window_s: f64,
+    /// Mean z error over [t0, t0 + window_s), m (positive: below the
+    /// reference); `None` if no row falls in the window.
+    pub mean_err_z_m: Option<f64>,
 }
 
 impl RunMetrics {

@@ -7,6 +7,9 @@
 //! No text here: the callers format these with [`crate::format`].
 //! The claims and the settings they hold for: docs/thesis.md.
 
+pub mod robustness;
+
+use robustness::RobustnessFindings;
 use shared_types::outputs::{AttitudeMetrics, HorizonSettings, RunMetrics, TrackingMetrics};
 use shared_types::{ControllerKind, thesis};
 use std::collections::BTreeMap;
@@ -24,6 +27,8 @@ pub struct Findings {
     pub model_gap: Option<ModelGap>,
     /// The attitude experiments' settings, by experiment name.
     pub attitude_settings: Vec<FamilySettings>,
+    /// The flights beyond the thesis's regime.
+    pub robustness: RobustnessFindings,
 }
 
 /// The verdicts on one trajectory.
@@ -178,6 +183,7 @@ impl Findings {
                 })
                 .filter(|g| !g.steps.is_empty()),
             attitude_settings: attitude_settings(&m.attitude),
+            robustness: RobustnessFindings::new(&m.robustness),
         }
     }
 }
@@ -207,11 +213,11 @@ impl PathFindings {
     fn new(rows: &[TrackingMetrics], trajectory: &str) -> Self {
         let flights = Flights { rows, trajectory };
         let nominal = |k| flights.rmse(k, |r| compares_with_thesis(r) && !r.diverged);
-        let ordering = match ControllerKind::MPC.map(nominal) {
+        let ordering = match ControllerKind::THESIS.map(nominal) {
             [Some(l), Some(f), Some(n)] => Some(Ordering::new(l, f, n)),
             _ => None,
         };
-        let feedforward = ControllerKind::MPC
+        let feedforward = ControllerKind::THESIS
             .into_iter()
             .filter_map(|k| {
                 let ff = flights.rmse(k, |r| {
@@ -220,7 +226,7 @@ impl PathFindings {
                 Some(FeedForward::new(k, nominal(k)?, ff?))
             })
             .collect();
-        let disturbance: Vec<Sensitivity> = ControllerKind::MPC
+        let disturbance: Vec<Sensitivity> = ControllerKind::THESIS
             .into_iter()
             .filter_map(|k| Some(Sensitivity::new(k, nominal(k)?, flights.most_disturbed(k)?)))
             .collect();

@@ -8,10 +8,16 @@
 //! launcher both use them, so both report the same numbers.
 //! [`findings`] turns a run's metrics into the verdicts on the thesis's
 //! claims, and [`format`] prints any of these numbers, for `report.md` and
-//! the dashboard alike.
+//! the dashboard alike. [`recovery()`] measures how a flight recovers from a
+//! disturbance at a given time.
 
 pub mod findings;
 pub mod format;
+pub mod recovery;
+pub mod robustness;
+
+pub use recovery::{RECOVERY_BAND_M, Recovery, recovery};
+pub use robustness::robustness;
 
 use shared_types::outputs::{
     AttitudeMetrics, Percentiles, Rpy, TelemetryRow, TrackingMetrics, U234, U1234, Xyz,

@@ -11,22 +11,26 @@
 //! turn clockwise seen from above, so their drag torque on the body is +z.
 
 mod attitude;
+mod dryden;
 mod envelope;
 mod integrate;
 mod kinematics;
 mod mixer;
 mod plant;
 mod sensors;
+mod wind;
 
 pub use attitude::{
     AttitudeCoefficients, attitude_dynamics, attitude_jacobians, hover_linearisation,
 };
+pub use dryden::{AxisScale, Dryden, DrydenScales};
 pub use envelope::{Divergence, check_envelope, wrap_angle};
 pub use integrate::{discretise_zoh, rk4_step};
 pub use kinematics::{body_rate_matrix, euler_rate_matrix, rotation};
 pub use mixer::Mixer;
 pub use plant::Plant;
 pub use sensors::Sensors;
+pub use wind::Wind;
 
 /// rpm → rad/s.
 pub const RPM_TO_RAD_S: f64 = std::f64::consts::PI / 30.0;

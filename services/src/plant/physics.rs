@@ -107,6 +107,24 @@ mod tests {
     }
 
     #[test]
+    fn the_flight_s_disturbances_reach_the_plant() {
+        let src = include_str!("../../../scenarios/thesis.toml");
+        let pushed =
+            format!("{src}\n[[pushes]]\nat_s = 0.0\nduration_s = 0.1\nforce_n = [0.0, 0.0, 5.0]\n");
+        let flights = Scenario::parse(&pushed).unwrap().flights();
+        // A tracking flight: the attitude tests freeze the translation.
+        let plan = flights.into_iter().find(|f| !f.is_attitude_only()).unwrap();
+        let mut p = Physics::for_flight(&plan);
+        p.fly(0, [plan.vehicle.weight_n(), 0.0, 0.0, 0.0]).unwrap();
+        let want = 5.0 * plan.ts_s() / plan.vehicle.mass_kg;
+        assert!(
+            (p.state().velocity[2] - want).abs() < 1e-9,
+            "{:?}",
+            p.state()
+        );
+    }
+
+    #[test]
     fn a_non_finite_command_is_a_bug_and_is_not_held() {
         let (mut p, weight) = physics();
         p.fly(0, [weight, 0.0, 0.0, 0.0]).unwrap();

@@ -55,9 +55,12 @@
 //! `d_raw(k) = (v(k) − v(k−1))/Ts − a(k)`, which for accelerations constant
 //! over each sample is exactly the mean disturbance of the last two samples,
 //! filtered with the time constant `accel_disturbance_filter_s`:
-//! `d += (d_raw − d)·Ts/(τ + Ts)`. It differentiates the position twice, so
-//! it is meant for the noise-free measurements truth mode stands for:
-//! position noise reaches it amplified by √6/Ts² before the filter.
+//! `d += (d_raw − d)·Ts/(τ + Ts)`; the velocity then gains the half sample
+//! of d the difference misses, `v(k) = (p(k) − p(k−1))/Ts + (a + d)·Ts/2`
+//! (d_raw is formed from the uncorrected velocities). It differentiates
+//! the position twice, so it is meant for the noise-free measurements truth
+//! mode stands for: position noise reaches it amplified by √6/Ts² before
+//! the filter.
 
 pub mod parameters;
 
@@ -409,20 +412,33 @@ impl Estimator {
             let dp = reading.position[i] - prev.position[i][0];
             s.position[i][1] = dp / self.ts + 0.5 * acc[i] * self.ts;
         }
-        on_ground(&mut s.position[2]);
-        let observing = prev.velocity_known && s.position[2][0] > self.ground_band_m;
-        for i in 0..3 {
-            let d = prev.position[i][2];
-            s.position[i][2] = match self.observer_s {
-                Some(tau) if observing => {
-                    let raw = (s.position[i][1] - prev.position[i][1]) / self.ts - acc[i];
-                    d + (raw - d) * self.ts / (tau + self.ts)
-                }
-                _ => d,
-            };
+        if let Some(tau) = self.observer_s {
+            self.observe(prev, &mut s, &acc, tau);
         }
+        on_ground(&mut s.position[2]);
         s.velocity_known = true;
         s
+    }
+
+    /// Truth mode's disturbance observer: d from the velocity change less
+    /// the modelled acceleration `acc`, and the velocity given the half
+    /// sample of d the backward difference misses, `v + d·Ts/2`.
+    fn observe(&self, prev: &Previous, s: &mut Previous, acc: &Vector3<f64>, tau: f64) {
+        let ts = self.ts;
+        let observing = prev.velocity_known && s.position[2][0] > self.ground_band_m;
+        for i in 0..3 {
+            let (v, d) = (s.position[i][1], prev.position[i][2]);
+            // The previous velocity as the difference gave it, uncorrected.
+            let v_prev = prev.position[i][1] - 0.5 * d * ts;
+            let d_now = if observing {
+                let raw = (v - v_prev) / ts - acc[i];
+                d + (raw - d) * ts / (tau + ts)
+            } else {
+                d
+            };
+            s.position[i][2] = d_now;
+            s.position[i][1] = v + 0.5 * d_now * ts;
+        }
     }
 
     fn filter(&self, prev: &Previous, measured: &Previous, reading: &SensorReading) -> Previous {

@@ -21,13 +21,22 @@ enum Flight {
     Grounded,
 }
 
-/// The estimated disturbance after each reading, and the time of each.
+/// One reading's estimate.
+struct Sample {
+    t: f64,
+    /// The estimated disturbance, m/s².
+    d: [f64; 3],
+    /// The velocity estimate's largest error on any axis, m/s.
+    velocity_err: f64,
+}
+
+/// The estimate after each reading.
 fn fly(
     settings: &EstimatorSettings,
     sensors: &SensorSettings,
     flight: Flight,
     duration_s: f64,
-) -> Vec<(f64, [f64; 3])> {
+) -> Vec<Sample> {
     let v = VehicleParams::default();
     let mut est = Estimator::new(settings, sensors, &v, TS, 0.0).unwrap();
     let mut plant = Plant::new(PlantModel::Thesis, &v, 0.001, false);
@@ -45,9 +54,17 @@ fn fly(
     let mut out = Vec::new();
     for k in 0..(duration_s / TS).round() as u64 {
         let t = k as f64 * TS;
-        let e = est.step(&sensors.measure(k, t, &plant.state(), applied));
+        let truth = plant.state();
+        let e = est.step(&sensors.measure(k, t, &truth, applied));
         assert_eq!(e.accel_disturbance, est.accel_disturbance());
-        out.push((t, e.accel_disturbance));
+        let velocity_err = (0..3)
+            .map(|i| (e.velocity[i] - truth.velocity[i]).abs())
+            .fold(0.0, f64::max);
+        out.push(Sample {
+            t,
+            d: e.accel_disturbance,
+            velocity_err,
+        });
         applied = plant.advance([thrust, 0.0, 0.0, 0.0], TS);
         if flight == Flight::Pushed && t >= FORCE_AT_S - 1e-9 {
             let mut s = plant.state();
@@ -85,9 +102,9 @@ fn expected() -> [f64; 3] {
 
 /// Every estimate from `after_s` past the force's onset is within
 /// `relative` of F/m on each axis.
-fn assert_converged(run: &[(f64, [f64; 3])], after_s: f64, relative: f64) {
+fn assert_converged(run: &[Sample], after_s: f64, relative: f64) {
     let want = expected();
-    for (t, d) in run.iter().filter(|(t, _)| *t >= FORCE_AT_S + after_s) {
+    for Sample { t, d, .. } in run.iter().filter(|x| x.t >= FORCE_AT_S + after_s) {
         for i in 0..3 {
             let err = (d[i] - want[i]).abs() / want[i].abs();
             assert!(err < relative, "t {t:.2} axis {i}: {} vs {}", d[i], want[i]);
@@ -109,8 +126,8 @@ fn the_kalman_state_finds_a_constant_force_within_two_seconds() {
     // Before the force there is nothing to find.
     assert!(
         run.iter()
-            .filter(|(t, _)| *t <= FORCE_AT_S)
-            .all(|(_, d)| *d == [0.0; 3])
+            .filter(|x| x.t <= FORCE_AT_S)
+            .all(|x| x.d == [0.0; 3])
     );
     // Noisy sensors (2 cm on the position): the mean over the last 5 s
     // within 0.05 m/s², the scatter below 0.15 m/s² rms.
@@ -120,11 +137,7 @@ fn the_kalman_state_finds_a_constant_force_within_two_seconds() {
         Flight::Pushed,
         8.0,
     );
-    let late: Vec<&[f64; 3]> = run
-        .iter()
-        .filter(|(t, _)| *t >= 3.0)
-        .map(|(_, d)| d)
-        .collect();
+    let late: Vec<&[f64; 3]> = run.iter().filter(|x| x.t >= 3.0).map(|x| &x.d).collect();
     let n = late.len() as f64;
     for (i, want) in expected().iter().enumerate() {
         let mean = late.iter().map(|d| d[i]).sum::<f64>() / n;
@@ -146,6 +159,13 @@ fn the_truth_mode_observer_finds_a_constant_force_within_six_time_constants() {
     assert_converged(&run, 6.0 * tau, 0.01);
     // Exact for a constant force: it converges to F/m, not near it.
     assert_converged(&run, 3.5, 1e-6);
+    // With d the velocity is exact again, as without a force.
+    let worst = run
+        .iter()
+        .filter(|x| x.t >= FORCE_AT_S + 3.5)
+        .map(|x| x.velocity_err)
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "velocity error {worst} m/s");
 }
 
 #[test]
@@ -157,7 +177,7 @@ fn without_the_state_the_disturbance_is_zero() {
         };
         assert!(!settings.accel_disturbance_state);
         let run = fly(&settings, &noisy(), Flight::Pushed, 3.0);
-        assert!(run.iter().all(|(_, d)| *d == [0.0; 3]));
+        assert!(run.iter().all(|x| x.d == [0.0; 3]));
     }
 }
 
@@ -174,7 +194,7 @@ fn the_ground_carrying_the_vehicle_is_not_a_disturbance() {
         let run = fly(&with_disturbance(mode), &sensors, Flight::Grounded, 5.0);
         let worst = run
             .iter()
-            .flat_map(|(_, d)| d.iter().map(|v| v.abs()))
+            .flat_map(|x| x.d.map(f64::abs))
             .fold(0.0, f64::max);
         assert!(worst < 0.05, "{mode:?}: |d| up to {worst} m/s²");
     }

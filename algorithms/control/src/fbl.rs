@@ -223,4 +223,15 @@ mod tests {
             assert_eq!(fbl.mpc.qp_blocks(), 3, "{input_limits:?}");
         }
     }
+
+    #[test]
+    fn coupled_rotor_limits_make_one_qp_of_the_three_axes() {
+        let s = MpcSettings {
+            rotor_limits: RotorLimits::Coupled,
+            input_limits: FblInputLimits::StateDependent,
+            ..MpcSettings::default()
+        };
+        let fbl = FblLmpc::new(&s, &VehicleParams::default()).unwrap();
+        assert_eq!(fbl.mpc.qp_blocks(), 1);
+    }
 }

@@ -35,7 +35,13 @@
 //! optimum: an axis without an active limit then answers with its
 //! unconstrained optimum, and only a saturated axis goes to clarabel, with
 //! a third of the variables. Whether it separates is read from P and the
-//! constraint matrix; a coupled model keeps the one QP.
+//! constraint matrix; a coupled model keeps the one QP, and so do the
+//! rotor rows of `rotor_limits = "coupled"` (docs/controllers.md): each
+//! rotor's speed depends on two torques, so one QP over all three axes.
+//!
+//! `offset_free`: a disturbance d held over the horizon enters as
+//! x(k+1) = Ad x + Bd u + Bdd d (`VelocityFormMpc::predict` says what that is
+//! in the velocity form).
 
 use crate::mpc::{
     ANGLE_LIMITS_RAD, ANGLE_ROWS, InputPlan, Limits, SoftAngleQp, applied_torques, attitude_state,

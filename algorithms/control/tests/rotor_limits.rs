@@ -47,21 +47,21 @@ fn flight(kind: ControllerKind, rotor_limits: RotorLimits, step_rad: f64) -> Tra
 }
 
 /// Over a flight: the largest gap between the torques commanded and those
-/// the mixer delivers, relative to the commanded torque's size, and the
-/// smallest share of a large commanded torque (≥ 10 % of its limit) that
-/// arrives.
-fn delivery(tr: &Trace) -> (f64, f64) {
+/// the mixer delivers, relative to the commanded torques' size, and for
+/// each torque the smallest share of it that arrives while it is large
+/// (≥ 10 % of its limit).
+fn delivery(tr: &Trace) -> (f64, [f64; 3]) {
     let v = VehicleParams::default();
     let mixer = Mixer::new(&v);
     let limits = v.torque_limits_nm();
-    let (mut gap, mut share) = (0.0_f64, 1.0_f64);
+    let (mut gap, mut share) = (0.0_f64, [1.0_f64; 3]);
     for u in &tr.commanded {
         let got = mixer.saturate(*u);
         let size = u[1..].iter().fold(1e-9_f64, |m, t| m.max(t.abs()));
         for i in 1..4 {
             gap = gap.max((got[i] - u[i]).abs() / size);
             if u[i].abs() >= 0.1 * limits[i - 1] {
-                share = share.min(got[i] / u[i]);
+                share[i - 1] = share[i - 1].min(got[i] / u[i]);
             }
         }
     }
@@ -77,8 +77,8 @@ fn with_coupled_limits_every_commanded_torque_is_delivered() {
             "{kind}: delivered torque off by {gap} relative"
         );
         assert!(
-            share >= 1.0 - 1e-6,
-            "{kind}: only {share} of a torque arrives"
+            share.iter().all(|s| *s >= 1.0 - 1e-6),
+            "{kind}: only {share:?} of the torques arrive"
         );
     }
 }
@@ -87,11 +87,12 @@ fn with_coupled_limits_every_commanded_torque_is_delivered() {
 fn with_boxes_the_rotors_cannot_deliver_the_combined_step() {
     for kind in KINDS {
         let (gap, share) = delivery(&flight(kind, RotorLimits::Boxes, 1.0));
-        eprintln!("{kind} with boxes: {share:.3} of a commanded torque arrives");
+        eprintln!("{kind} with boxes: at worst {share:.3?} of U2, U3, U4 arrive");
+        let worst = share.iter().fold(1.0_f64, |m, s| m.min(*s));
         // A rotor clamps at 0 rpm: a visible share of a torque is lost.
         assert!(
-            gap > 1e-2 && share < 0.99,
-            "{kind}: gap {gap}, share {share}"
+            gap > 1e-2 && worst < 0.99,
+            "{kind}: gap {gap}, shares {share:?}"
         );
     }
 }

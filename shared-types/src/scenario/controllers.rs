@@ -147,6 +147,19 @@ impl MpcSettings {
         Ok(())
     }
 
+    /// The keys FBL+LMPC reads together: its rotor rows bound v through the
+    /// map at the current rates, as `state-dependent` bounds it by the
+    /// torques, while `clip` keeps every input limit out of its QP.
+    fn validate_fbl(&self) -> Result<(), Invalid> {
+        if self.rotor_limits == RotorLimits::Coupled && self.input_limits == FblInputLimits::Clip {
+            return invalid(
+                "rotor_limits",
+                "coupled rotor limits put input rows in the FBL+LMPC QP, which input_limits = \"clip\" keeps out: set input_limits = \"state-dependent\"",
+            );
+        }
+        Ok(())
+    }
+
     /// The sample time and the horizons.
     fn validate_timing(&self, plant_step_s: f64) -> Result<(), Invalid> {
         let (ts, np, nc) = (self.ts_s, self.np, self.nc);
@@ -266,6 +279,12 @@ impl ControllerSettings {
             let s = self.get(kind).expect("MPC settings");
             s.validate(plant_step_s)
                 .map_err(|e| e.within(kind.name()))?;
+            if matches!(
+                kind,
+                ControllerKind::FblLmpc | ControllerKind::AdaptiveFblLmpc
+            ) {
+                s.validate_fbl().map_err(|e| e.within(kind.name()))?;
+            }
         }
         self.fallback.validate().map_err(|e| e.within("fallback"))
     }

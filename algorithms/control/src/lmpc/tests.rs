@@ -1,6 +1,7 @@
 use super::*;
 use quadmpc_model::{Plant, attitude_jacobians};
 use shared_types::scenario::PlantModel;
+use shared_types::scenario::RotorLimits;
 
 const BOXES: InputRows = InputRows {
     boxes: true,
@@ -156,5 +157,60 @@ fn split_and_coupled_qps_give_the_same_first_move_under_active_limits() {
         assert!(a.split_to_exact <= 1e-9, "{a:?}");
         assert!(a.split_to_coupled <= 1e-9, "{a:?}");
         assert_eq!(a.clarabel, 0, "every QP was the active set's: {a:?}");
+    }
+}
+
+#[test]
+fn coupled_rotor_limits_make_one_qp_of_the_three_axes() {
+    let s = MpcSettings {
+        rotor_limits: RotorLimits::Coupled,
+        ..MpcSettings::default()
+    };
+    let lmpc = Lmpc::new(&s, &VehicleParams::default()).unwrap();
+    assert_eq!(lmpc.mpc.qp_blocks(), 1);
+}
+
+/// The free response with a disturbance is the rollout of
+/// x(k+1) = Ad x + Bd u + Bdd d with u and d held: from the model's own
+/// x(k−1) (first step) and after a change of d (second step).
+#[test]
+fn the_disturbance_enters_the_prediction_as_a_held_input() {
+    let s = MpcSettings::default();
+    let c = AttitudeCoefficients::new(&VehicleParams::default());
+    let (a, b) = hover_linearisation(&c);
+    let e = disturbance_input();
+    let rows = InputRows::default();
+    let mut mpc = VelocityFormMpc::new((&a, &b, Some(&e)), &s, s.r, rows).unwrap();
+    let dense = |m: &[f64], cols| DMatrix::from_column_slice(6, cols, m);
+    let (ad, bd) = discretise_zoh(&dense(a.as_slice(), 6), &dense(b.as_slice(), 3), s.ts_s);
+    let (_, bdd) = discretise_zoh(&dense(a.as_slice(), 6), &dense(e.as_slice(), 3), s.ts_s);
+    let u = Vector3::new(0.2, -0.1, 0.05);
+    let x0 = Vector6::new(0.1, 0.5, -0.2, 0.3, 0.0, -0.4);
+    let r = Vector3::zeros();
+    let mut x = DVector::from_column_slice(x0.as_slice());
+    for (tick, d) in [Vector3::new(3.0, -1.0, 0.5), Vector3::new(-2.0, 4.0, 1.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let xk = Vector6::from_column_slice(x.as_slice());
+        mpc.predict(tick as u64, &xk, (&u, &d), &r);
+        let (dd, ud) = (
+            DVector::from_column_slice(d.as_slice()),
+            DVector::from_column_slice(u.as_slice()),
+        );
+        let mut xi = x.clone();
+        for i in 0..s.np as usize {
+            xi = &ad * &xi + &bd * &ud + &bdd * &dd;
+            for (k, &row) in ANGLE_ROWS.iter().enumerate() {
+                // Yaw is predicted from the current heading as 0.
+                let want = xi[row] - if k == 2 { x[row] } else { 0.0 };
+                let got = mpc.fx[3 * i + k];
+                assert!(
+                    (got - want).abs() < 1e-9,
+                    "tick {tick}, step {i}, axis {k}: {got} vs {want}"
+                );
+            }
+        }
+        x = &ad * &x + &bd * &ud + &bdd * &dd;
     }
 }

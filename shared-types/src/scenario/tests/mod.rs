@@ -9,6 +9,7 @@ mod flights;
 mod offset_free;
 mod parameters;
 mod parse;
+mod rotor_limits;
 mod sections;
 mod warnings;
 

@@ -156,7 +156,7 @@ fn experiment(s: &mut String, name: &str, rows: &[&RobustnessMetrics]) {
                 },
                 num(r.max_tilt_rad.to_degrees()),
                 pct(r.rotor_sat_frac),
-                format!("{} / {}", num(r.solve_us.p50), num(r.solve_us.p99)),
+                format!("{} / {}", num(r.solve_us.median), num(r.solve_us.p99)),
                 r.failure
                     .as_ref()
                     .map_or_else(|| "flew".to_string(), |f| format!("**failed**: {f}")),

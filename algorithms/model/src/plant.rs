@@ -151,7 +151,8 @@ impl Plant {
     }
 
     /// Holds `u_cmd = [U1..U4]` for `duration_s` (rounded to whole plant
-    /// steps) and returns the command the rotors actually produced.
+    /// steps) and returns what the rotors produced, as [`Plant::applied`]
+    /// reports it.
     pub fn advance(&mut self, u_cmd: [f64; 4], duration_s: f64) -> [f64; 4] {
         self.rotor_cmd_rpm = self.command_mixer.rotor_speeds(u_cmd);
         let steps = ((duration_s / self.step_s).round() as usize).max(1);

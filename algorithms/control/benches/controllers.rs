@@ -1,6 +1,8 @@
 //! One solve of each attitude controller at the thesis's attitude settings
 //! (Ts 0.1 s, Np 20, Nc 3) and the tracking settings (Ts 0.01 s, Np 30,
-//! NMPC Np 20, Nc 6), cold and warm, and the FBL map (docs/performance.md).
+//! NMPC Np 20, Nc 6), cold and warm, each with the torque boxes and with
+//! `rotor_limits = "coupled"` (`-rotors`), and the FBL map
+//! (docs/performance.md).
 //!
 //! - cold: the first step of a freshly built controller (building is not
 //!   timed): no previous estimate, no plan to warm-start from;
@@ -16,7 +18,9 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use quadmpc_control::fbl::fbl_torques;
 use quadmpc_control::{AttitudeController, build};
 use quadmpc_model::AttitudeCoefficients;
-use shared_types::scenario::{FallbackSettings, FblInputLimits, MpcSettings, NmpcMode};
+use shared_types::scenario::{
+    FallbackSettings, FblInputLimits, MpcSettings, NmpcMode, RotorLimits,
+};
 use shared_types::{ControllerKind, Stamp, VehicleParams, VehicleState};
 use std::hint::black_box;
 use std::time::Duration;
@@ -60,6 +64,21 @@ fn variants() -> Vec<(String, ControllerKind, MpcSettings)> {
         s.mode = NmpcMode::Converged;
         out.push((format!("nmpc-converged/{name}"), ControllerKind::Nmpc, s));
     }
+    // Each with rotor_limits = "coupled" (FBL+LMPC needs its state-dependent
+    // bounds for it): one QP over the three axes.
+    let coupled: Vec<_> = out
+        .iter()
+        .filter(|(label, ..)| !label.starts_with("fbl-lmpc-clip"))
+        .map(|(label, kind, s)| {
+            let (head, settings) = label.split_once('/').expect("name/settings");
+            let s = MpcSettings {
+                rotor_limits: RotorLimits::Coupled,
+                ..s.clone()
+            };
+            (format!("{head}-rotors/{settings}"), *kind, s)
+        })
+        .collect();
+    out.extend(coupled);
     out
 }
 

@@ -35,9 +35,10 @@
 //!   `StateEstimate::accel_disturbance`, what an offset-free position loop
 //!   subtracts.
 //!
-//! While the vehicle is on the ground the ground carries it: the forces it
-//! exerts there are not a disturbance, so d keeps its value (on every axis)
-//! and does not learn the weight of a vehicle at rest.
+//! While the estimated height is within three position-sensor σ of the
+//! ground (in either mode) the ground may be carrying the vehicle: the
+//! forces it exerts are not a disturbance, so d keeps its value on every
+//! axis and does not learn the weight of a vehicle at rest.
 //!
 //! Process noise is white acceleration held over a sample
 //! (`angular_accel_sigma_rad_s2`, `accel_sigma_m_s2`); measurement noise is

@@ -14,11 +14,12 @@ use quadmpc_services::topic::{Ipc, Message, Subscription};
 use shared_types::graph;
 use shared_types::outputs::{LateTick, MAX_LATE_TICKS, TelemetryRow};
 use shared_types::services::{
-    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, RECORDER_BUFFER, SETPOINT, TRUE_STATE, Topic,
+    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, PARAMETERS, RECORDER_BUFFER, SETPOINT,
+    TRUE_STATE, Topic,
 };
 use shared_types::{
-    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, Setpoint, Stamp, StateEstimate,
-    TrueState,
+    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, ParameterEstimate, Setpoint, Stamp,
+    StateEstimate, TrueState,
 };
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -35,6 +36,7 @@ struct Parts {
     setpoint: Option<Setpoint>,
     attitude: Option<AttitudeCommand>,
     estimate: Option<StateEstimate>,
+    parameters: Option<ParameterEstimate>,
     actuators: Vec<ActuatorCommand>,
     sent: SentAt,
 }
@@ -88,6 +90,7 @@ pub struct Gaps {
     pub setpoint: u64,
     pub attitude_command: u64,
     pub estimate: u64,
+    pub parameters: u64,
     /// Messages dropped because they held a non-finite number.
     pub rejected: u64,
     /// Messages overwritten in the recorder's buffers before it read them.
@@ -104,11 +107,12 @@ impl std::fmt::Display for Gaps {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} ticks lost; held from the previous tick: setpoint {}, attitude command {}, estimate {}; {} non-finite messages dropped; {} messages lost to a full buffer",
+            "{} ticks lost; held from the previous tick: setpoint {}, attitude command {}, estimate {}, parameters {}; {} non-finite messages dropped; {} messages lost to a full buffer",
             self.lost_ticks,
             self.setpoint,
             self.attitude_command,
             self.estimate,
+            self.parameters,
             self.rejected,
             self.overflowed
         )
@@ -177,6 +181,7 @@ pub struct Recorder {
     setpoints: Subscription<Setpoint>,
     attitude: Subscription<AttitudeCommand>,
     estimates: Subscription<StateEstimate>,
+    parameters: Subscription<ParameterEstimate>,
     actuators: Subscription<ActuatorCommand>,
     parts: BTreeMap<u64, Parts>,
     /// `None` for a reader that only follows the flight (`quadmpc serve`).
@@ -247,6 +252,7 @@ impl Recorder {
             setpoints: recorded(node, &SETPOINT)?,
             attitude: recorded(node, &ATTITUDE_COMMAND)?,
             estimates: recorded(node, &ESTIMATE)?,
+            parameters: recorded(node, &PARAMETERS)?,
             actuators: recorded(node, &ACTUATOR_COMMAND)?,
             parts: BTreeMap::new(),
             writer,
@@ -324,6 +330,12 @@ impl Recorder {
                 part.sent.estimate = sent;
             }
         }
+        // The estimator's second answer: its compute is counted with the estimate.
+        while let Some(m) = self.parameters.receive()? {
+            if self.fit(&m) {
+                self.parts.entry(m.stamp.tick).or_default().parameters = Some(m);
+            }
+        }
         while let Some((m, sent)) = self.actuators.receive_sent()? {
             // Id 0 is the plant's own fallback, which publishes no commands.
             if self.fit(&m) && m.controller_id != 0 {
@@ -342,6 +354,7 @@ impl Recorder {
             + self.setpoints.lost()
             + self.attitude.lost()
             + self.estimates.lost()
+            + self.parameters.lost()
             + self.actuators.lost();
         Ok(())
     }
@@ -435,6 +448,7 @@ impl Recorder {
             &mut gaps.attitude_command,
         );
         let est = hold(&mut held.estimate, parts.estimate, &mut gaps.estimate);
+        let parameters = hold(&mut held.parameters, parts.parameters, &mut gaps.parameters);
         let flew = after.active_controller;
         let answer = parts.actuators.iter().find(|a| a.controller_id == flew);
         // A reader that did not start the processes learns kinds from their answers.
@@ -464,6 +478,7 @@ impl Recorder {
                 after.applied,
                 after.state.rotor_rpm,
             )
+            .with_parameters(&parameters)
         }
     }
 }

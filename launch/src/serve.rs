@@ -274,8 +274,9 @@ async fn swap(State(s): State<AppState>, body: Bytes) -> Result<Response, ApiErr
         .filter(|k| ControllerKind::MPC.contains(k))
         .ok_or_else(|| {
             ApiError::BadRequest(format!(
-                "unknown controller '{}' (expected lmpc, fbl-lmpc or nmpc)",
-                request.controller
+                "unknown controller '{}' (expected one of: {})",
+                request.controller,
+                ControllerKind::mpc_names()
             ))
         })?;
     let message = s.live.swap(kind).await?;

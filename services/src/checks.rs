@@ -3,8 +3,8 @@
 //! dropped — never applied.
 
 use shared_types::{
-    ActuatorCommand, AttitudeCommand, Finite, SensorReading, Setpoint, StateEstimate, Tick,
-    TrueState,
+    ActuatorCommand, AttitudeCommand, Finite, ParameterEstimate, SensorReading, Setpoint,
+    StateEstimate, Tick, TrueState,
 };
 
 /// Messages that answer a control tick.
@@ -22,6 +22,7 @@ ticked!(
     ActuatorCommand,
     SensorReading,
     StateEstimate,
+    ParameterEstimate,
     TrueState
 );
 

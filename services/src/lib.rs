@@ -8,6 +8,7 @@
 //! - [`event_loop`]: blocking in a WaitSet on inputs and deadlines, with
 //!   termination handling;
 //! - [`checks`]: what every service checks before using a message;
+//! - [`context`]: latest-value inputs, read without waking;
 //! - [`authority`]: which controller instance the plant applies;
 //! - [`hop`]: one IPC hop between two processes, timed (`quadmpc bench`);
 //! - [`cpu`]: where processes run (a flight's services on one CPU);
@@ -16,6 +17,7 @@
 
 pub mod authority;
 pub mod checks;
+pub mod context;
 pub mod cpu;
 pub mod event_loop;
 pub mod hop;
@@ -117,6 +119,16 @@ impl Service {
     pub fn inbox<T: topic::Message>(&self, topic: &Topic) -> Result<Inbox<T>> {
         self.declared(topic, |n| n.reads, "read")?;
         Inbox::open(&self.node, topic, LOOP_BUFFER)
+    }
+
+    /// The latest value of `topic`, which the graph table must list among
+    /// this service's context inputs: read without waking the service.
+    pub fn context<T>(&self, topic: &Topic) -> Result<context::Latest<T>>
+    where
+        T: topic::Message + shared_types::Finite + checks::Ticked,
+    {
+        self.declared(topic, |n| n.context, "read the latest of")?;
+        context::Latest::open(&self.node, topic)
     }
 
     /// A publisher on `topic`, which the graph table must list among this

@@ -166,7 +166,7 @@ fn main() {
 /// The thesis's Tables 5.1–5.5 in the same columns (its effort is the
 /// signed |∫U dt| only).
 fn print_thesis_rows(test: &str) {
-    for kind in ControllerKind::MPC {
+    for kind in ControllerKind::THESIS {
         let (os, st) = match (test, thesis::step_transient(kind)) {
             ("step", Some(t)) => (
                 format!(

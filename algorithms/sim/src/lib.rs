@@ -7,11 +7,15 @@
 //! sample time): the sensors measure the plant, the estimate is formed, the
 //! reference gives the setpoint, the position loop and the attitude
 //! controller answer, and the plant integrates the command under zero-order
-//! hold for Ts at its own RK4 step. The telemetry row of tick k holds the
+//! hold for Ts at its own RK4 step. The parameter estimate of tick k (from
+//! reading k and estimate k) reaches the position loop and the attitude
+//! controller before their steps of tick k, as the context input does in
+//! the process graph (`shared_types::graph::Node::context`). The telemetry row of tick k holds the
 //! state at t and the command applied over [t, t + Ts).
 
 use quadmpc_control::position::PositionController;
 use quadmpc_control::{AttitudeController, ControlError};
+use quadmpc_estimator::parameters::ParameterEstimator;
 use quadmpc_estimator::{Estimator, EstimatorError};
 use quadmpc_model::{Plant, Sensors, check_envelope};
 use quadmpc_trajectory::{Reference, TrajectoryError};
@@ -148,6 +152,9 @@ struct Loop<'a> {
     plant: Plant,
     sensors: Sensors,
     estimator: Estimator,
+    parameters: ParameterEstimator,
+    /// The position loop's thrust is for the estimated mass.
+    position_uses_mass: bool,
     /// What the rotors made of the last command.
     applied: [f64; 4],
 }
@@ -169,10 +176,12 @@ impl<'a> Loop<'a> {
             Vec::new()
         };
         swaps.sort_by(|a, b| b.0.total_cmp(&a.0));
-        let estimator = Estimator::for_flight(plan).map_err(|source| SimError::Estimator {
+        let estimator_error = |source| SimError::Estimator {
             flight: flight(),
             source,
-        })?;
+        };
+        let estimator = Estimator::for_flight(plan).map_err(estimator_error)?;
+        let parameters = ParameterEstimator::for_flight(plan).map_err(estimator_error)?;
         Ok(Self {
             plan,
             ts: plan.ts_s(),
@@ -185,6 +194,8 @@ impl<'a> Loop<'a> {
             plant: Plant::for_flight(plan),
             sensors: Sensors::for_flight(plan),
             estimator,
+            parameters,
+            position_uses_mass: quadmpc_control::position_uses_parameter_estimate(plan),
             applied: [0.0; 4],
         })
     }
@@ -201,10 +212,21 @@ impl<'a> Loop<'a> {
         }
         let truth = self.plant.state();
         let reading = self.sensors.measure(tick, t, &truth, self.applied);
-        let (est, estimator_us) = timed(|| self.estimator.step(&reading));
+        let ((est, p), estimator_us) = timed(|| {
+            let est = self.estimator.step(&reading);
+            (est, self.parameters.step(&reading, &est))
+        });
         let (sp, trajectory_us) = timed(|| self.reference.setpoint(tick, t));
-        let (cmd, position_pid_us) = timed(|| self.position.step(&sp, &est));
-        let (out, attitude_mpc_us) = timed(|| self.controller.step(&cmd, &est));
+        let (cmd, position_pid_us) = timed(|| {
+            if self.position_uses_mass {
+                self.position.set_mass(p.mass_kg);
+            }
+            self.position.step(&sp, &est)
+        });
+        let (out, attitude_mpc_us) = timed(|| {
+            self.controller.set_parameters(&p);
+            self.controller.step(&cmd, &est)
+        });
         let (applied, plant_us) = timed(|| self.plant.advance(out.u, ts));
         self.applied = applied;
         let rotors = self.plant.state().rotor_rpm;
@@ -221,7 +243,7 @@ impl<'a> Loop<'a> {
             attitude_mpc_us,
             plant_us,
             estimator_us,
-            ..TelemetryRow::signals(&sp, &cmd, &truth, &est, applied, rotors)
+            ..TelemetryRow::signals(&sp, &cmd, &truth, &est, applied, rotors).with_parameters(&p)
         })
     }
 }

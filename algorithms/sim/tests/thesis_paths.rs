@@ -136,7 +136,7 @@ fn feedforward_removes_most_of_the_following_error() {
 #[test]
 fn all_thesis_paths_fly_with_each_mpc() {
     let s = thesis();
-    for kind in ControllerKind::MPC {
+    for kind in ControllerKind::THESIS {
         for (path, rmse_xy, rmse_z, steady) in PATHS {
             let p = plan(&s, &format!("tracking/{path}/{}/sigma=0", kind.name()));
             let r = fly(&p, None).unwrap();

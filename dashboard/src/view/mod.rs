@@ -86,6 +86,7 @@ pub fn controller_color(controller: &str) -> Color32 {
         Some(ControllerKind::Lmpc) => Color32::from_rgb(240, 120, 0),
         Some(ControllerKind::FblLmpc) => Color32::from_rgb(148, 80, 200),
         Some(ControllerKind::Nmpc) => Color32::from_rgb(0, 160, 190),
+        Some(ControllerKind::AdaptiveFblLmpc) => Color32::from_rgb(40, 150, 70),
         Some(ControllerKind::FallbackPd) => Color32::from_rgb(120, 120, 120),
         None => Color32::from_rgb(150, 110, 60),
     }

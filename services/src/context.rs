@@ -1,0 +1,52 @@
+//! Latest-value inputs: the graph table's `context` topics, read without a
+//! listener, so a send neither wakes nor is waited for. A service takes the
+//! last sample of the tick it answers or an earlier one; a sample of a later
+//! tick (a writer already ahead in real time) waits for its tick, so both
+//! runners use the same sample at the same tick.
+
+use crate::checks::{InputCheck, Rejection, Ticked};
+use crate::topic::{Ipc, Message, Subscription};
+use anyhow::Result;
+use iceoryx2::prelude::Node;
+use shared_types::Finite;
+use shared_types::services::{LOOP_BUFFER, Topic};
+use std::collections::VecDeque;
+
+/// The newest sample of a context topic, as of a tick.
+pub struct Latest<T: Message> {
+    subscription: Subscription<T>,
+    check: InputCheck,
+    /// Received, of ticks not answered yet (oldest first).
+    ahead: VecDeque<T>,
+    current: Option<T>,
+}
+
+impl<T: Message + Finite + Ticked> Latest<T> {
+    pub(crate) fn open(node: &Node<Ipc>, topic: &Topic) -> Result<Self> {
+        Ok(Self {
+            subscription: Subscription::open(node, topic, LOOP_BUFFER)?,
+            check: InputCheck::new(topic.name),
+            ahead: VecDeque::with_capacity(LOOP_BUFFER),
+            current: None,
+        })
+    }
+
+    /// The last sample of tick ≤ `tick`, if any has come. Every sample is
+    /// checked first; a bad one goes to `reject` and is never used.
+    pub fn at(
+        &mut self,
+        tick: u64,
+        mut reject: impl FnMut(&Rejection) -> Result<()>,
+    ) -> Result<Option<T>> {
+        while let Some(m) = self.subscription.receive()? {
+            match self.check.check(&m) {
+                Ok(()) => self.ahead.push_back(m),
+                Err(why) => reject(&why)?,
+            }
+        }
+        while let Some(m) = self.ahead.pop_front_if(|m| m.tick() <= tick) {
+            self.current = Some(m);
+        }
+        Ok(self.current)
+    }
+}

@@ -25,7 +25,7 @@ fn solves(r: &BenchReport) {
         "\none solve per controller (µs; warm = closed loop with warm start, cold = fresh controller)"
     );
     crate::say!(
-        "{:<10} {:>6} {:>4} {:>4} {:>10} {:>5} {:>10} {:>10} {:>10} {:>6}  QPs: free / active set / clarabel",
+        "{:<10} {:>6} {:>4} {:>4} {:>16} {:>5} {:>10} {:>10} {:>10} {:>6}  QPs: free / active set / clarabel",
         "controller",
         "ts_s",
         "np",
@@ -39,7 +39,7 @@ fn solves(r: &BenchReport) {
     );
     for s in &r.solves {
         crate::say!(
-            "{:<10} {:>6} {:>4} {:>4} {:>10} {:>5} {:>10.1} {:>10.1} {:>10.1} {:>6.1}  {} / {} / {}",
+            "{:<10} {:>6} {:>4} {:>4} {:>16} {:>5} {:>10.1} {:>10.1} {:>10.1} {:>6.1}  {} / {} / {}",
             s.controller,
             s.ts_s,
             s.np,

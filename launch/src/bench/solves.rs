@@ -6,7 +6,9 @@ use quadmpc_control::AttitudeController;
 use quadmpc_metrics::percentiles;
 use quadmpc_model::{AttitudeCoefficients, Plant};
 use shared_types::outputs::{BenchQpSolves, BenchScaling, BenchSolve, Percentiles};
-use shared_types::scenario::{MpcSettings, NmpcMode, PlantModel, Scenario};
+use shared_types::scenario::{
+    FblInputLimits, MpcSettings, NmpcMode, PlantModel, RotorLimits, Scenario,
+};
 use shared_types::{AttitudeCommand, ControllerKind, StateEstimate, VehicleParams, thesis};
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -53,7 +55,30 @@ fn cases(scenario: &Scenario) -> Vec<Case> {
             }
         }
     }
+    let coupled: Vec<Case> = out.iter().map(Case::with_coupled_rotor_limits).collect();
+    out.extend(coupled);
     out
+}
+
+impl Case {
+    /// The same case with `rotor_limits = "coupled"` (one QP over the three
+    /// axes; FBL+LMPC then bounds v through its map), labelled `MODE+rotors`.
+    fn with_coupled_rotor_limits(&self) -> Case {
+        let mode = match self.mode {
+            "rti" => "rti+rotors",
+            "converged" => "converged+rotors",
+            _ => "qp+rotors",
+        };
+        Case {
+            kind: self.kind,
+            settings: MpcSettings {
+                rotor_limits: RotorLimits::Coupled,
+                input_limits: FblInputLimits::StateDependent,
+                ..self.settings.clone()
+            },
+            mode,
+        }
+    }
 }
 
 /// Flies the attitude-only 1 rad step (plant in the loop, so the solver sees

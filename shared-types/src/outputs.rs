@@ -347,6 +347,8 @@ pub struct RunMetrics {
 pub struct RobustnessMetrics {
     pub flight: String,
     pub experiment: String,
+    /// The trajectory or attitude test flown.
+    pub reference: String,
     /// The controller the flight started with.
     pub controller: String,
     pub offset_free: bool,

@@ -5,7 +5,7 @@
 
 use crate::{column, max_abs, percentiles, recovery, rmse};
 use shared_types::outputs::{Recovery, RobustnessMetrics, TelemetryRow};
-use shared_types::scenario::{FlightPlan, RotorLimits};
+use shared_types::scenario::{FlightPlan, FlightReference, RotorLimits};
 
 /// Window after a disturbance over which the altitude offset is averaged, s.
 pub const OFFSET_WINDOW_S: f64 = 2.0;
@@ -40,6 +40,10 @@ pub fn robustness(
     Some(RobustnessMetrics {
         flight: plan.name.clone(),
         experiment: plan.experiment.clone(),
+        reference: match &plan.reference {
+            FlightReference::Path { name, .. } => name.clone(),
+            FlightReference::Attitude(test) => test.name().to_string(),
+        },
         controller: plan.controller.name().to_string(),
         offset_free: plan.position.offset_free || plan.flying().offset_free,
         rotor_limits: match plan.flying().rotor_limits {

@@ -8,7 +8,7 @@ use quadmpc_metrics::RECOVERY_BAND_M;
 use quadmpc_metrics::findings::robustness::{
     Measure, OffsetFree, PRACTICAL_THRESHOLD_PCT, Ranking, RobustnessFindings,
 };
-use quadmpc_metrics::format::{MISSING, num, or_never, pct};
+use quadmpc_metrics::format::{MISSING, num, or_never, pct, short};
 use quadmpc_metrics::robustness::OFFSET_WINDOW_S;
 use shared_types::VehicleParams;
 use shared_types::outputs::{Recovery, RobustnessMetrics};
@@ -34,26 +34,39 @@ pub(super) fn section(
          {} m and stays there, and the mean z offset over the {} s after it. A single draw of a \
          deterministic disturbance has no spread to test, so controllers within {} % of each other \
          are called tied (docs/robustness.md).\n",
-        num(RECOVERY_BAND_M),
-        num(OFFSET_WINDOW_S),
-        num(PRACTICAL_THRESHOLD_PCT)
+        short(RECOVERY_BAND_M),
+        short(OFFSET_WINDOW_S),
+        short(PRACTICAL_THRESHOLD_PCT)
     );
     if let Some(sc) = scenario {
         vehicles(s, sc);
     }
-    let mut experiments: Vec<&str> = Vec::new();
+    let mut groups: Vec<(&str, &str)> = Vec::new();
     for r in rows {
-        if !experiments.contains(&r.experiment.as_str()) {
-            experiments.push(&r.experiment);
+        let g = (r.experiment.as_str(), r.reference.as_str());
+        if !groups.contains(&g) {
+            groups.push(g);
         }
     }
-    for e in experiments {
-        let members: Vec<&RobustnessMetrics> = rows.iter().filter(|r| r.experiment == e).collect();
-        experiment(s, e, &members);
-        for r in findings.rankings.iter().filter(|r| r.experiment == e) {
+    for (e, reference) in groups {
+        let members: Vec<&RobustnessMetrics> = rows
+            .iter()
+            .filter(|r| r.experiment == e && r.reference == reference)
+            .collect();
+        experiment(s, &format!("{e} / {reference}"), &members);
+        let ours = |x: &str, y: &str| x == e && y == reference;
+        for r in findings
+            .rankings
+            .iter()
+            .filter(|r| ours(&r.experiment, &r.reference))
+        {
             ranking(s, r);
         }
-        for o in findings.offset_free.iter().filter(|o| o.experiment == e) {
+        for o in findings
+            .offset_free
+            .iter()
+            .filter(|o| ours(&o.experiment, &o.reference))
+        {
             offset_free(s, o);
         }
         let _ = writeln!(s);
@@ -154,7 +167,7 @@ fn experiment(s: &mut String, name: &str, rows: &[&RobustnessMetrics]) {
                 } else {
                     recoveries.join("; ")
                 },
-                num(r.max_tilt_rad.to_degrees()),
+                short(r.max_tilt_rad.to_degrees()),
                 pct(r.rotor_sat_frac),
                 format!("{} / {}", num(r.solve_us.median), num(r.solve_us.p99)),
                 r.failure
@@ -194,12 +207,12 @@ fn ranking(s: &mut String, r: &Ranking) {
         (Some((best, _)), n) if n > 1 && r.decisive => format!(
             "**{}** is best; the worst is {} % above it",
             label(best),
-            num(r.spread_pct)
+            short(r.spread_pct)
         ),
         (Some(_), n) if n > 1 => format!(
             "a tie: the spread is {} %, below the {} % threshold",
-            num(r.spread_pct),
-            num(PRACTICAL_THRESHOLD_PCT)
+            short(r.spread_pct),
+            short(PRACTICAL_THRESHOLD_PCT)
         ),
         _ => "nothing to compare".to_string(),
     };
@@ -230,7 +243,7 @@ fn offset_free(s: &mut String, o: &OffsetFree) {
         a.what,
         num(a.peak_err_m),
         num(b.peak_err_m),
-        num(RECOVERY_BAND_M),
+        short(RECOVERY_BAND_M),
         or_never(a.back_within_s),
         or_never(b.back_within_s),
         a.mean_err_z_m.map_or_else(|| MISSING.to_string(), num),

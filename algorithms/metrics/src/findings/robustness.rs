@@ -23,6 +23,7 @@ pub enum Measure {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ranking {
     pub experiment: String,
+    pub reference: String,
     pub offset_free: bool,
     pub rotor_limits: String,
     pub measure: Measure,
@@ -40,6 +41,7 @@ pub struct Ranking {
 #[derive(Debug, Clone, PartialEq)]
 pub struct OffsetFree {
     pub experiment: String,
+    pub reference: String,
     pub controller: String,
     /// The first timed disturbance, without and with.
     pub without: Recovery,
@@ -52,15 +54,18 @@ pub struct RobustnessFindings {
     pub offset_free: Vec<OffsetFree>,
 }
 
+/// Flights compared with each other: one experiment, one reference, one
+/// setting of offset-free control and of the rotor limits.
+type Group<'a> = (&'a str, &'a str, bool, &'a str);
+
+fn group(r: &RobustnessMetrics) -> Group<'_> {
+    (&r.experiment, &r.reference, r.offset_free, &r.rotor_limits)
+}
+
 impl RobustnessFindings {
     pub fn new(rows: &[RobustnessMetrics]) -> Self {
-        let mut groups: Vec<(&str, bool, &str)> = Vec::new();
-        for r in rows {
-            let g = (
-                r.experiment.as_str(),
-                r.offset_free,
-                r.rotor_limits.as_str(),
-            );
+        let mut groups: Vec<Group> = Vec::new();
+        for g in rows.iter().map(group) {
             if !groups.contains(&g) {
                 groups.push(g);
             }
@@ -68,13 +73,9 @@ impl RobustnessFindings {
         Self {
             rankings: groups
                 .into_iter()
-                .filter_map(|(e, of, rl)| {
-                    let members: Vec<&RobustnessMetrics> = rows
-                        .iter()
-                        .filter(|r| {
-                            r.experiment == e && r.offset_free == of && r.rotor_limits == rl
-                        })
-                        .collect();
+                .filter_map(|g| {
+                    let members: Vec<&RobustnessMetrics> =
+                        rows.iter().filter(|r| group(r) == g).collect();
                     Ranking::new(&members)
                 })
                 .collect(),
@@ -114,6 +115,7 @@ impl Ranking {
         };
         Some(Self {
             experiment: first.experiment.clone(),
+            reference: first.reference.clone(),
             offset_free: first.offset_free,
             rotor_limits: first.rotor_limits.clone(),
             measure,
@@ -134,15 +136,15 @@ fn offset_free(rows: &[RobustnessMetrics]) -> Vec<OffsetFree> {
     rows.iter()
         .filter(|r| !r.offset_free && !r.failed)
         .filter_map(|without| {
+            let (e, reference, _, limits) = group(without);
             let with = rows.iter().find(|r| {
-                r.offset_free
-                    && !r.failed
-                    && r.experiment == without.experiment
+                group(r) == (e, reference, true, limits)
                     && r.controller == without.controller
-                    && r.rotor_limits == without.rotor_limits
+                    && !r.failed
             })?;
             Some(OffsetFree {
                 experiment: without.experiment.clone(),
+                reference: without.reference.clone(),
                 controller: without.controller.clone(),
                 without: without.recoveries.first()?.clone(),
                 with: with.recoveries.first()?.clone(),

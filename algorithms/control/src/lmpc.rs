@@ -24,7 +24,7 @@
 //! only: a linear term would make it exact but costs the interior-point
 //! method many iterations at ρ = 10⁴; the quadratic one lets an active limit
 //! be exceeded by about multiplier/2ρ, milliradians here. The angle rows are
-//! solved lazily ([`crate::mpc::SoftAngleQp`]): only a plan that would break
+//! solved lazily (`crate::mpc::SoftAngleQp`): only a plan that would break
 //! a limit pays for them. Every matrix is built once; per step only q and b
 //! change, both affine in (x_a, u(k−1), r) through matrices also built once.
 //!

@@ -16,7 +16,7 @@
 //! each solve tries the unconstrained optimum (one Cholesky solve with a
 //! factor made at set-up): when no limit is active that is the answer, with
 //! 0 iterations. When a limit is active, the dual active-set method of
-//! [`active_set`] continues from that optimum on the same factor and, when
+//! `active_set` continues from that optimum on the same factor and, when
 //! it ends at a verified KKT point, answers; clarabel solves what it does
 //! not (an iteration cap, infeasible rows, a failed check).
 

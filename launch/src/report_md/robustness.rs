@@ -8,7 +8,7 @@ use quadmpc_metrics::RECOVERY_BAND_M;
 use quadmpc_metrics::findings::robustness::{
     Measure, OffsetFree, PRACTICAL_THRESHOLD_PCT, Ranking, RobustnessFindings,
 };
-use quadmpc_metrics::format::{MISSING, num, or_never, pct, short};
+use quadmpc_metrics::format::{MISSING, NEVER, num, or_never, pct, short};
 use quadmpc_metrics::robustness::OFFSET_WINDOW_S;
 use shared_types::VehicleParams;
 use shared_types::outputs::{Recovery, RobustnessMetrics};
@@ -131,7 +131,7 @@ fn experiment(s: &mut String, name: &str, rows: &[&RobustnessMetrics]) {
         let _ = writeln!(s, "Conditions: {}.\n", first.conditions.join("; "));
     }
     for r in &first.recoveries {
-        let _ = writeln!(s, "- at {} s: {}", num(r.t0_s), r.what);
+        let _ = writeln!(s, "- at {} s: {}", short(r.t0_s), r.what);
     }
     if !first.recoveries.is_empty() {
         let _ = writeln!(s);
@@ -182,9 +182,9 @@ fn experiment(s: &mut String, name: &str, rows: &[&RobustnessMetrics]) {
 fn recovery_cell(r: &Recovery) -> String {
     format!(
         "{} / {} / {}",
-        num(r.peak_err_m),
-        or_never(r.back_within_s),
-        r.mean_err_z_m.map_or_else(|| MISSING.to_string(), num)
+        short(r.peak_err_m),
+        r.back_within_s.map_or_else(|| NEVER.to_string(), short),
+        r.mean_err_z_m.map_or_else(|| MISSING.to_string(), short)
     )
 }
 

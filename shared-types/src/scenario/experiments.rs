@@ -8,7 +8,7 @@ use super::limits::{
     name_problem,
 };
 use super::plan::apply_override;
-use super::{MpcSettings, Scenario, StartState};
+use super::{MpcSettings, RotorLimits, Scenario, StartState};
 use crate::ControllerKind;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -149,6 +149,9 @@ pub struct Experiment {
     /// Start in the air from this state instead of on the ground at rest.
     #[serde(default)]
     pub start: Option<StartState>,
+    /// Overrides every MPC's `rotor_limits` for this experiment.
+    #[serde(default)]
+    pub rotor_limits: Option<RotorLimits>,
 }
 
 fn zero_list() -> Vec<f64> {

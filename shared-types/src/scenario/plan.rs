@@ -158,12 +158,16 @@ impl FlightSource {
 }
 
 impl Scenario {
-    /// Settings of every MPC with an experiment's horizon override applied:
-    /// the one place an override is applied.
-    fn mpc_settings(&self, horizon: &HorizonOverride) -> BTreeMap<ControllerKind, MpcSettings> {
+    /// Settings of every MPC with an experiment's overrides (horizon, rotor
+    /// limits) applied: the one place an override is applied.
+    fn mpc_settings(&self, exp: &Experiment) -> BTreeMap<ControllerKind, MpcSettings> {
         ControllerKind::MPC
             .into_iter()
-            .filter_map(|k| Some((k, apply_override(self.controllers.get(k)?, horizon))))
+            .filter_map(|k| {
+                let mut s = apply_override(self.controllers.get(k)?, &exp.horizon);
+                s.rotor_limits = exp.rotor_limits.unwrap_or(s.rotor_limits);
+                Some((k, s))
+            })
             .collect()
     }
 
@@ -251,7 +255,7 @@ impl Scenario {
                                 experiment: exp.name.clone(),
                                 reference: reference.clone(),
                                 controller,
-                                mpc: self.mpc_settings(&exp.horizon),
+                                mpc: self.mpc_settings(exp),
                                 fallback: self.controllers.fallback.clone(),
                                 position_gains: self.position_gains(controller),
                                 position: self.position.clone(),

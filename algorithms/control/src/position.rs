@@ -29,8 +29,16 @@
 //! a_world − d̂ on x and y before the angles are formed, m·(g + a_ff − d̂_z)
 //! on z. The integrators then only hold what d̂ misses. Saturation is judged
 //! on the whole demand, so anti-windup stays as it is.
+//!
+//! The estimator models the thrust's acceleration with the nominal mass, so
+//! with a mass estimate m̂ (`set_mass`) its d̂ also holds the thrust error of
+//! the wrong mass, U1·R e3·(1/m − 1/m_nominal), which the thrust computed
+//! for m̂ already corrects. That part is taken out of d̂ (at the applied U1
+//! and the estimated attitude) so the two do not correct the same error twice.
 
 use crate::ControlError;
+use nalgebra::Vector3;
+use quadmpc_model::rotation;
 use shared_types::scenario::{FlightPlan, Pid, PositionGains, PositionSettings};
 use shared_types::{AttitudeCommand, Setpoint, Stamp, StateEstimate, VehicleParams};
 
@@ -79,6 +87,8 @@ pub struct PositionController {
     speed_limit: f64,
     derivative_filter_s: f64,
     offset_free: bool,
+    /// The mass the estimator's model uses, kg.
+    nominal_mass: f64,
     mass: f64,
     gravity: f64,
     max_thrust: f64,
@@ -130,6 +140,7 @@ impl PositionController {
             speed_limit: settings.speed_limit_m_s,
             derivative_filter_s: settings.derivative_filter_s,
             offset_free: settings.offset_free,
+            nominal_mass: vehicle.mass_kg,
             mass: vehicle.mass_kg,
             gravity: vehicle.gravity_m_s2,
             max_thrust: vehicle.max_thrust_n(),
@@ -146,6 +157,18 @@ impl PositionController {
         if mass_kg.is_finite() && mass_kg > 0.0 {
             self.mass = mass_kg;
         }
+    }
+
+    /// The estimate's disturbance acceleration less what the mass in use
+    /// already corrects (see the module documentation).
+    fn disturbance(&self, est: &StateEstimate) -> [f64; 3] {
+        let d = est.accel_disturbance;
+        if self.mass == self.nominal_mass {
+            return d;
+        }
+        let thrust_axis = rotation(est.attitude) * Vector3::z();
+        let excess = est.applied[0] * (1.0 / self.mass - 1.0 / self.nominal_mass);
+        std::array::from_fn(|i| d[i] - excess * thrust_axis[i])
     }
 
     /// Thrust and attitude references for one tick. Attitude-only setpoints
@@ -167,7 +190,7 @@ impl PositionController {
         let axes = [self.gains.x, self.gains.y, self.gains.z];
         // Subtracting +0 changes no bit: without offset_free the demand is as before.
         let d = if self.offset_free {
-            est.accel_disturbance
+            self.disturbance(est)
         } else {
             [0.0; 3]
         };

@@ -47,47 +47,16 @@ use crate::mpc::{
     ANGLE_LIMITS_RAD, ANGLE_ROWS, InputPlan, Limits, SoftAngleQp, applied_torques, attitude_state,
     check_settings, disturbance, disturbance_input, reference,
 };
+pub(crate) use crate::mpc::{InputBounds, InputRows};
 use crate::qp::{QpSolves, SparsePattern};
 use crate::{AttitudeController, ControlError, ControlOutput};
-use nalgebra::{DMatrix, DVector, Matrix4x3, Matrix6, Matrix6x3, Vector3, Vector4, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix6, Matrix6x3, Vector3, Vector6};
 use quadmpc_model::{AttitudeCoefficients, discretise_zoh, hover_linearisation, wrap_angle};
 use shared_types::scenario::{MpcSettings, RotorLimits};
 use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
 
 /// Augmented state size: Δx (6) and y (3).
 const NA: usize = 9;
-
-/// Bounds on the absolute input over the control horizon: per axis, and
-/// on the coupled rows G·u (see [`InputRows`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct InputBounds {
-    pub lower: Vector3<f64>,
-    pub upper: Vector3<f64>,
-    pub coupled_lower: Vector4<f64>,
-    pub coupled_upper: Vector4<f64>,
-}
-
-impl InputBounds {
-    /// Per-axis bounds only (the QP has no coupled rows).
-    pub fn boxes(lower: Vector3<f64>, upper: Vector3<f64>) -> Self {
-        Self {
-            lower,
-            upper,
-            coupled_lower: Vector4::zeros(),
-            coupled_upper: Vector4::zeros(),
-        }
-    }
-}
-
-/// The input constraints a [`VelocityFormMpc`] carries on every move of
-/// the control horizon.
-#[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct InputRows {
-    /// A box on each input.
-    pub boxes: bool,
-    /// `G` of rows lo ≤ G·u ≤ hi that join the axes (the rotors).
-    pub coupled: Option<Matrix4x3<f64>>,
-}
 
 /// The prediction's response to a disturbance input held over the horizon.
 struct Disturbance {
@@ -189,41 +158,6 @@ impl QpBlock {
             q,
             b,
         })
-    }
-}
-
-impl InputRows {
-    /// How many rows they take over `nc` moves.
-    fn count(&self, nc: usize) -> usize {
-        let boxes = if self.boxes { 6 * nc } else { 0 };
-        boxes + self.coupled.map_or(0, |_| 8 * nc)
-    }
-
-    /// Their entries in the leading rows of A: Σₗ≤ⱼ Δuₗ (the boxes), then
-    /// G·Σₗ≤ⱼ Δuₗ (the coupled rows), each once with + (upper) and once
-    /// with − (lower); [`VelocityFormMpc::step`] writes their b.
-    fn fill(&self, am: &mut DMatrix<f64>, nc: usize) {
-        let mut o = 0;
-        if self.boxes {
-            for j in 0..nc {
-                for l in 0..=j {
-                    for ax in 0..3 {
-                        am[(3 * j + ax, 3 * l + ax)] = 1.0;
-                        am[(3 * nc + 3 * j + ax, 3 * l + ax)] = -1.0;
-                    }
-                }
-            }
-            o = 6 * nc;
-        }
-        let Some(g) = self.coupled else { return };
-        for j in 0..nc {
-            for l in 0..=j {
-                for (k, ax) in (0..4).flat_map(|k| (0..3).map(move |ax| (k, ax))) {
-                    am[(o + 4 * j + k, 3 * l + ax)] = g[(k, ax)];
-                    am[(o + 4 * nc + 4 * j + k, 3 * l + ax)] = -g[(k, ax)];
-                }
-            }
-        }
     }
 }
 
@@ -501,27 +435,9 @@ impl VelocityFormMpc {
     /// b of the input rows (from `u(k−1)`) and of the angle rows (from the
     /// free response).
     fn write_bounds(&mut self, u_prev: &Vector3<f64>, bounds: &InputBounds) {
-        let (nc, nc3) = (self.nc, 3 * self.nc);
-        let mut row = 0;
-        if self.input_rows.boxes {
-            for j in 0..nc {
-                for ax in 0..3 {
-                    self.b[3 * j + ax] = bounds.upper[ax] - u_prev[ax];
-                    self.b[nc3 + 3 * j + ax] = u_prev[ax] - bounds.lower[ax];
-                }
-            }
-            row = 2 * nc3;
-        }
-        if let Some(g) = &self.input_rows.coupled {
-            let gu = g * u_prev;
-            for j in 0..nc {
-                for k in 0..4 {
-                    self.b[row + 4 * j + k] = bounds.coupled_upper[k] - gu[k];
-                    self.b[row + 4 * nc + 4 * j + k] = gu[k] - bounds.coupled_lower[k];
-                }
-            }
-            row += 8 * nc;
-        }
+        let row = self
+            .input_rows
+            .write_b(&mut self.b, self.nc, u_prev, bounds);
         if self.angle_rows {
             let n = self.fx.len();
             for (i, &fx) in self.fx.iter().enumerate() {

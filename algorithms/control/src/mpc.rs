@@ -130,6 +130,106 @@ impl RotorRows {
     }
 }
 
+/// Bounds on the absolute input over the control horizon: per axis, and
+/// on the coupled rows G·u (see [`InputRows`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct InputBounds {
+    pub lower: Vector3<f64>,
+    pub upper: Vector3<f64>,
+    pub coupled_lower: Vector4<f64>,
+    pub coupled_upper: Vector4<f64>,
+}
+
+impl InputBounds {
+    /// Per-axis bounds only (the QP has no coupled rows).
+    pub fn boxes(lower: Vector3<f64>, upper: Vector3<f64>) -> Self {
+        Self {
+            lower,
+            upper,
+            coupled_lower: Vector4::zeros(),
+            coupled_upper: Vector4::zeros(),
+        }
+    }
+}
+
+/// The input constraints a [`VelocityFormMpc`] carries on every move of
+/// the control horizon.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct InputRows {
+    /// A box on each input.
+    pub boxes: bool,
+    /// `G` of rows lo ≤ G·u ≤ hi that join the axes (the rotors).
+    pub coupled: Option<Matrix4x3<f64>>,
+}
+
+impl InputRows {
+    /// How many rows they take over `nc` moves.
+    pub fn count(&self, nc: usize) -> usize {
+        let boxes = if self.boxes { 6 * nc } else { 0 };
+        boxes + self.coupled.map_or(0, |_| 8 * nc)
+    }
+
+    /// Their entries in the leading rows of A: Σₗ≤ⱼ Δuₗ (the boxes), then
+    /// G·Σₗ≤ⱼ Δuₗ (the coupled rows), each once with + (upper) and once
+    /// with − (lower); [`Self::write_b`] writes their b.
+    pub fn fill(&self, am: &mut DMatrix<f64>, nc: usize) {
+        let mut o = 0;
+        if self.boxes {
+            for j in 0..nc {
+                for l in 0..=j {
+                    for ax in 0..3 {
+                        am[(3 * j + ax, 3 * l + ax)] = 1.0;
+                        am[(3 * nc + 3 * j + ax, 3 * l + ax)] = -1.0;
+                    }
+                }
+            }
+            o = 6 * nc;
+        }
+        let Some(g) = self.coupled else { return };
+        for j in 0..nc {
+            for l in 0..=j {
+                for (k, ax) in (0..4).flat_map(|k| (0..3).map(move |ax| (k, ax))) {
+                    am[(o + 4 * j + k, 3 * l + ax)] = g[(k, ax)];
+                    am[(o + 4 * nc + 4 * j + k, 3 * l + ax)] = -g[(k, ax)];
+                }
+            }
+        }
+    }
+
+    /// Their b from the input really applied, `u(k−1)`: bound − (what
+    /// u(k−1) already takes). Returns the first row after them.
+    pub fn write_b(
+        &self,
+        b: &mut [f64],
+        nc: usize,
+        u_prev: &Vector3<f64>,
+        bounds: &InputBounds,
+    ) -> usize {
+        let nc3 = 3 * nc;
+        let mut row = 0;
+        if self.boxes {
+            for j in 0..nc {
+                for ax in 0..3 {
+                    b[3 * j + ax] = bounds.upper[ax] - u_prev[ax];
+                    b[nc3 + 3 * j + ax] = u_prev[ax] - bounds.lower[ax];
+                }
+            }
+            row = 2 * nc3;
+        }
+        if let Some(g) = &self.coupled {
+            let gu = g * u_prev;
+            for j in 0..nc {
+                for k in 0..4 {
+                    b[row + 4 * j + k] = bounds.coupled_upper[k] - gu[k];
+                    b[row + 4 * nc + 4 * j + k] = gu[k] - bounds.coupled_lower[k];
+                }
+            }
+            row += 8 * nc;
+        }
+        row
+    }
+}
+
 /// `[φ, φ̇, θ, θ̇, ψ, ψ̇]` from an estimate.
 pub(crate) fn attitude_state(est: &StateEstimate) -> Vector6<f64> {
     let [r, p, y] = est.attitude;

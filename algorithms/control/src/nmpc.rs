@@ -48,8 +48,9 @@
 
 use crate::lmpc::within_angle_limits;
 use crate::mpc::{
-    ANGLE_LIMITS_RAD, ANGLE_ROWS, InputPlan, Limits, RotorRows, SoftAngleQp, applied_torques,
-    attitude_state, check_settings, disturbance, disturbance_input, reference,
+    ANGLE_LIMITS_RAD, ANGLE_ROWS, InputBounds, InputPlan, InputRows, Limits, RotorRows,
+    SoftAngleQp, applied_torques, attitude_state, check_settings, disturbance, disturbance_input,
+    reference,
 };
 use crate::qp::SparsePattern;
 use crate::{AttitudeController, ControlError, ControlOutput};
@@ -114,7 +115,9 @@ fn rk4_disturbed(
 struct Problem {
     coeffs: AttitudeCoefficients,
     torque_limits: Vector3<f64>,
-    /// The rotor rows on every move, if `rotor_limits = "coupled"`.
+    /// The boxes on every move, and the rotor rows if `rotor_limits =
+    /// "coupled"`.
+    input: InputRows,
     rotors: Option<RotorRows>,
     /// The commanded thrust the rotor rows hold over the horizon, N.
     thrust_n: f64,
@@ -158,31 +161,16 @@ impl Problem {
         let ns = if angle_rows { 3 } else { 0 };
         let n = 3 * nc + ns;
         let rotors = (settings.rotor_limits == RotorLimits::Coupled).then_some(limits.rotors);
-        let m_in = 6 * nc + if rotors.is_some() { 8 * nc } else { 0 };
+        let input = InputRows {
+            boxes: true,
+            coupled: rotors.map(|r| r.torque),
+        };
+        let m_in = input.count(nc);
         let m = m_in + if angle_rows { 6 * np } else { 0 };
 
         // The constant entries of A and P; the rest is filled by `linearise`.
         let mut a = DMatrix::zeros(m, n);
-        for j in 0..nc {
-            for l in 0..=j {
-                for ax in 0..3 {
-                    a[(3 * j + ax, 3 * l + ax)] = 1.0;
-                    a[(3 * nc + 3 * j + ax, 3 * l + ax)] = -1.0;
-                }
-            }
-        }
-        if let Some(rot) = &rotors {
-            let g = &rot.torque;
-            let o = 6 * nc;
-            for j in 0..nc {
-                for l in 0..=j {
-                    for (k, ax) in (0..4).flat_map(|k| (0..3).map(move |ax| (k, ax))) {
-                        a[(o + 4 * j + k, 3 * l + ax)] = g[(k, ax)];
-                        a[(o + 4 * nc + 4 * j + k, 3 * l + ax)] = -g[(k, ax)];
-                    }
-                }
-            }
-        }
+        input.fill(&mut a, nc);
         if angle_rows {
             let o = m_in;
             for i in 0..3 * np {
@@ -197,6 +185,7 @@ impl Problem {
         Self {
             coeffs: AttitudeCoefficients::new(vehicle),
             torque_limits: limits.torque,
+            input,
             rotors,
             thrust_n: 0.0,
             e_d: None,
@@ -235,7 +224,7 @@ impl Problem {
 
     /// Input rows: the boxes (6Nc), then the rotors (8Nc, if any).
     fn input_rows(&self) -> usize {
-        6 * self.nc + self.rotors.map_or(0, |_| 8 * self.nc)
+        self.input.count(self.nc)
     }
 
     /// Every entry of A that can ever be nonzero.
@@ -324,26 +313,12 @@ impl Problem {
         self.p.view_mut((0, 0), (nc3, nc3)).copy_from(&self.p_moves);
         self.q[..nc3].copy_from_slice(self.q_moves.as_slice());
 
-        for j in 0..nc {
-            for ax in 0..3 {
-                let lim = self.torque_limits[ax];
-                self.b[3 * j + ax] = lim - u_prev[ax];
-                self.b[nc3 + 3 * j + ax] = lim + u_prev[ax];
-            }
-        }
+        let mut bounds = InputBounds::boxes(-self.torque_limits, self.torque_limits);
         if let Some(rot) = &self.rotors {
-            let (lo, hi) = rot.bounds(self.thrust_n);
-            let gu = rot.torque * u_prev;
-            let o = 2 * nc3;
-            for j in 0..nc {
-                for k in 0..4 {
-                    self.b[o + 4 * j + k] = hi[k] - gu[k];
-                    self.b[o + 4 * nc + 4 * j + k] = gu[k] - lo[k];
-                }
-            }
+            (bounds.coupled_lower, bounds.coupled_upper) = rot.bounds(self.thrust_n);
         }
+        let o = self.input.write_b(&mut self.b, nc, u_prev, &bounds);
         if self.angle_rows {
-            let o = self.input_rows();
             for c in 0..nc3 {
                 for i in 0..np3 {
                     let v = self.sy[(i, c)];

@@ -16,7 +16,8 @@ use std::collections::VecDeque;
 pub struct Latest<T: Message> {
     subscription: Subscription<T>,
     check: InputCheck,
-    /// Received, of ticks not answered yet (oldest first).
+    /// Received, of ticks not answered yet (oldest first), at most
+    /// [`LOOP_BUFFER`].
     ahead: VecDeque<T>,
     current: Option<T>,
 }
@@ -39,10 +40,16 @@ impl<T: Message + Finite + Ticked> Latest<T> {
         mut reject: impl FnMut(&Rejection) -> Result<()>,
     ) -> Result<Option<T>> {
         while let Some(m) = self.subscription.receive()? {
-            match self.check.check(&m) {
-                Ok(()) => self.ahead.push_back(m),
-                Err(why) => reject(&why)?,
+            if let Err(why) = self.check.check(&m) {
+                reject(&why)?;
+                continue;
             }
+            // A reader this far behind (real time, a stuck input) takes
+            // the oldest it holds rather than holding without bound.
+            if self.ahead.len() == LOOP_BUFFER {
+                self.current = self.ahead.pop_front();
+            }
+            self.ahead.push_back(m);
         }
         while let Some(m) = self.ahead.pop_front_if(|m| m.tick() <= tick) {
             self.current = Some(m);

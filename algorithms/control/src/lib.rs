@@ -50,13 +50,14 @@ pub trait AttitudeController: Send {
     fn set_parameters(&mut self, _estimate: &ParameterEstimate) {}
 }
 
-/// Whether the flight's position loop takes its thrust from the estimated
-/// mass: when it starts with the adaptive controller. The position loop does
-/// not know of swaps (they are the launcher's and the plant's business), so
-/// a flight swapped to it later keeps the nominal mass in the thrust, and
-/// one swapped away keeps the estimate.
-pub fn position_uses_parameter_estimate(plan: &FlightPlan) -> bool {
-    plan.controller == ControllerKind::AdaptiveFblLmpc
+/// Whether the position loop of a flight that starts with attitude
+/// controller `first` takes its thrust from the estimated mass: when that is
+/// the adaptive controller. The position loop does not know of swaps (they
+/// are the launcher's and the plant's business), so a flight swapped to it
+/// later keeps the nominal mass in the thrust, and one swapped away keeps
+/// the estimate.
+pub fn position_uses_parameter_estimate(first: ControllerKind) -> bool {
+    first == ControllerKind::AdaptiveFblLmpc
 }
 
 /// Builds controller `kind` with the settings a flight holds for it (the

@@ -195,7 +195,7 @@ impl<'a> Loop<'a> {
             sensors: Sensors::for_flight(plan),
             estimator,
             parameters,
-            position_uses_mass: quadmpc_control::position_uses_parameter_estimate(plan),
+            position_uses_mass: quadmpc_control::position_uses_parameter_estimate(first),
             applied: [0.0; 4],
         })
     }

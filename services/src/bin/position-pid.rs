@@ -23,7 +23,7 @@ fn run(args: &GraphArgs) -> Result<()> {
     let setpoints = svc.inbox::<Setpoint>(&SETPOINT)?;
     let estimates = svc.inbox::<StateEstimate>(&ESTIMATE)?;
     let mut parameters = svc.context::<ParameterEstimate>(&PARAMETERS)?;
-    let uses_mass = quadmpc_control::position_uses_parameter_estimate(&svc.plan);
+    let uses_mass = quadmpc_control::position_uses_parameter_estimate(svc.plan.controller);
     let out = svc.outbox::<AttitudeCommand>(&ATTITUDE_COMMAND)?;
     svc.answer_pairs(&setpoints, &estimates, |svc, sp, est| {
         let p = parameters.at(est.stamp.tick, |why| svc.reject(why))?;

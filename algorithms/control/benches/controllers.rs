@@ -64,8 +64,7 @@ fn variants() -> Vec<(String, ControllerKind, MpcSettings)> {
         s.mode = NmpcMode::Converged;
         out.push((format!("nmpc-converged/{name}"), ControllerKind::Nmpc, s));
     }
-    // Each with rotor_limits = "coupled" (FBL+LMPC needs its state-dependent
-    // bounds for it): one QP over the three axes.
+    // Each with rotor_limits = "coupled": one QP over the three axes.
     let coupled: Vec<_> = out
         .iter()
         .filter(|(label, ..)| !label.starts_with("fbl-lmpc-clip"))

@@ -27,11 +27,12 @@
 //! limits exactly; later moves keep the same bounds, an approximation (the
 //! rates they would meet are not known in a linear QP).
 //!
-//! Rotor limits (`rotor_limits = "coupled"`, which needs `input_limits =
-//! "state-dependent"`): the rows 0 ≤ ωᵢ² ≤ ωmax² on U of the LMPC enter
-//! through the same map at the current rates, U = D(v − c − d) with
-//! D = diag(1/b): lo + G·D(c + d) ≤ G·D·v ≤ hi + G·D(c + d). Exact for the
-//! first move, the same approximation as the boxes for later ones.
+//! Rotor limits (`rotor_limits = "coupled"`): the rows 0 ≤ ωᵢ² ≤ ωmax² on U
+//! of the LMPC enter through the same map at the current rates,
+//! U = D(v − c − d) with D = diag(1/b): lo + G·D(c + d) ≤ G·D·v ≤
+//! hi + G·D(c + d). Exact for the first move, the same approximation as the
+//! boxes for later ones. The boxes come with them (as `state-dependent`),
+//! whatever `input_limits` says: a QP that knows the rotors knows the torques.
 //!
 //! Offset-free prediction (`offset_free = true`): the estimate's
 //! angular-acceleration disturbance d is cancelled in the map as the
@@ -226,12 +227,14 @@ mod tests {
 
     #[test]
     fn coupled_rotor_limits_make_one_qp_of_the_three_axes() {
-        let s = MpcSettings {
-            rotor_limits: RotorLimits::Coupled,
-            input_limits: FblInputLimits::StateDependent,
-            ..MpcSettings::default()
-        };
-        let fbl = FblLmpc::new(&s, &VehicleParams::default()).unwrap();
-        assert_eq!(fbl.mpc.qp_blocks(), 1);
+        for input_limits in [FblInputLimits::Clip, FblInputLimits::StateDependent] {
+            let s = MpcSettings {
+                rotor_limits: RotorLimits::Coupled,
+                input_limits,
+                ..MpcSettings::default()
+            };
+            let fbl = FblLmpc::new(&s, &VehicleParams::default()).unwrap();
+            assert_eq!(fbl.mpc.qp_blocks(), 1, "{input_limits:?}");
+        }
     }
 }

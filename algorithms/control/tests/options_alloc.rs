@@ -6,9 +6,7 @@
 
 use quadmpc_control::{AttitudeController, build};
 use quadmpc_model::Plant;
-use shared_types::scenario::{
-    FallbackSettings, FblInputLimits, MpcSettings, PlantModel, RotorLimits,
-};
+use shared_types::scenario::{FallbackSettings, MpcSettings, PlantModel, RotorLimits};
 use shared_types::{AttitudeCommand, ControllerKind, Stamp, StateEstimate, VehicleParams};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -60,7 +58,6 @@ fn coupled_rotor_limits_and_offset_free_steps_allocate_nothing() {
     ] {
         let s = MpcSettings {
             rotor_limits: RotorLimits::Coupled,
-            input_limits: FblInputLimits::StateDependent,
             offset_free: true,
             np: if kind == ControllerKind::Nmpc { 20 } else { 30 },
             ..MpcSettings::default()

@@ -6,9 +6,7 @@ use quadmpc_control::AttitudeController;
 use quadmpc_metrics::percentiles;
 use quadmpc_model::{AttitudeCoefficients, Plant};
 use shared_types::outputs::{BenchQpSolves, BenchScaling, BenchSolve, Percentiles};
-use shared_types::scenario::{
-    FblInputLimits, MpcSettings, NmpcMode, PlantModel, RotorLimits, Scenario,
-};
+use shared_types::scenario::{MpcSettings, NmpcMode, PlantModel, RotorLimits, Scenario};
 use shared_types::{AttitudeCommand, ControllerKind, StateEstimate, VehicleParams, thesis};
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -62,7 +60,8 @@ fn cases(scenario: &Scenario) -> Vec<Case> {
 
 impl Case {
     /// The same case with `rotor_limits = "coupled"` (one QP over the three
-    /// axes; FBL+LMPC then bounds v through its map), labelled `MODE+rotors`.
+    /// axes; FBL+LMPC then bounds v by the torques and the rotors through
+    /// its map), labelled `MODE+rotors`.
     fn with_coupled_rotor_limits(&self) -> Case {
         let mode = match self.mode {
             "rti" => "rti+rotors",
@@ -73,7 +72,6 @@ impl Case {
             kind: self.kind,
             settings: MpcSettings {
                 rotor_limits: RotorLimits::Coupled,
-                input_limits: FblInputLimits::StateDependent,
                 ..self.settings.clone()
             },
             mode,

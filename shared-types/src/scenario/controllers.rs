@@ -71,7 +71,9 @@ pub struct MpcSettings {
     pub angle_limits: bool,
     /// Weight of the angle-limit slack.
     pub slack_weight: f64,
-    /// The torque constraints: per-axis boxes (thesis) or the rotors'.
+    /// The torque constraints: per-axis boxes (thesis) or the rotors'
+    /// (with the boxes; for fbl-lmpc both enter its QP through the map at
+    /// the current rates, whatever `input_limits` says).
     pub rotor_limits: RotorLimits,
     /// Add the estimate's angular-acceleration disturbance to the
     /// prediction, held over the horizon (offset-free MPC).
@@ -143,19 +145,6 @@ impl MpcSettings {
         }
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return invalid("tolerance", format!("must be > 0, got {}", self.tolerance));
-        }
-        Ok(())
-    }
-
-    /// The keys FBL+LMPC reads together: its rotor rows bound v through the
-    /// map at the current rates, as `state-dependent` bounds it by the
-    /// torques, while `clip` keeps every input limit out of its QP.
-    fn validate_fbl(&self) -> Result<(), Invalid> {
-        if self.rotor_limits == RotorLimits::Coupled && self.input_limits == FblInputLimits::Clip {
-            return invalid(
-                "rotor_limits",
-                "coupled rotor limits put input rows in the FBL+LMPC QP, which input_limits = \"clip\" keeps out: set input_limits = \"state-dependent\"",
-            );
         }
         Ok(())
     }
@@ -279,12 +268,6 @@ impl ControllerSettings {
             let s = self.get(kind).expect("MPC settings");
             s.validate(plant_step_s)
                 .map_err(|e| e.within(kind.name()))?;
-            if matches!(
-                kind,
-                ControllerKind::FblLmpc | ControllerKind::AdaptiveFblLmpc
-            ) {
-                s.validate_fbl().map_err(|e| e.within(kind.name()))?;
-            }
         }
         self.fallback.validate().map_err(|e| e.within("fallback"))
     }

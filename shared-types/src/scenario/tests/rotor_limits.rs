@@ -1,41 +1,37 @@
-//! `rotor_limits` and the FBL+LMPC keys it needs.
+//! `rotor_limits`: accepted on every MPC, whatever else its section says,
+//! and the thesis's boxes by default.
 
 use super::super::*;
-use super::{MINIMAL, refused};
-
-fn with_controllers(section: &str) -> String {
-    format!("{MINIMAL}\n{section}\n")
-}
+use super::MINIMAL;
 
 #[test]
-fn coupled_rotor_limits_on_an_fbl_lmpc_that_clips_are_refused() {
-    for kind in ["fbl-lmpc", "adaptive-fbl-lmpc"] {
-        let e = refused(&with_controllers(&format!(
-            "[controllers.{kind}]\nrotor_limits = \"coupled\""
-        )));
-        assert_eq!(e.key, format!("controllers.{kind}.rotor_limits"), "{e}");
-        assert!(e.message.contains("state-dependent"), "{e}");
-        assert!(e.line.is_some(), "{e}");
+fn coupled_rotor_limits_are_accepted_on_every_mpc_with_any_fbl_input_limits() {
+    let src = format!(
+        "{MINIMAL}\n[controllers.lmpc]\nrotor_limits = \"coupled\"\n\
+         [controllers.nmpc]\nrotor_limits = \"coupled\"\n\
+         [controllers.fbl-lmpc]\nrotor_limits = \"coupled\"\ninput_limits = \"clip\"\n\
+         [controllers.adaptive-fbl-lmpc]\nrotor_limits = \"coupled\"\n\
+         input_limits = \"state-dependent\"\n"
+    );
+    let s = Scenario::parse(&src).expect("accepted");
+    for kind in ControllerKind::MPC {
+        let mpc = s.controllers.get(kind).unwrap();
+        assert_eq!(mpc.rotor_limits, RotorLimits::Coupled, "{kind}");
+    }
+    let default = Scenario::parse(MINIMAL).unwrap();
+    for kind in ControllerKind::MPC {
+        let mpc = default.controllers.get(kind).unwrap();
+        assert_eq!(mpc.rotor_limits, RotorLimits::Boxes, "{kind}");
     }
 }
 
 #[test]
-fn coupled_rotor_limits_are_accepted_where_they_can_be_held() {
-    let src = with_controllers(
-        "[controllers.lmpc]\nrotor_limits = \"coupled\"\n\
-         [controllers.nmpc]\nrotor_limits = \"coupled\"\n\
-         [controllers.fbl-lmpc]\nrotor_limits = \"coupled\"\ninput_limits = \"state-dependent\"",
+fn an_unknown_kind_of_rotor_limits_is_refused_by_key() {
+    let src = format!("{MINIMAL}\n[controllers.lmpc]\nrotor_limits = \"per-rotor\"\n");
+    let e = super::refused(&src);
+    assert!(
+        e.key.contains("rotor_limits") || e.message.contains("rotor_limits"),
+        "{e}"
     );
-    let s = Scenario::parse(&src).expect("accepted");
-    assert_eq!(s.controllers.lmpc.rotor_limits, RotorLimits::Coupled);
-    assert_eq!(s.controllers.fbl_lmpc.rotor_limits, RotorLimits::Coupled);
-    // The default stays the thesis's boxes.
-    assert_eq!(
-        Scenario::parse(MINIMAL)
-            .unwrap()
-            .controllers
-            .nmpc
-            .rotor_limits,
-        RotorLimits::Boxes
-    );
+    assert!(e.line.is_some(), "{e}");
 }

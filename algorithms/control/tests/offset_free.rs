@@ -84,10 +84,10 @@ fn fly(kind: ControllerKind, offset_free: bool) -> Errors {
 }
 
 /// NMPC predicts from absolute inputs and has no integrator: without d a
-/// constant torque leaves a steady offset; with d the model is exact at
-/// rest, so the offset goes (the margin, 10×, is far from both: measured
-/// below, and the offset without d is what b·bias/(its closed-loop
-/// stiffness) makes, mrad against µrad).
+/// constant torque leaves a steady offset (measured 4.7e-2 rad summed over
+/// the axes); with d its model is exact at rest and the offset goes
+/// (measured 2e-10 rad). The asserted factor of 10 sits far inside that gap,
+/// so only a prediction that ignores d fails it.
 #[test]
 fn nmpc_with_the_disturbance_has_no_steady_offset() {
     let off = fly(ControllerKind::Nmpc, false);
@@ -107,7 +107,11 @@ fn nmpc_with_the_disturbance_has_no_steady_offset() {
 
 /// The velocity forms (LMPC, FBL+LMPC) reject a constant torque by
 /// themselves, one sample after it shows in Δx; given d they meet it at the
-/// sample it comes on. Both end without offset; the transient is smaller.
+/// sample it comes on. Both end without offset; the transient is smaller:
+/// measured ∫|e|dt 5.6e-4 against 1.01e-3 rad·s (LMPC) and ≈ 0 against
+/// 1.01e-3 (FBL+LMPC, whose map then cancels the torque exactly). The 10 %
+/// asserted is what one sample earlier must at least buy, well short of
+/// the 45 % measured, and far above any rounding.
 #[test]
 fn velocity_forms_with_the_disturbance_have_a_smaller_transient() {
     for kind in [ControllerKind::Lmpc, ControllerKind::FblLmpc] {

@@ -57,3 +57,61 @@ impl<T: Message + Finite + Ticked> Latest<T> {
         Ok(self.current)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::namespace;
+    use crate::topic::Outbox;
+    use shared_types::services::PARAMETERS;
+    use shared_types::{ParameterEstimate, Stamp};
+
+    fn estimate(tick: u64, mass_kg: f64) -> ParameterEstimate {
+        ParameterEstimate {
+            stamp: Stamp::new(tick, tick as f64 * 0.01),
+            mass_kg,
+            ..Default::default()
+        }
+    }
+
+    /// The test's namespace, removed when it ends, passed or not.
+    struct Scratch(String);
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = namespace::remove(&self.0);
+        }
+    }
+
+    #[test]
+    fn the_latest_sample_of_the_tick_or_before_later_ones_wait_bad_ones_never_used() {
+        let scratch = Scratch(format!("context-{}", std::process::id()));
+        let ns = &scratch.0;
+        {
+            let node = namespace::node(ns, "test").unwrap();
+            let out = Outbox::<ParameterEstimate>::open(&node, &PARAMETERS).unwrap();
+            let mut latest = Latest::<ParameterEstimate>::open(&node, &PARAMETERS).unwrap();
+            let mut rejected = Vec::new();
+            let mut at = |latest: &mut Latest<ParameterEstimate>, tick| {
+                latest
+                    .at(tick, |why| {
+                        rejected.push(why.tick());
+                        Ok(())
+                    })
+                    .unwrap()
+                    .map(|p| p.stamp.tick)
+            };
+            assert_eq!(at(&mut latest, 5), None, "nothing came yet");
+            for tick in 1..=3 {
+                out.send(estimate(tick, 1.0)).unwrap();
+            }
+            assert_eq!(at(&mut latest, 2), Some(2));
+            assert_eq!(at(&mut latest, 2), Some(2), "tick 3 waits for its tick");
+            out.send(estimate(4, f64::NAN)).unwrap();
+            out.send(estimate(5, 1.0)).unwrap();
+            assert_eq!(at(&mut latest, 4), Some(3), "the bad tick 4 is never used");
+            assert_eq!(at(&mut latest, 9), Some(5));
+            assert_eq!(rejected, [4]);
+        }
+    }
+}

@@ -6,6 +6,7 @@ use super::*;
 mod bounds;
 mod disturbances;
 mod flights;
+mod experiment_overrides;
 mod offset_free;
 mod parameters;
 mod parse;

@@ -17,6 +17,7 @@ mod integrate;
 mod kinematics;
 mod mixer;
 mod plant;
+mod rigid_body;
 mod sensors;
 mod wind;
 
@@ -29,6 +30,7 @@ pub use integrate::{discretise_zoh, rk4_step};
 pub use kinematics::{body_rate_matrix, euler_rate_matrix, rotation};
 pub use mixer::Mixer;
 pub use plant::Plant;
+pub use rigid_body::RigidBody;
 pub use sensors::Sensors;
 pub use wind::Wind;
 

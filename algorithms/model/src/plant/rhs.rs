@@ -7,6 +7,7 @@ use super::{FullState, ThesisState};
 use crate::attitude::AttitudeCoefficients;
 use crate::kinematics::{euler_rate_matrix, rotation};
 use crate::mixer::Mixer;
+use crate::rigid_body::RigidBody;
 use nalgebra::{SVector, Vector3};
 use shared_types::VehicleParams;
 
@@ -100,19 +101,13 @@ pub(super) fn full_rhs(
     let euler = [x[6], x[7], x[8]];
     let w = Vector3::new(x[9], x[10], x[11]);
     let eta_dot = euler_rate_matrix(euler[0], euler[1]) * w;
-    let inertia = Vector3::from(p.inertia_kg_m2);
-    let iw = inertia.component_mul(&w);
-    let gyro = w.cross(&Vector3::new(
-        0.0,
-        0.0,
-        p.rotor_inertia_kg_m2 * Mixer::relative_speed_rad_s(rpm),
-    ));
-    let drag_moment = Vector3::from(p.drag_moment_nm_s_rad).component_mul(&eta_dot);
-    let mut torque = Vector3::new(u[1], u[2], u[3]) - drag_moment - w.cross(&iw) - gyro;
-    if let Some(f) = forcing {
-        torque += f.torque_nm;
-    }
-    let w_dot = torque.component_div(&inertia);
+    let w_dot = RigidBody::new(p).body_rate_derivative(
+        &w,
+        &eta_dot,
+        &Vector3::new(u[1], u[2], u[3]),
+        Mixer::relative_speed_rad_s(rpm),
+        forcing.map(|f| &f.torque_nm),
+    );
 
     let mut dx = FullState::zeros();
     if !attitude_only {

@@ -40,6 +40,20 @@ pub enum NmpcMode {
     Converged,
 }
 
+/// The model NMPC predicts the attitude with (docs/controllers.md, 'NMPC
+/// on the rigid-body model').
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum NmpcPrediction {
+    /// The thesis's attitude model f1 (eq. 3.38): Euler angles whose rates
+    /// obey Euler's equations, exact near hover only.
+    #[default]
+    Thesis,
+    /// The rigid body the full plant integrates: η̇ = T(η)·ω and Euler's
+    /// equations in the body rates ω.
+    RigidBody,
+}
+
 /// The input constraints an MPC's QP knows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -88,6 +102,8 @@ pub struct MpcSettings {
     pub max_iterations: u32,
     /// nmpc only: converged when the step's ∞-norm is below this.
     pub tolerance: f64,
+    /// nmpc only: the prediction model.
+    pub prediction: NmpcPrediction,
 }
 
 impl MpcSettings {
@@ -107,6 +123,7 @@ impl MpcSettings {
             mode: NmpcMode::Rti,
             max_iterations: 10,
             tolerance: 1.0e-6,
+            prediction: NmpcPrediction::Thesis,
         }
     }
 

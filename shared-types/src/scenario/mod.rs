@@ -35,7 +35,7 @@ mod tests;
 pub use conditions::TimedDisturbance;
 pub use controllers::{
     ControllerSettings, FallbackSettings, FblInputLimits, FblWeightUnits, MpcSettings, NmpcMode,
-    RotorLimits,
+    NmpcPrediction, RotorLimits,
 };
 pub use error::{Invalid, ScenarioError, ScenarioWarning, locate, too_large};
 pub use estimator::{EstimatorMode, EstimatorSettings, ParameterEstimatorSettings};

@@ -10,6 +10,7 @@ mod experiment_overrides;
 mod offset_free;
 mod parameters;
 mod parse;
+mod prediction;
 mod rotor_limits;
 mod sections;
 mod warnings;

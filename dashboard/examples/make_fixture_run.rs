@@ -133,6 +133,10 @@ fn circle_with_lag(controller: &str, lag_s: f64, mpc_us: f64) -> Vec<TelemetryRo
                 attitude_mpc_us: mpc_us * (1.0 + 0.2 * (0.7 * t).sin()),
                 plant_us: 40.0,
                 estimator_us: 5.0,
+                mass_estimate_kg: v.mass_kg,
+                inertia_estimate_xx_kg_m2: v.inertia_kg_m2[0],
+                inertia_estimate_yy_kg_m2: v.inertia_kg_m2[1],
+                inertia_estimate_zz_kg_m2: v.inertia_kg_m2[2],
             }
         })
         .collect()

@@ -357,7 +357,7 @@ pub struct RobustnessMetrics {
     /// What the plant met for the whole flight, one phrase each.
     pub conditions: Vec<String>,
     /// One per disturbance at a set time, in time order.
-    pub recoveries: Vec<Recovery>,
+    pub recoveries: Vec<TimedRecovery>,
     /// Tracking: 3-D position error from the path's start on, m; attitude
     /// tests: the norm of the roll, pitch, yaw error, rad.
     pub rmse: f64,
@@ -375,25 +375,33 @@ pub struct RobustnessMetrics {
     pub failure: Option<String>,
 }
 
-/// How a flight recovered from a disturbance at `t0_s`.
+/// A disturbance at a set time and how the flight recovered from it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Recovery {
+pub struct TimedRecovery {
     /// What struck, e.g. "wind step (0, 4, 0) m/s".
     pub what: String,
-    /// When it struck, s.
+    #[serde(flatten)]
+    pub recovery: Recovery,
+}
+
+/// How a flight recovered from a disturbance at `t0_s`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Recovery {
+    /// When the disturbance struck, s.
     pub t0_s: f64,
     /// Largest 3-D position error from t0 on, m.
     pub peak_err_m: f64,
     /// Largest |z error| from t0 on, m.
     pub peak_err_z_m: f64,
-    /// Time from t0 until the 3-D error is back within the recovery band
-    /// and stays there (0 if it never left); `None`: not back by the end
-    /// (or by the next disturbance).
+    /// Time from t0 until the 3-D error is within the recovery band and
+    /// stays there to the last row, s (the crossing interpolated between
+    /// rows; 0 if it never left the band); `None`: not back by the end.
     pub back_within_s: Option<f64>,
     /// Length of the window of `mean_err_z_m`, s.
     pub window_s: f64,
-    /// Mean z error over [t0, t0 + window_s), m (positive: below the
-    /// reference); `None` if no row falls in the window.
+    /// Mean z error over the rows in [t0, t0 + window_s), m: the offset a
+    /// load leaves (positive: below the reference). `None` if no row falls
+    /// in the window.
     pub mean_err_z_m: Option<f64>,
 }
 

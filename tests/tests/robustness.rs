@@ -35,7 +35,11 @@ fn fly(name: &str) -> (Finished, RunMetrics, String) {
 fn check_records(done: &Finished, m: &RunMetrics, report: &str) {
     let flights = m.tracking.len() + m.attitude.len();
     assert!(flights > 0);
-    assert_eq!(m.robustness.len(), flights, "one robustness record per flight");
+    assert_eq!(
+        m.robustness.len(),
+        flights,
+        "one robustness record per flight"
+    );
     for c in CONTROLLERS {
         assert!(
             m.robustness.iter().any(|r| r.controller == c),
@@ -113,10 +117,10 @@ fn offset_free_control_shortens_a_wind_steps_excursion() {
         assert!(off.what.starts_with("wind step"), "{}", off.what);
         // Measured: 0.18 m without, 0.065 m with, for every controller.
         assert!(
-            on.peak_err_m < 0.6 * off.peak_err_m,
+            on.recovery.peak_err_m < 0.6 * off.recovery.peak_err_m,
             "{c}: peak {} m with offset-free, {} m without",
-            on.peak_err_m,
-            off.peak_err_m
+            on.recovery.peak_err_m,
+            off.recovery.peak_err_m
         );
     }
     assert!(report.contains("with offset-free control, after the wind step"));
@@ -130,7 +134,10 @@ fn offset_free_control_removes_most_of_a_payloads_altitude_offset() {
         let offset = |on| {
             let r = &record(&m, c, on).recoveries[0];
             assert!(r.what.starts_with("payload"), "{}", r.what);
-            r.mean_err_z_m.expect("rows after the payload").abs()
+            r.recovery
+                .mean_err_z_m
+                .expect("rows after the payload")
+                .abs()
         };
         // Measured: 0.55 m without (the z loop has no integrator), 0.07 m with.
         assert!(offset(true) < 0.3 * offset(false), "{c}");
@@ -165,7 +172,11 @@ fn pushes_gusts_and_turbulence_are_flown_and_recovered_from() {
     no_failures(&push);
     for r in &push.robustness {
         assert_eq!(r.recoveries.len(), 2, "{}", r.flight);
-        assert!(r.recoveries[0].peak_err_m > 0.05, "{}: no excursion", r.flight);
+        assert!(
+            r.recoveries[0].recovery.peak_err_m > 0.05,
+            "{}: no excursion",
+            r.flight
+        );
     }
     let (_, gust, _) = fly("gust");
     no_failures(&gust);
@@ -191,7 +202,11 @@ fn hard_manoeuvres_are_flown_and_judged() {
     no_failures(&aggressive);
     let (_, steps, report) = fly("large-steps");
     // Every controller takes the 45° step with either limits.
-    for r in steps.robustness.iter().filter(|r| r.experiment.contains("45deg")) {
+    for r in steps
+        .robustness
+        .iter()
+        .filter(|r| r.experiment.contains("45deg"))
+    {
         assert!(!r.failed, "{}: {:?}", r.flight, r.failure);
     }
     let coupled = steps

@@ -16,7 +16,7 @@ pub mod format;
 pub mod recovery;
 pub mod robustness;
 
-pub use recovery::{RECOVERY_BAND_M, Recovery, recovery};
+pub use recovery::{RECOVERY_BAND_M, recovery};
 pub use robustness::robustness;
 
 use shared_types::outputs::{

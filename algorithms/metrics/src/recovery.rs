@@ -5,32 +5,10 @@
 //! [`tracking`](crate::tracking).
 
 use crate::{column, crossing, max_abs};
-use serde::{Deserialize, Serialize};
-use shared_types::outputs::TelemetryRow;
+use shared_types::outputs::{Recovery, TelemetryRow};
 
 /// "Back on the reference": the 3-D position error within this, m.
 pub const RECOVERY_BAND_M: f64 = 0.05;
-
-/// How a flight recovered from a disturbance at `t0_s`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Recovery {
-    /// When the disturbance struck, s.
-    pub t0_s: f64,
-    /// Largest 3-D position error from t0 on, m.
-    pub peak_err_m: f64,
-    /// Largest |z error| from t0 on, m.
-    pub peak_err_z_m: f64,
-    /// Time from t0 until the 3-D error is within [`RECOVERY_BAND_M`] and
-    /// stays there to the last row, s (the crossing interpolated between
-    /// rows; 0 if it never left the band); `None`: not back by the end.
-    pub back_within_s: Option<f64>,
-    /// Length of the window of `mean_err_z_m`, s.
-    pub window_s: f64,
-    /// Mean z error over the rows in [t0, t0 + window_s), m: the offset a
-    /// load leaves (positive: below the reference). `None` if no row falls
-    /// in the window.
-    pub mean_err_z_m: Option<f64>,
-}
 
 /// Recovery of the flight in `rows` (in time order) from a disturbance at
 /// `t0_s`, with the z offset averaged over `window_s` after it. "Stays

@@ -4,7 +4,7 @@
 //! the envelope or touched the ground after take-off.
 
 use crate::{column, max_abs, percentiles, recovery, rmse};
-use shared_types::outputs::{Recovery, RobustnessMetrics, TelemetryRow};
+use shared_types::outputs::{RobustnessMetrics, TelemetryRow, TimedRecovery};
 use shared_types::scenario::{FlightPlan, FlightReference, RotorLimits};
 
 /// Window after a disturbance over which the altitude offset is averaged, s.
@@ -105,7 +105,7 @@ fn tilt(r: &TelemetryRow) -> f64 {
 }
 
 /// Each timed disturbance judged on the rows up to the next one.
-fn recoveries(plan: &FlightPlan, rows: &[TelemetryRow]) -> Vec<Recovery> {
+fn recoveries(plan: &FlightPlan, rows: &[TelemetryRow]) -> Vec<TimedRecovery> {
     let timed = plan.timed_disturbances();
     timed
         .iter()
@@ -113,15 +113,9 @@ fn recoveries(plan: &FlightPlan, rows: &[TelemetryRow]) -> Vec<Recovery> {
         .filter_map(|(i, d)| {
             let end = timed.get(i + 1).map_or(f64::INFINITY, |next| next.at_s);
             let until = &rows[..rows.partition_point(|r| r.t_s < end)];
-            let r = recovery(until, d.at_s, OFFSET_WINDOW_S)?;
-            Some(Recovery {
+            Some(TimedRecovery {
                 what: d.what.clone(),
-                t0_s: r.t0_s,
-                peak_err_m: r.peak_err_m,
-                peak_err_z_m: r.peak_err_z_m,
-                back_within_s: r.back_within_s,
-                window_s: r.window_s,
-                mean_err_z_m: r.mean_err_z_m,
+                recovery: recovery(until, d.at_s, OFFSET_WINDOW_S)?,
             })
         })
         .collect()

@@ -11,7 +11,7 @@ use quadmpc_metrics::findings::robustness::{
 use quadmpc_metrics::format::{MISSING, NEVER, num, or_never, pct, short};
 use quadmpc_metrics::robustness::OFFSET_WINDOW_S;
 use shared_types::VehicleParams;
-use shared_types::outputs::{Recovery, RobustnessMetrics};
+use shared_types::outputs::{RobustnessMetrics, TimedRecovery};
 use shared_types::scenario::Scenario;
 use std::fmt::Write as _;
 
@@ -131,7 +131,7 @@ fn experiment(s: &mut String, name: &str, rows: &[&RobustnessMetrics]) {
         let _ = writeln!(s, "Conditions: {}.\n", first.conditions.join("; "));
     }
     for r in &first.recoveries {
-        let _ = writeln!(s, "- at {} s: {}", short(r.t0_s), r.what);
+        let _ = writeln!(s, "- at {} s: {}", short(r.recovery.t0_s), r.what);
     }
     if !first.recoveries.is_empty() {
         let _ = writeln!(s);
@@ -179,7 +179,8 @@ fn experiment(s: &mut String, name: &str, rows: &[&RobustnessMetrics]) {
     let _ = writeln!(s);
 }
 
-fn recovery_cell(r: &Recovery) -> String {
+fn recovery_cell(timed: &TimedRecovery) -> String {
+    let r = &timed.recovery;
     format!(
         "{} / {} / {}",
         short(r.peak_err_m),
@@ -234,13 +235,13 @@ fn ranking(s: &mut String, r: &Ranking) {
 }
 
 fn offset_free(s: &mut String, o: &OffsetFree) {
-    let (a, b) = (&o.without, &o.with);
+    let (a, b) = (&o.without.recovery, &o.with.recovery);
     let _ = writeln!(
         s,
         "- {} with offset-free control, after the {}: peak {} → {} m, back within {} m in {} → {} s, \
          z offset {} → {} m.",
         label(&o.controller),
-        a.what,
+        o.without.what,
         num(a.peak_err_m),
         num(b.peak_err_m),
         short(RECOVERY_BAND_M),

@@ -5,7 +5,7 @@
 //! spread to test against, so a difference counts only above a stated
 //! practical threshold.
 
-use shared_types::outputs::{Recovery, RobustnessMetrics};
+use shared_types::outputs::{RobustnessMetrics, TimedRecovery};
 
 /// Below this spread, best against worst, controllers are called tied, %.
 pub const PRACTICAL_THRESHOLD_PCT: f64 = 5.0;
@@ -44,8 +44,8 @@ pub struct OffsetFree {
     pub reference: String,
     pub controller: String,
     /// The first timed disturbance, without and with.
-    pub without: Recovery,
-    pub with: Recovery,
+    pub without: TimedRecovery,
+    pub with: TimedRecovery,
 }
 
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -98,7 +98,7 @@ impl Ranking {
             },
         };
         let value = |r: &RobustnessMetrics| match &measure {
-            Measure::PeakAfter(_) => r.recoveries.first().map(|x| x.peak_err_m),
+            Measure::PeakAfter(_) => r.recoveries.first().map(|x| x.recovery.peak_err_m),
             Measure::Rmse { .. } => Some(r.rmse),
         };
         let mut order: Vec<(String, f64)> = members

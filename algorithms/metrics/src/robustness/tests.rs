@@ -72,12 +72,12 @@ steps = [{ at_s = 6.0, change_m_s = [0.0, 4.0, 0.0] }]
     assert_eq!(m.recoveries.len(), 2);
     let (push, step) = (&m.recoveries[0], &m.recoveries[1]);
     assert!(push.what.starts_with("push"), "{}", push.what);
-    assert!((push.peak_err_m - 0.3).abs() < 1e-9);
+    assert!((push.recovery.peak_err_m - 0.3).abs() < 1e-9);
     // Back within 5 cm when 0.3 (1 − τ) = 0.05: τ = 5/6 s.
-    let back = push.back_within_s.unwrap();
+    let back = push.recovery.back_within_s.unwrap();
     assert!((back - 5.0 / 6.0).abs() < 0.011, "{back}");
     assert!(step.what.starts_with("wind step"), "{}", step.what);
-    assert_eq!(step.back_within_s, None);
+    assert_eq!(step.recovery.back_within_s, None);
     assert!(!m.failed);
     // The take-off before the path's start is not counted.
     assert!((m.max_err - 0.3).abs() < 1e-9, "{}", m.max_err);

@@ -4,7 +4,8 @@
 //! offset-free control (`offset_free = [false, true]`), recovery measured by
 //! `quadmpc_metrics::recovery`. The thesis's position gains (scenarios/thesis.toml).
 
-use quadmpc_metrics::{Recovery, recovery};
+use quadmpc_metrics::recovery;
+use shared_types::outputs::Recovery;
 use quadmpc_sim::fly;
 use shared_types::scenario::Scenario;
 

@@ -46,74 +46,27 @@
 //! fails makes the step fall back to the shifted previous plan (status
 //! `FellBack`), never to an unfinished iterate.
 
+mod prediction;
+
+pub use prediction::{AttitudeModel, Prediction, RigidBodyModel, rk4_with_jacobians};
+
 use crate::lmpc::within_angle_limits;
 use crate::mpc::{
     ANGLE_LIMITS_RAD, ANGLE_ROWS, InputBounds, InputPlan, InputRows, Limits, RotorRows,
-    SoftAngleQp, applied_torques, attitude_state, check_settings, disturbance, disturbance_input,
-    reference,
+    SoftAngleQp, applied_torques, check_settings, disturbance, reference,
 };
 use crate::qp::SparsePattern;
 use crate::{AttitudeController, ControlError, ControlOutput};
 use nalgebra::{DMatrix, DVector, DVectorView, Matrix6, Matrix6x3, Vector3, Vector6};
-use quadmpc_model::{AttitudeCoefficients, attitude_dynamics, attitude_jacobians, wrap_angle};
+use prediction::rk4_disturbed;
+use quadmpc_model::wrap_angle;
 use shared_types::scenario::{MpcSettings, NmpcMode, RotorLimits};
 use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
-
-/// One RK4 step of the attitude model over `h` with the torques held, and
-/// its exact Jacobians `(x⁺, ∂x⁺/∂x, ∂x⁺/∂u)`.
-pub fn rk4_with_jacobians(
-    c: &AttitudeCoefficients,
-    x: &Vector6<f64>,
-    u: &Vector3<f64>,
-    h: f64,
-) -> (Vector6<f64>, Matrix6<f64>, Matrix6x3<f64>) {
-    rk4_disturbed(c, x, u, None, h)
-}
-
-/// [`rk4_with_jacobians`] with a constant acceleration `e_d` (E·d, state
-/// units per s) added to the model; the Jacobians do not depend on it.
-fn rk4_disturbed(
-    c: &AttitudeCoefficients,
-    x: &Vector6<f64>,
-    u: &Vector3<f64>,
-    e_d: Option<&Vector6<f64>>,
-    h: f64,
-) -> (Vector6<f64>, Matrix6<f64>, Matrix6x3<f64>) {
-    let f = |s: &Vector6<f64>| match e_d {
-        Some(e_d) => attitude_dynamics(c, s, u) + e_d,
-        None => attitude_dynamics(c, s, u),
-    };
-    let eye = Matrix6::identity();
-    let k1 = f(x);
-    let (a1, b1) = attitude_jacobians(c, x, u);
-    let x2 = x + k1 * (h / 2.0);
-    let k2 = f(&x2);
-    let (a2, b2) = attitude_jacobians(c, &x2, u);
-    let x3 = x + k2 * (h / 2.0);
-    let k3 = f(&x3);
-    let (a3, b3) = attitude_jacobians(c, &x3, u);
-    let x4 = x + k3 * h;
-    let k4 = f(&x4);
-    let (a4, b4) = attitude_jacobians(c, &x4, u);
-    // kᵢ depends on x and u through its stage point: chain rule stage by stage.
-    let k2x = a2 * (eye + a1 * (h / 2.0));
-    let k2u = a2 * b1 * (h / 2.0) + b2;
-    let k3x = a3 * (eye + k2x * (h / 2.0));
-    let k3u = a3 * k2u * (h / 2.0) + b3;
-    let k4x = a4 * (eye + k3x * h);
-    let k4u = a4 * k3u * h + b4;
-    let w = h / 6.0;
-    (
-        x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * w,
-        eye + (a1 + k2x * 2.0 + k3x * 2.0 + k4x) * w,
-        (b1 + k2u * 2.0 + k3u * 2.0 + k4u) * w,
-    )
-}
 
 /// The Gauss–Newton QP of one SQP iteration and the work space to build it,
 /// all sized once.
 struct Problem {
-    coeffs: AttitudeCoefficients,
+    model: Prediction,
     torque_limits: Vector3<f64>,
     /// The boxes on every move, and the rotor rows if `rotor_limits =
     /// "coupled"`.
@@ -183,7 +136,7 @@ impl Problem {
             p[(3 * nc + ax, 3 * nc + ax)] = 2.0 * settings.slack_weight;
         }
         Self {
-            coeffs: AttitudeCoefficients::new(vehicle),
+            model: Prediction::new(settings.prediction, vehicle),
             torque_limits: limits.torque,
             input,
             rotors,
@@ -268,7 +221,7 @@ impl Problem {
         self.states[0] = *x0;
         for i in 0..np {
             let (x, jx, ju) = rk4_disturbed(
-                &self.coeffs,
+                &self.model,
                 &self.states[i],
                 &self.inputs[i],
                 self.e_d.as_ref(),
@@ -416,7 +369,7 @@ impl AttitudeController for Nmpc {
     }
 
     fn step(&mut self, cmd: &AttitudeCommand, est: &StateEstimate) -> ControlOutput {
-        let mut x0 = attitude_state(est);
+        let mut x0 = self.problem.model.state(est);
         let u_prev = applied_torques(est);
         let mut r = reference(cmd);
         // Yaw is a heading the model does not depend on: predict it from
@@ -425,7 +378,7 @@ impl AttitudeController for Nmpc {
         x0[ANGLE_ROWS[2]] = 0.0;
         self.problem.thrust_n = self.limits.thrust(cmd);
         if self.offset_free {
-            self.problem.e_d = Some(disturbance_input() * disturbance(est));
+            self.problem.e_d = Some(self.problem.model.disturbance(&x0, &disturbance(est)));
         }
         self.plan.shift();
         self.plan
@@ -459,40 +412,5 @@ impl AttitudeController for Nmpc {
     }
     fn qp_solves(&self) -> crate::qp::QpSolves {
         self.qp.solves()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use quadmpc_model::rk4_step;
-
-    #[test]
-    fn rk4_jacobians_are_exact() {
-        let c = AttitudeCoefficients::new(&VehicleParams {
-            inertia_kg_m2: [0.02, 0.03, 0.05],
-            ..Default::default()
-        });
-        let x = Vector6::new(0.2, 1.5, -0.3, -2.0, 0.4, 3.0);
-        let u = Vector3::new(0.3, -0.2, 0.05);
-        let h = 0.1;
-        let (xn, a, b) = rk4_with_jacobians(&c, &x, &u, h);
-        let step =
-            |x: &Vector6<f64>, u: &Vector3<f64>| rk4_step(|s| attitude_dynamics(&c, s, u), x, h);
-        assert!(
-            (xn - step(&x, &u)).norm() < 1e-14,
-            "the same RK4 step as the model's"
-        );
-        let d = 1e-6;
-        for j in 0..6 {
-            let e = Vector6::from_fn(|i, _| if i == j { d } else { 0.0 });
-            let col = (step(&(x + e), &u) - step(&(x - e), &u)) / (2.0 * d);
-            assert!((col - a.column(j)).norm() < 1e-8, "∂x⁺/∂x column {j}");
-        }
-        for j in 0..3 {
-            let e = Vector3::from_fn(|i, _| if i == j { d } else { 0.0 });
-            let col = (step(&x, &(u + e)) - step(&x, &(u - e))) / (2.0 * d);
-            assert!((col - b.column(j)).norm() < 1e-8, "∂x⁺/∂u column {j}");
-        }
     }
 }

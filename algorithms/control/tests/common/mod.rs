@@ -39,7 +39,28 @@ pub fn fly(
     start: &VehicleState,
     reference: impl Fn(f64) -> [f64; 3],
 ) -> Trace {
-    let mut plant = Plant::new(PlantModel::Thesis, vehicle, PLANT_STEP_S, true).with_state(start);
+    fly_on(
+        PlantModel::Thesis,
+        ctrl,
+        vehicle,
+        ts,
+        duration_s,
+        start,
+        reference,
+    )
+}
+
+/// [`fly`] on the plant `model` (attitude only).
+pub fn fly_on(
+    model: PlantModel,
+    ctrl: &mut dyn AttitudeController,
+    vehicle: &VehicleParams,
+    ts: f64,
+    duration_s: f64,
+    start: &VehicleState,
+    reference: impl Fn(f64) -> [f64; 3],
+) -> Trace {
+    let mut plant = Plant::new(model, vehicle, PLANT_STEP_S, true).with_state(start);
     let n = (duration_s / ts).round() as usize;
     let sub = (ts / PLANT_STEP_S).round() as usize;
     let mut tr = Trace {

@@ -40,14 +40,14 @@ impl FlightPlan {
                 g.hold_s
             ),
         });
-        let pushes = self.pushes.iter().map(|p| TimedDisturbance {
-            at_s: p.at_s,
-            what: format!(
-                "push {} N, {} N·m for {} s",
-                vector(&p.force_n),
-                vector(&p.torque_nm),
-                p.duration_s
-            ),
+        let pushes = self.pushes.iter().map(|p| {
+            let force = (p.force_n != [0.0; 3]).then(|| format!("{} N", vector(&p.force_n)));
+            let torque = (p.torque_nm != [0.0; 3]).then(|| format!("{} N·m", vector(&p.torque_nm)));
+            let what: Vec<String> = force.into_iter().chain(torque).collect();
+            TimedDisturbance {
+                at_s: p.at_s,
+                what: format!("push {} for {} s", what.join(" and "), p.duration_s),
+            }
         });
         let payloads = self.mismatch.payloads.iter().map(|p| TimedDisturbance {
             at_s: p.at_s,

@@ -7,6 +7,11 @@
 //! The circle is the disturbed one (σ = 0.02 rad): with the thesis's
 //! truth estimator the MPCs' torque limits bind on some ticks, so the QPs'
 //! active-set path is counted too.
+//! `rotor_limits = "coupled"` and `offset_free = true` allocate nothing
+//! either: each MPC flies the combined 1 rad step, whose first steps hold
+//! rotor rows active (the active-set path), with a nonzero disturbance
+//! estimate.
+//!
 //! clarabel 0.11 allocates inside every solve, on its side (its timers, see
 //! [`quadmpc_control::qp::QpSolves`]); those allocations are counted on a
 //! bare clarabel solver, and each controller step may make exactly that
@@ -14,12 +19,16 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use quadmpc_control::AttitudeController;
 use quadmpc_control::position::PositionController;
 use quadmpc_estimator::Estimator;
 use quadmpc_model::{Plant, Sensors};
 use quadmpc_trajectory::Reference;
-use shared_types::ControllerKind;
-use shared_types::scenario::{EstimatorMode, FlightPlan, NmpcMode, Scenario};
+use shared_types::scenario::{
+    EstimatorMode, FallbackSettings, FlightPlan, MpcSettings, NmpcMode, PlantModel, RotorLimits,
+    Scenario,
+};
+use shared_types::{AttitudeCommand, ControllerKind, Stamp, StateEstimate, VehicleParams};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::collections::BTreeMap;
@@ -247,4 +256,59 @@ fn nmpc_converged_loop_allocates_nothing_in_steady_state() {
 #[test]
 fn kalman_estimator_allocates_nothing_in_steady_state() {
     assert_none(EstimatorMode::Kalman, ControllerKind::Lmpc, NmpcMode::Rti);
+}
+
+#[test]
+fn coupled_rotor_limits_and_offset_free_steps_allocate_nothing() {
+    let v = VehicleParams::default();
+    for kind in [
+        ControllerKind::Lmpc,
+        ControllerKind::FblLmpc,
+        ControllerKind::Nmpc,
+    ] {
+        let s = MpcSettings {
+            rotor_limits: RotorLimits::Coupled,
+            offset_free: true,
+            np: if kind == ControllerKind::Nmpc { 20 } else { 30 },
+            ..MpcSettings::default()
+        };
+        let mut ctrl: Box<dyn AttitudeController> =
+            quadmpc_control::build(kind, &s, &FallbackSettings::default(), &v)
+                .expect("valid settings");
+        let mut plant = Plant::new(PlantModel::Thesis, &v, 0.001, true);
+        let mut applied = [v.weight_n(), 0.0, 0.0, 0.0];
+        let (mut counted, mut active_set, mut interior_point) = (0, 0, 0);
+        for k in 0..300u64 {
+            let st = plant.state();
+            let est = StateEstimate {
+                stamp: Stamp::new(k, k as f64 * s.ts_s),
+                attitude: st.attitude,
+                euler_rates: st.euler_rates,
+                angular_accel_disturbance: [0.5, -0.3, 0.1],
+                applied,
+                ..Default::default()
+            };
+            let cmd = AttitudeCommand {
+                stamp: est.stamp,
+                thrust: v.weight_n(),
+                roll: 1.0,
+                pitch: 1.0,
+                yaw: 1.0,
+            };
+            let before = (allocations(), ctrl.qp_solves());
+            let u = ctrl.step(&cmd, &est).u;
+            let solves = ctrl.qp_solves() - before.1;
+            if k > 0 {
+                counted += allocations() - before.0;
+                active_set += solves.active_set;
+                interior_point += solves.interior_point;
+            }
+            applied = plant.advance(u, s.ts_s);
+        }
+        assert!(active_set > 0, "{kind}: no limit was ever active");
+        // The active set answers every QP of this flight; clarabel, which
+        // allocates on its side in every solve, would have to be allowed for.
+        assert_eq!(interior_point, 0, "{kind}: clarabel solves");
+        assert_eq!(counted, 0, "{kind}: allocations in 299 steps");
+    }
 }

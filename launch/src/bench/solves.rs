@@ -6,7 +6,9 @@ use quadmpc_control::AttitudeController;
 use quadmpc_metrics::percentiles;
 use quadmpc_model::{AttitudeCoefficients, Plant};
 use shared_types::outputs::{BenchQpSolves, BenchScaling, BenchSolve, Percentiles};
-use shared_types::scenario::{MpcSettings, NmpcMode, PlantModel, RotorLimits, Scenario};
+use shared_types::scenario::{
+    MpcSettings, NmpcMode, NmpcPrediction, PlantModel, RotorLimits, Scenario,
+};
 use shared_types::{AttitudeCommand, ControllerKind, StateEstimate, VehicleParams, thesis};
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -55,6 +57,8 @@ fn cases(scenario: &Scenario) -> Vec<Case> {
     }
     let coupled: Vec<Case> = out.iter().map(Case::with_coupled_rotor_limits).collect();
     out.extend(coupled);
+    let rigid_body: Vec<Case> = out.iter().filter_map(Case::with_rigid_body).collect();
+    out.extend(rigid_body);
     out
 }
 
@@ -77,11 +81,33 @@ impl Case {
             mode,
         }
     }
+
+    /// An NMPC case with `prediction = "rigid-body"`, labelled
+    /// `MODE+rigid-body`; `None` for the other controllers.
+    fn with_rigid_body(&self) -> Option<Case> {
+        let mode = match self.mode {
+            "rti" => "rti+rigid-body",
+            "converged" => "converged+rigid-body",
+            "rti+rotors" => "rti+rotors+rigid-body",
+            "converged+rotors" => "converged+rotors+rigid-body",
+            _ => return None,
+        };
+        Some(Case {
+            kind: self.kind,
+            settings: MpcSettings {
+                prediction: NmpcPrediction::RigidBody,
+                ..self.settings.clone()
+            },
+            mode,
+        })
+    }
 }
 
 /// Flies the attitude-only 1 rad step (plant in the loop, so the solver sees
 /// the states and active constraints a real flight gives) and times every
-/// controller step. Returns the per-step times (µs), iterations, and the
+/// controller step. The plant is the thesis's, or the full rigid body for
+/// an NMPC that predicts with it (on the other plant either NMPC's model is
+/// wrong at 1 rad and the flight diverges). Returns the per-step times (µs), iterations, and the
 /// estimates met along the way (the cold-start sample points).
 fn closed_loop_step(
     controller: &mut dyn AttitudeController,
@@ -89,7 +115,11 @@ fn closed_loop_step(
     vehicle: &VehicleParams,
     steps: usize,
 ) -> (Vec<f64>, Vec<f64>, Vec<StateEstimate>) {
-    let mut plant = Plant::new(PlantModel::Thesis, vehicle, 0.001, true);
+    let model = match settings.prediction {
+        NmpcPrediction::Thesis => PlantModel::Thesis,
+        NmpcPrediction::RigidBody => PlantModel::Full,
+    };
+    let mut plant = Plant::new(model, vehicle, 0.001, true);
     let cmd = AttitudeCommand {
         thrust: vehicle.weight_n(),
         roll: 1.0,

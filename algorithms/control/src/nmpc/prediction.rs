@@ -44,11 +44,6 @@ impl AttitudeModel for AttitudeCoefficients {
 #[derive(Debug, Clone, Copy)]
 pub struct RigidBodyModel(pub RigidBody);
 
-/// `v ×` as a matrix.
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
-}
-
 impl RigidBodyModel {
     /// T (eq. 3.2, [`quadmpc_model::euler_rate_matrix`]) and its partial
     /// derivatives in φ and θ, from one evaluation of the trigonometry.
@@ -91,17 +86,25 @@ impl AttitudeModel for RigidBodyModel {
         u: &Vector3<f64>,
     ) -> (Vector6<f64>, Matrix6<f64>, Matrix6x3<f64>) {
         let body = &self.0;
+        let (inertia, kr) = (&body.inertia_kg_m2, &body.drag_moment_nm_s_rad);
         let w = Vector3::new(x[1], x[3], x[5]);
         let [t, t_roll, t_pitch] = Self::euler_rate_matrices(x[0], x[2]);
         let euler_rates = t * w;
         let w_dot = body.body_rate_derivative(&w, &euler_rates, u, 0.0, None);
-        let inv_i = Matrix3::from_diagonal(&body.inertia_kg_m2.map(|i| 1.0 / i));
-        let drag = Matrix3::from_diagonal(&body.drag_moment_nm_s_rad);
-        let iw = body.inertia_kg_m2.component_mul(&w);
-        // ∂(ω × Iω)/∂ω = [ω]× I − [Iω]×.
-        let dw_dw = inv_i
-            * (-drag * t - skew(&w) * Matrix3::from_diagonal(&body.inertia_kg_m2) + skew(&iw));
-        let angle_cols = [t_roll * w, t_pitch * w];
+        // ∂(−ω × Iω)/∂ω: row i is (I_j − I_k)·ω_j·ω_k (i, j, k cyclic)
+        // differentiated in each rate.
+        let (ix, iy, iz) = (inertia.x, inertia.y, inertia.z);
+        let coupling = Matrix3::new(
+            0.0,
+            w.z * (iy - iz),
+            w.y * (iy - iz),
+            w.z * (iz - ix),
+            0.0,
+            w.x * (iz - ix),
+            w.y * (ix - iy),
+            w.x * (ix - iy),
+            0.0,
+        );
         let mut f = Vector6::zeros();
         let mut a = Matrix6::zeros();
         let mut b = Matrix6x3::zeros();
@@ -110,16 +113,16 @@ impl AttitudeModel for RigidBodyModel {
             f[2 * i + 1] = w_dot[i];
             for j in 0..3 {
                 a[(2 * i, 2 * j + 1)] = t[(i, j)];
-                a[(2 * i + 1, 2 * j + 1)] = dw_dw[(i, j)];
+                a[(2 * i + 1, 2 * j + 1)] = (coupling[(i, j)] - kr[i] * t[(i, j)]) / inertia[i];
             }
-            b[(2 * i + 1, i)] = inv_i[(i, i)];
+            b[(2 * i + 1, i)] = 1.0 / inertia[i];
         }
-        // Yaw enters neither T nor Euler's equations: its column stays 0.
-        for (col, d_rates) in [0, 2].into_iter().zip(angle_cols) {
-            let d_w_dot = -(inv_i * drag * d_rates);
+        // φ and θ enter through T (η̇, and the drag on it); ψ enters neither.
+        for (col, t_angle) in [(0, t_roll), (2, t_pitch)] {
+            let d_rates = t_angle * w;
             for i in 0..3 {
                 a[(2 * i, col)] = d_rates[i];
-                a[(2 * i + 1, col)] = d_w_dot[i];
+                a[(2 * i + 1, col)] = -kr[i] * d_rates[i] / inertia[i];
             }
         }
         (f, a, b)

@@ -195,4 +195,3 @@ fn the_rotor_rows_hold_with_the_rigid_body_prediction() {
         "delivered torque off by {coupled} relative"
     );
 }
-

@@ -8,6 +8,10 @@
 //! step needs no Newton solve and its Jacobian is a plain chain rule. The
 //! implicit rule's stability buys nothing here: the model is not stiff (the
 //! coupling's eigenvalues are |a|·rate ≲ 3 s⁻¹, h·λ ≤ 0.3 even at Ts = 0.1 s).
+//! With `prediction = "rigid-body"` the model is instead the rigid body the
+//! full plant integrates, η̇ = T(η)·ω with Euler's equations in the body
+//! rates ω, discretised and differentiated the same way ([`Prediction`];
+//! docs/controllers.md, 'NMPC on the rigid-body model').
 //!
 //! **Problem.** Decision variables are the Nc input moves ΔU (after Nc the
 //! last input is held to the end of the horizon) and one slack per angle;

@@ -6,12 +6,13 @@
 mod common;
 
 use common::{Trace, fly_on};
+use nalgebra::Vector3;
 use quadmpc_control::{AttitudeController, build};
-use quadmpc_model::Mixer;
+use quadmpc_model::{Mixer, Plant, euler_rate_matrix};
 use shared_types::scenario::{
     ControllerSettings, FallbackSettings, MpcSettings, NmpcPrediction, PlantModel, RotorLimits,
 };
-use shared_types::{ControllerKind, VehicleParams, VehicleState};
+use shared_types::{AttitudeCommand, ControllerKind, StateEstimate, VehicleParams, VehicleState};
 use std::f64::consts::FRAC_PI_2;
 
 /// The NMPC of a scenario that sets nothing else (Ts 0.01 s, Np 20, Nc 6).
@@ -194,4 +195,79 @@ fn the_rotor_rows_hold_with_the_rigid_body_prediction() {
         coupled <= 1e-6,
         "delivered torque off by {coupled} relative"
     );
+}
+
+/// Holds (0.4, −0.3, 0.5) rad on the full plant under a constant body
+/// torque from the start, the estimate's disturbance d being its true
+/// Euler-angle acceleration T·I⁻¹·torque; returns the largest attitude
+/// error over the last 0.5 s of 3 s, rad, summed over the axes.
+fn steady_error_under_a_torque(offset_free: bool) -> f64 {
+    const REFERENCE: [f64; 3] = [0.4, -0.3, 0.5];
+    const TORQUE_NM: [f64; 3] = [0.15, -0.15, 0.02];
+    let v = VehicleParams::default();
+    let s = MpcSettings {
+        offset_free,
+        ..settings(NmpcPrediction::RigidBody, RotorLimits::Boxes)
+    };
+    let mut ctrl = build(ControllerKind::Nmpc, &s, &FallbackSettings::default(), &v).unwrap();
+    let mut plant = Plant::new(PlantModel::Full, &v, 0.001, true);
+    let torque = Vector3::from(TORQUE_NM);
+    let inertia = Vector3::from(v.inertia_kg_m2);
+    let (mut applied, mut last) = ([v.weight_n(), 0.0, 0.0, 0.0], 0.0_f64);
+    for k in 0..300 {
+        let st = plant.state();
+        let t = euler_rate_matrix(st.attitude[0], st.attitude[1]);
+        let d = t * torque.component_div(&inertia);
+        let est = StateEstimate {
+            attitude: st.attitude,
+            euler_rates: st.euler_rates,
+            angular_accel_disturbance: [d.x, d.y, d.z],
+            applied,
+            ..Default::default()
+        };
+        let cmd = AttitudeCommand {
+            thrust: v.weight_n(),
+            roll: REFERENCE[0],
+            pitch: REFERENCE[1],
+            yaw: REFERENCE[2],
+            ..Default::default()
+        };
+        let u = ctrl.step(&cmd, &est).u;
+        let pushed = [0, 1, 2, 3].map(|i| {
+            if i == 0 {
+                u[0]
+            } else {
+                u[i] + TORQUE_NM[i - 1]
+            }
+        });
+        let got = plant.advance(pushed, s.ts_s);
+        applied = [0, 1, 2, 3].map(|i| {
+            if i == 0 {
+                got[0]
+            } else {
+                got[i] - TORQUE_NM[i - 1]
+            }
+        });
+        if k >= 250 {
+            let a = plant.state().attitude;
+            last = last.max((0..3).map(|i| (a[i] - REFERENCE[i]).abs()).sum());
+        }
+    }
+    last
+}
+
+/// The NMPC has no integrator: without d a constant torque leaves an
+/// offset; with d in the body-rate rows as T⁻¹·d its model is exact at rest
+/// and the offset goes (measured 4.8e-2 rad without, 7e-10 with). A d
+/// entered in the wrong frame, as the Euler-angle acceleration itself,
+/// leaves 1.8e-2 rad here and fails.
+#[test]
+fn offset_free_with_the_rigid_body_leaves_no_steady_offset() {
+    let (off, on) = (
+        steady_error_under_a_torque(false),
+        steady_error_under_a_torque(true),
+    );
+    println!("steady error without d {off:.2e} rad, with d {on:.2e} rad");
+    assert!(off > 1e-3, "the torque must leave an offset: {off}");
+    assert!(on < off / 100.0, "{on} vs {off}");
 }

@@ -216,4 +216,18 @@ fn hard_manoeuvres_are_flown_and_judged() {
         .count();
     assert_eq!(coupled, 8);
     assert!(report.contains("rotor limits coupled"));
+    // The thesis-model NMPC is lost at 60° on the full plant; predicting
+    // with the rigid body, it takes the step.
+    let nmpc = |experiment: &str| {
+        let r = steps
+            .robustness
+            .iter()
+            .find(|r| r.experiment == experiment && r.controller == "nmpc")
+            .unwrap();
+        (r.failed, r.rmse)
+    };
+    assert!(nmpc("step-60deg").0);
+    let (failed, rmse) = nmpc("step-60deg-nmpc-rigid-body");
+    assert!(!failed);
+    assert!(rmse < nmpc("step-60deg").1);
 }

@@ -8,7 +8,7 @@ use super::limits::{
     name_problem,
 };
 use super::plan::apply_override;
-use super::{MpcSettings, RotorLimits, Scenario, StartState};
+use super::{MpcSettings, NmpcPrediction, RotorLimits, Scenario, StartState};
 use crate::ControllerKind;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -152,6 +152,9 @@ pub struct Experiment {
     /// Overrides every MPC's `rotor_limits` for this experiment.
     #[serde(default)]
     pub rotor_limits: Option<RotorLimits>,
+    /// Overrides NMPC's `prediction` model for this experiment.
+    #[serde(default)]
+    pub prediction: Option<NmpcPrediction>,
 }
 
 fn zero_list() -> Vec<f64> {

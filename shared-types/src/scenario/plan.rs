@@ -159,13 +159,15 @@ impl FlightSource {
 
 impl Scenario {
     /// Settings of every MPC with an experiment's overrides (horizon, rotor
-    /// limits) applied: the one place an override is applied.
+    /// limits, NMPC's prediction model) applied: the one place an override
+    /// is applied.
     fn mpc_settings(&self, exp: &Experiment) -> BTreeMap<ControllerKind, MpcSettings> {
         ControllerKind::MPC
             .into_iter()
             .filter_map(|k| {
                 let mut s = apply_override(self.controllers.get(k)?, &exp.horizon);
                 s.rotor_limits = exp.rotor_limits.unwrap_or(s.rotor_limits);
+                s.prediction = exp.prediction.unwrap_or(s.prediction);
                 Some((k, s))
             })
             .collect()
@@ -201,93 +203,107 @@ impl Scenario {
     fn expand(&self) -> Vec<(FlightPlan, FlightSource)> {
         let mut out: Vec<(FlightPlan, FlightSource)> = Vec::new();
         for (ei, exp) in self.experiments.iter().enumerate() {
-            let refs = self.references(exp);
-            let (feedforward, ff_listed) = if exp.position_feedforward.is_empty() {
-                (vec![self.position.feedforward], false)
-            } else {
-                (exp.position_feedforward.clone(), true)
-            };
-            // `None`: not listed, the scenario's settings fly as they are.
-            let offset_free: Vec<Option<bool>> = if exp.offset_free.is_empty() {
+            let references = self.references(exp);
+            for source in self.sources(ei, exp, references.len()) {
+                let plan = self.plan(exp, &references[source.reference], &source, out.len());
+                out.push((plan, source));
+            }
+        }
+        out
+    }
+
+    /// Experiment `ei`'s flights as indices into its lists, in the order
+    /// they are flown: references outer, then σ, feed-forward, offset-free,
+    /// controllers inner. An unlisted feed-forward or offset-free list flies
+    /// once with the scenario's setting.
+    fn sources(&self, ei: usize, exp: &Experiment, references: usize) -> Vec<FlightSource> {
+        let listed = |n: usize| -> Vec<Option<usize>> {
+            if n == 0 {
                 vec![None]
             } else {
-                exp.offset_free.iter().copied().map(Some).collect()
-            };
-            // Feed-forward × offset-free, feed-forward outer.
-            let variants: Vec<(usize, bool, usize, Option<bool>)> = feedforward
-                .iter()
-                .enumerate()
-                .flat_map(|(fi, &ff)| {
-                    let offset_free = &offset_free;
-                    offset_free
-                        .iter()
-                        .enumerate()
-                        .map(move |(oi, &of)| (fi, ff, oi, of))
-                })
-                .collect();
-            let duration = self.flight_duration(exp);
-            for (ri, reference) in refs.iter().enumerate() {
-                for (si, &sigma) in exp.disturbance_sigma_rad.iter().enumerate() {
-                    for &(fi, ff, oi, of) in &variants {
-                        for (ci, &controller) in exp.controllers.iter().enumerate() {
-                            if self.controllers.get(controller).is_none() {
+                (0..n).map(Some).collect()
+            }
+        };
+        let mut out = Vec::new();
+        for reference in 0..references {
+            for sigma in 0..exp.disturbance_sigma_rad.len() {
+                for &feedforward in &listed(exp.position_feedforward.len()) {
+                    for &offset_free in &listed(exp.offset_free.len()) {
+                        for (controller, &kind) in exp.controllers.iter().enumerate() {
+                            if self.controllers.get(kind).is_none() {
                                 continue;
                             }
-                            let source = FlightSource {
+                            out.push(FlightSource {
                                 experiment: ei,
-                                reference: ri,
-                                sigma: si,
-                                feedforward: ff_listed.then_some(fi),
-                                offset_free: of.map(|_| oi),
-                                controller: ci,
-                            };
-                            let mut plan = FlightPlan {
-                                index: out.len(),
-                                name: flight_name(
-                                    exp,
-                                    reference,
-                                    controller,
-                                    sigma,
-                                    ff,
-                                    of == Some(true),
-                                ),
-                                scenario: self.name.clone(),
-                                experiment: exp.name.clone(),
-                                reference: reference.clone(),
+                                reference,
+                                sigma,
+                                feedforward,
+                                offset_free,
                                 controller,
-                                mpc: self.mpc_settings(exp),
-                                fallback: self.controllers.fallback.clone(),
-                                position_gains: self.position_gains(controller),
-                                position: self.position.clone(),
-                                position_feedforward: ff,
-                                disturbance_sigma_rad: sigma,
-                                duration_s: duration,
-                                events: exp.events.clone(),
-                                vehicle: self.vehicle.clone(),
-                                plant: self.plant.clone(),
-                                sensors: self.sensors.clone(),
-                                estimator: self.estimator.clone(),
-                                graph: self.graph.clone(),
-                                reference_timing: self.reference.clone(),
-                                attitude_tests: AttitudeTestSettings {
-                                    step_rad: exp.step_rad.unwrap_or(self.attitude_tests.step_rad),
-                                    ..self.attitude_tests.clone()
-                                },
-                                start: exp.start.clone(),
-                                wind: self.wind.clone(),
-                                pushes: self.pushes.clone(),
-                                mismatch: self.mismatch.clone(),
-                            };
-                            if let Some(on) = of {
-                                set_offset_free(&mut plan, on);
-                            }
-                            out.push((plan, source));
+                            });
                         }
                     }
                 }
             }
         }
         out
+    }
+
+    /// The flight `source` of `exp`, following `reference`, flown `index`th.
+    fn plan(
+        &self,
+        exp: &Experiment,
+        reference: &FlightReference,
+        source: &FlightSource,
+        index: usize,
+    ) -> FlightPlan {
+        let controller = exp.controllers[source.controller];
+        let sigma = exp.disturbance_sigma_rad[source.sigma];
+        let ff = source
+            .feedforward
+            .map_or(self.position.feedforward, |i| exp.position_feedforward[i]);
+        let offset_free = source.offset_free.map(|i| exp.offset_free[i]);
+        let mut plan = FlightPlan {
+            index,
+            name: flight_name(
+                exp,
+                reference,
+                controller,
+                sigma,
+                ff,
+                offset_free == Some(true),
+            ),
+            scenario: self.name.clone(),
+            experiment: exp.name.clone(),
+            reference: reference.clone(),
+            controller,
+            mpc: self.mpc_settings(exp),
+            fallback: self.controllers.fallback.clone(),
+            position_gains: self.position_gains(controller),
+            position: self.position.clone(),
+            position_feedforward: ff,
+            disturbance_sigma_rad: sigma,
+            duration_s: self.flight_duration(exp),
+            events: exp.events.clone(),
+            vehicle: self.vehicle.clone(),
+            plant: self.plant.clone(),
+            sensors: self.sensors.clone(),
+            estimator: self.estimator.clone(),
+            graph: self.graph.clone(),
+            reference_timing: self.reference.clone(),
+            attitude_tests: AttitudeTestSettings {
+                step_rad: exp.step_rad.unwrap_or(self.attitude_tests.step_rad),
+                ..self.attitude_tests.clone()
+            },
+            start: exp.start.clone(),
+            wind: self.wind.clone(),
+            pushes: self.pushes.clone(),
+            mismatch: self.mismatch.clone(),
+        };
+        if let Some(on) = offset_free {
+            set_offset_free(&mut plan, on);
+        }
+        plan
     }
 
     /// The expanded flights: not too many, and each with its own name (the

@@ -30,6 +30,12 @@ fn fly(name: &str) -> (Finished, RunMetrics, String) {
     (done, metrics, report)
 }
 
+/// The mismatch scenario, flown once for the two tests that read it.
+fn mismatch() -> &'static (Finished, RunMetrics, String) {
+    static RUN: std::sync::OnceLock<(Finished, RunMetrics, String)> = std::sync::OnceLock::new();
+    RUN.get_or_init(|| fly("mismatch"))
+}
+
 /// One record per flight, all four controllers, a report section naming each
 /// group, and the errors recomputed from the telemetry.
 fn check_records(done: &Finished, m: &RunMetrics, report: &str) {
@@ -128,11 +134,11 @@ fn offset_free_control_shortens_a_wind_steps_excursion() {
 
 #[test]
 fn offset_free_control_removes_most_of_a_payloads_altitude_offset() {
-    let (_, m, report) = fly("mismatch");
-    no_failures(&m);
+    let (_, m, report) = mismatch();
+    no_failures(m);
     for c in ["lmpc", "fbl-lmpc", "nmpc"] {
         let offset = |on| {
-            let r = &record(&m, c, on).recoveries[0];
+            let r = &record(m, c, on).recoveries[0];
             assert!(r.what.starts_with("payload"), "{}", r.what);
             r.recovery
                 .mean_err_z_m
@@ -149,8 +155,8 @@ fn offset_free_control_removes_most_of_a_payloads_altitude_offset() {
 
 #[test]
 fn the_adaptive_controller_learns_the_heavier_vehicle() {
-    let (done, m, _) = fly("mismatch");
-    let r = record(&m, "adaptive-fbl-lmpc", false);
+    let (done, m, _) = mismatch();
+    let r = record(m, "adaptive-fbl-lmpc", false);
     let rows = done.telemetry(&r.flight);
     let last = rows.last().unwrap();
     // The plant flies 1.587 · 1.15 + 0.3 kg after the payload, on rotors
@@ -162,7 +168,7 @@ fn the_adaptive_controller_learns_the_heavier_vehicle() {
         "mass estimate {} kg, plant {truth} kg",
         last.mass_estimate_kg
     );
-    let plain = record(&m, "fbl-lmpc", false);
+    let plain = record(m, "fbl-lmpc", false);
     assert!(r.rmse < plain.rmse, "{} vs {}", r.rmse, plain.rmse);
 }
 

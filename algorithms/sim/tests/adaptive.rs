@@ -94,7 +94,10 @@ fn on_the_nominal_vehicle_it_flies_the_step_and_the_circle_as_fbl_lmpc() {
     eprintln!("nominal circle: xy RMSE fbl {f} m, adaptive {a} m");
     assert!(a <= f * 1.05, "adaptive {a} m vs fbl {f} m");
     let last = adaptive.telemetry.last().unwrap();
-    assert!((last.mass_estimate_kg / 1.587 - 1.0).abs() < 0.02, "{last:?}");
+    assert!(
+        (last.mass_estimate_kg / 1.587 - 1.0).abs() < 0.02,
+        "{last:?}"
+    );
 }
 
 #[test]
@@ -124,7 +127,12 @@ fn on_a_heavier_vehicle_its_estimate_converges_and_it_tracks_at_least_as_well() 
     );
     assert!(mass_error.abs() < 0.02, "{mass_error}");
     // The circle hardly tilts: the horizontal errors are the same to 0.1 %.
-    assert!(xy_rmse(a) <= xy_rmse(f) * 1.001, "{} vs {}", xy_rmse(a), xy_rmse(f));
+    assert!(
+        xy_rmse(a) <= xy_rmse(f) * 1.001,
+        "{} vs {}",
+        xy_rmse(a),
+        xy_rmse(f)
+    );
     assert!(a.rmse_m.z <= f.rmse_m.z, "{} vs {}", a.rmse_m.z, f.rmse_m.z);
 }
 
@@ -151,5 +159,8 @@ fn on_a_mismatched_vehicle_the_attitude_step_teaches_the_inertia() {
     for e in &errors {
         assert!(e.abs() < 0.05, "{errors:?}");
     }
-    assert_eq!(last.mass_estimate_kg, 1.587, "an attitude test teaches no mass");
+    assert_eq!(
+        last.mass_estimate_kg, 1.587,
+        "an attitude test teaches no mass"
+    );
 }

@@ -5,8 +5,8 @@
 //! `quadmpc_metrics::recovery`. The thesis's position gains (scenarios/thesis.toml).
 
 use quadmpc_metrics::recovery;
-use shared_types::outputs::Recovery;
 use quadmpc_sim::fly;
+use shared_types::outputs::Recovery;
 use shared_types::scenario::Scenario;
 
 /// When each disturbance strikes, s.

@@ -5,8 +5,8 @@ use super::*;
 
 mod bounds;
 mod disturbances;
-mod flights;
 mod experiment_overrides;
+mod flights;
 mod offset_free;
 mod parameters;
 mod parse;

@@ -206,14 +206,36 @@ impl Scenario {
     /// speed limit. `src` is the scenario's text, for the lines.
     pub fn warnings(&self, src: &str) -> Vec<ScenarioWarning> {
         let limit = self.position.speed_limit_m_s;
-        self.trajectories
-            .iter()
-            .flat_map(|(name, spec)| {
-                let key = format!("trajectories.{name}");
-                spec.warnings(limit)
-                    .into_iter()
-                    .map(move |w| w.within(&key).warning(src))
-            })
+        let paths = self.trajectories.iter().flat_map(|(name, spec)| {
+            let key = format!("trajectories.{name}");
+            spec.warnings(limit)
+                .into_iter()
+                .map(move |w| w.within(&key).warning(src))
+        });
+        paths
+            .chain(self.prediction_warnings().map(|w| w.warning(src)))
             .collect()
+    }
+
+    /// NMPC predicting the rigid body while the plant flies the thesis
+    /// model: the prediction is not the vehicle flown.
+    fn prediction_warnings(&self) -> impl Iterator<Item = Invalid> + '_ {
+        let thesis_plant = self.plant.model == PlantModel::Thesis;
+        let scenario = (self.controllers.nmpc.prediction == NmpcPrediction::RigidBody)
+            .then(|| "controllers.nmpc.prediction".to_string());
+        let experiments = (self.experiments.iter().enumerate())
+            .filter(|(_, e)| e.prediction == Some(NmpcPrediction::RigidBody))
+            .map(|(i, _)| format!("experiments[{i}].prediction"));
+        scenario
+            .into_iter()
+            .chain(experiments)
+            .filter(move |_| thesis_plant)
+            .map(|key| {
+                Invalid::at(
+                    key,
+                    "NMPC predicts the rigid body but the plant flies the thesis model \
+                     (eq. 3.42): the prediction is not the vehicle flown; set plant.model = \"full\"",
+                )
+            })
     }
 }

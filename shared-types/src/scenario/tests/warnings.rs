@@ -52,3 +52,19 @@ fn the_shipped_scenarios_give_no_warnings() {
         assert!(s.warnings(src).is_empty(), "{:?}", s.warnings(src));
     }
 }
+
+#[test]
+fn a_rigid_body_prediction_on_the_thesis_plant_is_a_warning() {
+    let experiment = format!("{MINIMAL}prediction = \"rigid-body\"\n");
+    let w = Scenario::parse(&experiment).unwrap().warnings(&experiment);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert_eq!(w[0].key, "experiments[0].prediction");
+    assert_eq!(w[0].line, Some(9));
+    assert!(w[0].message.contains("plant.model"), "{}", w[0].message);
+    let section = format!("{MINIMAL}\n[controllers.nmpc]\nprediction = \"rigid-body\"\n");
+    let w = Scenario::parse(&section).unwrap().warnings(&section);
+    assert_eq!(w[0].key, "controllers.nmpc.prediction");
+    // On the full plant it is the model flown.
+    let full = format!("{section}\n[plant]\nmodel = \"full\"\n");
+    assert!(Scenario::parse(&full).unwrap().warnings(&full).is_empty());
+}

@@ -7,10 +7,11 @@
 //!
 //! The coefficients are refreshed when an estimate arrives whose inertia
 //! differs from the one in use by more than [`REFRESH_RELATIVE`] on some
-//! axis. A refresh rebuilds the QP (its Δv weights and rotor rows depend on
-//! 1/I), which costs a QP set-up and restarts its warm start, so it is
-//! not done for changes the map could not tell from the estimate's own
-//! noise. The position loop's thrust uses the estimated mass when the
+//! axis. A refresh updates the QP in place (its Δv weights and rotor rows
+//! depend on 1/I; [`FblLmpc::set_coefficients`]): new values of P and A on
+//! the same patterns, a Cholesky refactor, no new QP and no restart of the
+//! previous-step memory. It is still a refactor per refresh, so it is not
+//! done for changes the map could not tell from the estimate's own noise. The position loop's thrust uses the estimated mass when the
 //! flight starts with this controller ([`crate::position_uses_parameter_estimate`]).
 
 use crate::fbl::FblLmpc;
@@ -80,7 +81,7 @@ impl AttitudeController for AdaptiveFblLmpc {
     }
 
     /// An estimate that is not a positive inertia is ignored (the map keeps
-    /// the last good one); so is one the QP cannot be rebuilt for.
+    /// the last good one); so is one whose input gains are refused.
     fn set_parameters(&mut self, p: &ParameterEstimate) {
         let inertia = p.inertia_kg_m2;
         if !inertia.iter().all(|i| i.is_finite() && *i > 0.0) {
@@ -89,7 +90,7 @@ impl AttitudeController for AdaptiveFblLmpc {
         let moved =
             (0..3).any(|i| (inertia[i] / self.inertia_kg_m2[i] - 1.0).abs() > REFRESH_RELATIVE);
         if moved {
-            // A QP that cannot be rebuilt leaves the map in use unchanged.
+            // Refused gains leave the map in use unchanged.
             let _ = self.refresh(inertia);
         }
     }

@@ -53,7 +53,7 @@
 use crate::lmpc::{InputBounds, InputRows, VelocityFormMpc};
 use crate::mpc::{Limits, applied_torques, attitude_state, disturbance, reference};
 use crate::{AttitudeController, ControlError, ControlOutput};
-use nalgebra::{Matrix3, Matrix6, Matrix6x3, Vector3};
+use nalgebra::{Matrix3, Matrix4x3, Matrix6, Matrix6x3, Vector3};
 use quadmpc_model::AttitudeCoefficients;
 use shared_types::scenario::{FblInputLimits, FblWeightUnits, MpcSettings, RotorLimits};
 use shared_types::{AttitudeCommand, ControllerKind, StateEstimate, VehicleParams};
@@ -100,12 +100,26 @@ impl FblLmpc {
         })
     }
 
-    /// Replaces the coefficients: the map from then on, and the QP (its
-    /// weights on Δv and its rotor rows depend on b) rebuilt at once, so
-    /// the next step starts it as after a swap (x(k−1) from the model).
+    /// Replaces the coefficients: the map from then on, and in the QP
+    /// what depends on b, in place (its weights on Δv with `fbl_r_units =
+    /// "torque"`, its rotor rows): the P and A [`Self::with_coefficients`]
+    /// would build. The model in v (double integrators) does not depend on
+    /// the coefficients, so the memory of the last step (x(k−1), the rates
+    /// and d of tick k−1) stays valid and is kept: the next step is the one
+    /// of a controller that had these coefficients all along. Gains that
+    /// are not finite and non-zero are refused, the coefficients unchanged.
     pub fn set_coefficients(&mut self, coeffs: AttitudeCoefficients) -> Result<(), ControlError> {
-        self.mpc = Self::qp(&self.settings, &coeffs, &self.limits)?;
-        self.gains = Vector3::new(coeffs.b1, coeffs.b2, coeffs.b3);
+        let gains = Vector3::new(coeffs.b1, coeffs.b2, coeffs.b3);
+        if !gains.iter().all(|g| g.is_finite() && *g != 0.0) {
+            return Err(ControlError::Settings(format!(
+                "input gains {gains:?} are not finite and non-zero"
+            )));
+        }
+        let r = (self.settings.fbl_r_units == FblWeightUnits::Torque)
+            .then(|| move_weights(&self.settings, &gains));
+        let coupled = coupled_rows(&self.settings, &self.limits, &gains);
+        self.mpc.set_weights_and_rows(r, coupled);
+        self.gains = gains;
         self.coeffs = coeffs;
         Ok(())
     }
@@ -128,16 +142,17 @@ impl FblLmpc {
             a[(2 * axis, 2 * axis + 1)] = 1.0;
             b[(2 * axis + 1, axis)] = 1.0;
         }
-        let r = match settings.fbl_r_units {
-            FblWeightUnits::Torque => [0, 1, 2].map(|i| settings.r[i] / (gains[i] * gains[i])),
-            FblWeightUnits::Virtual => settings.r,
-        };
-        let coupled = settings.rotor_limits == RotorLimits::Coupled;
+        let coupled = coupled_rows(settings, limits, &gains);
         let rows = InputRows {
-            boxes: coupled || settings.input_limits == FblInputLimits::StateDependent,
-            coupled: coupled.then(|| limits.rotors.torque * torque_per_v(&gains)),
+            boxes: coupled.is_some() || settings.input_limits == FblInputLimits::StateDependent,
+            coupled,
         };
-        VelocityFormMpc::new((&a, &b, None), settings, r, rows)
+        VelocityFormMpc::new(
+            (&a, &b, None),
+            settings,
+            move_weights(settings, &gains),
+            rows,
+        )
     }
 
     /// Bounds on v: the torque limits (and the rotor rows) mapped through
@@ -153,6 +168,24 @@ impl FblLmpc {
         }
         bounds
     }
+}
+
+/// The weights on Δv (docs/thesis.md, 'FBL+LMPC': units of R).
+fn move_weights(settings: &MpcSettings, gains: &Vector3<f64>) -> [f64; 3] {
+    match settings.fbl_r_units {
+        FblWeightUnits::Torque => [0, 1, 2].map(|i| settings.r[i] / (gains[i] * gains[i])),
+        FblWeightUnits::Virtual => settings.r,
+    }
+}
+
+/// G·D of the rotor rows on v, with `rotor_limits = "coupled"`.
+fn coupled_rows(
+    settings: &MpcSettings,
+    limits: &Limits,
+    gains: &Vector3<f64>,
+) -> Option<Matrix4x3<f64>> {
+    (settings.rotor_limits == RotorLimits::Coupled)
+        .then(|| limits.rotors.torque * torque_per_v(gains))
 }
 
 /// D = diag(1/b): torque per unit of v.

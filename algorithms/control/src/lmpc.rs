@@ -50,7 +50,7 @@ use crate::mpc::{
 pub(crate) use crate::mpc::{InputBounds, InputRows};
 use crate::qp::{QpSolves, SparsePattern};
 use crate::{AttitudeController, ControlError, ControlOutput};
-use nalgebra::{DMatrix, DVector, Matrix6, Matrix6x3, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix4x3, Matrix6, Matrix6x3, Vector3, Vector6};
 use quadmpc_model::{AttitudeCoefficients, discretise_zoh, hover_linearisation, wrap_angle};
 use shared_types::scenario::{MpcSettings, RotorLimits};
 use shared_types::{AttitudeCommand, ControllerKind, SolveStatus, StateEstimate, VehicleParams};
@@ -99,8 +99,9 @@ pub(crate) struct VelocityFormMpc {
     b: Vec<f64>,
     /// The moves `[Δu₀; Δu₁; …]` gathered from the blocks.
     moves: Vec<f64>,
-    /// P and A of the whole QP, for the tests' exact optimum.
-    #[cfg(test)]
+    /// ΦᵀQ̄Φ, the part of the moves' Hessian that R does not change.
+    h_tracking: DMatrix<f64>,
+    /// P and A of the whole QP (the blocks' are cut from them).
     whole: (DMatrix<f64>, DMatrix<f64>),
 }
 
@@ -114,6 +115,9 @@ struct QpBlock {
     /// The stacked predicted angles (rows of F and Φ) its angle rows limit.
     outputs: Vec<usize>,
     qp: SoftAngleQp,
+    /// Its P and A, cut from the whole QP's.
+    p: DMatrix<f64>,
+    am: DMatrix<f64>,
     q: Vec<f64>,
     b: Vec<f64>,
 }
@@ -155,9 +159,32 @@ impl QpBlock {
             rows,
             outputs,
             qp,
+            p,
+            am,
             q,
             b,
         })
+    }
+
+    /// Cuts its P and/or A from the whole QP's new values and hands them on.
+    fn update(&mut self, whole: &(DMatrix<f64>, DMatrix<f64>), p: bool, a: bool) {
+        let vars = &self.vars;
+        if p {
+            for (i, &vi) in vars.iter().enumerate() {
+                for (k, &vk) in vars.iter().enumerate() {
+                    self.p[(i, k)] = whole.0[(vi, vk)];
+                }
+            }
+        }
+        if a {
+            for (i, &r) in self.rows.iter().enumerate() {
+                for (k, &v) in vars.iter().enumerate() {
+                    self.am[(i, k)] = whole.1[(r, v)];
+                }
+            }
+        }
+        self.qp
+            .set_data(p.then_some(&self.p), a.then_some(&self.am));
     }
 }
 
@@ -300,7 +327,8 @@ impl VelocityFormMpc {
         let qbar = DVector::from_fn(3 * np, |k, _| s.q[k % 3]);
         let rbar = DVector::from_fn(3 * nc, |k, _| r[k % 3]);
         let qphi = DMatrix::from_fn(3 * np, 3 * nc, |i, j| qbar[i] * phi[(i, j)]);
-        let mut h = phi.transpose() * &qphi;
+        let h_tracking = phi.transpose() * &qphi;
+        let mut h = h_tracking.clone();
         for k in 0..3 * nc {
             h[(k, k)] += rbar[k];
         }
@@ -339,8 +367,6 @@ impl VelocityFormMpc {
             || vec![((0..n).collect(), (0..am.nrows()).collect())],
             Vec::from,
         );
-        #[cfg(test)]
-        let whole = (p.clone(), am.clone());
         let blocks = layout
             .into_iter()
             .map(|(vars, rows)| {
@@ -369,8 +395,8 @@ impl VelocityFormMpc {
             q: vec![0.0; n],
             b: vec![1.0; am.nrows()],
             moves: vec![0.0; 3 * nc],
-            #[cfg(test)]
-            whole,
+            h_tracking,
+            whole: (p, am),
         })
     }
 
@@ -445,6 +471,28 @@ impl VelocityFormMpc {
                 self.b[row + i] = lim - fx;
                 self.b[row + n + i] = lim + fx;
             }
+        }
+    }
+
+    /// New weights `r` on the moves and/or a new `G` of the coupled input
+    /// rows, in place: the same P and A as [`Self::new`] would build with
+    /// them (the same operations on the same numbers), on the patterns of
+    /// set-up, and the memory of the last step (x(k−1), the plan) kept.
+    /// Ignores a `G` if the QP was built without coupled rows.
+    pub fn set_weights_and_rows(&mut self, r: Option<[f64; 3]>, coupled: Option<Matrix4x3<f64>>) {
+        let nc3 = 3 * self.nc;
+        if let Some(r) = r {
+            for k in 0..nc3 {
+                self.whole.0[(k, k)] = (self.h_tracking[(k, k)] + r[k % 3]) * 2.0;
+            }
+        }
+        let coupled = coupled.filter(|_| self.input_rows.coupled.is_some());
+        if coupled.is_some() {
+            self.input_rows.coupled = coupled;
+            self.input_rows.fill(&mut self.whole.1, self.nc);
+        }
+        for blk in &mut self.blocks {
+            blk.update(&self.whole, r.is_some(), coupled.is_some());
         }
     }
 

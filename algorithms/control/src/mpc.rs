@@ -353,6 +353,19 @@ impl SoftAngleQp {
             .then_some(first.iterations + second.iterations)
     }
 
+    /// New values of P and/or A (the full QP's, on the patterns of set-up)
+    /// for both QPs at once, so the full one is current when next needed.
+    pub fn set_data(&mut self, p: Option<&DMatrix<f64>>, a: Option<&DMatrix<f64>>) {
+        for qp in std::iter::once(&mut self.relaxed).chain(self.full.as_mut()) {
+            if let Some(p) = p {
+                qp.set_p(p);
+            }
+            if let Some(a) = a {
+                qp.set_a(a);
+            }
+        }
+    }
+
     /// The solves of both QPs so far, by the method that answered.
     pub fn solves(&self) -> QpSolves {
         let full = self.full.as_ref().map(Qp::solves).unwrap_or_default();

@@ -13,6 +13,7 @@ pub mod messages;
 pub mod outputs;
 pub mod scenario;
 pub mod services;
+pub mod sweep;
 pub mod thesis;
 pub mod vehicle;
 

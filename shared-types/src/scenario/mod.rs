@@ -26,6 +26,7 @@ mod pushes;
 mod reference;
 mod sensors;
 mod start;
+mod sweep;
 mod trajectories;
 mod wind;
 
@@ -54,6 +55,9 @@ pub use pushes::Push;
 pub use reference::{AttitudeTestSettings, ReferenceTiming, SampleInterpolation};
 pub use sensors::SensorSettings;
 pub use start::StartState;
+pub use sweep::{
+    Distribution, Draw, MAX_SAMPLES, NORMAL_TRUNCATION_SD, NoiseSeed, Parameter, SweepSettings,
+};
 pub use trajectories::{TrajectorySpec, Waypoint};
 pub use wind::{
     FOOT_M, Gust, MAX_TURBULENCE_ALTITUDE_M, MAX_WIND_M_S, Turbulence, TurbulenceIntensity,
@@ -105,6 +109,9 @@ pub struct Scenario {
     /// What the plant flies instead of `[vehicle]`.
     #[serde(default)]
     pub mismatch: Mismatch,
+    /// What `quadmpc sweep` draws from (docs/robustness.md, 'Sweeps').
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<SweepSettings>,
 }
 
 impl Scenario {
@@ -171,7 +178,11 @@ impl Scenario {
         self.validate_trajectories()?;
         self.validate_experiments()?;
         self.validate_disturbances()?;
-        self.check_flights()
+        self.check_flights()?;
+        match &self.sweep {
+            Some(sweep) => sweep.validate(self).map_err(|e| e.within("sweep")),
+            None => Ok(()),
+        }
     }
 
     fn validate_trajectories(&self) -> Result<(), Invalid> {

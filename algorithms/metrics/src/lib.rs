@@ -15,9 +15,10 @@ pub mod findings;
 pub mod format;
 pub mod recovery;
 pub mod robustness;
+pub mod stats;
 
 pub use recovery::{RECOVERY_BAND_M, recovery};
-pub use robustness::robustness;
+pub use robustness::{outcome, robustness};
 
 use shared_types::outputs::{
     AttitudeMetrics, Percentiles, Rpy, TelemetryRow, TrackingMetrics, U234, U1234, Xyz,

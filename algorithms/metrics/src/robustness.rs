@@ -21,9 +21,15 @@ pub fn robustness(
     rows: &[TelemetryRow],
     diagnosis: Option<&str>,
 ) -> Option<RobustnessMetrics> {
-    if !plan.beyond_thesis() {
-        return None;
-    }
+    plan.beyond_thesis().then(|| outcome(plan, rows, diagnosis))
+}
+
+/// The same record for any flight: what a sweep judges each sample by.
+pub fn outcome(
+    plan: &FlightPlan,
+    rows: &[TelemetryRow],
+    diagnosis: Option<&str>,
+) -> RobustnessMetrics {
     let (errors, unit) = errors(plan, rows);
     let failure = diagnosis
         .map(|d| format!("diverged: {d}"))
@@ -37,7 +43,7 @@ pub fn robustness(
                 .any(|w| *w <= 0.0 || *w >= crate::AT_LIMIT * rotor_max)
         })
         .count();
-    Some(RobustnessMetrics {
+    RobustnessMetrics {
         flight: plan.name.clone(),
         experiment: plan.experiment.clone(),
         reference: match &plan.reference {
@@ -65,7 +71,7 @@ pub fn robustness(
         solve_us: percentiles(&column(rows, |r| r.attitude_mpc_us)),
         failed: failure.is_some(),
         failure,
-    })
+    }
 }
 
 /// The error the flight is judged by: 3-D position from the path's start on

@@ -23,7 +23,7 @@ pub mod view;
 #[cfg(target_arch = "wasm32")]
 pub mod web;
 
-pub use model::{DashboardModel, FlightKind, LoadError, Page};
+pub use model::{DashboardModel, FlightKind, LoadError, Page, SweepModel};
 #[cfg(not(target_arch = "wasm32"))]
 pub use offscreen::{
     OffscreenRenderer, PageSize, RenderedPage, ReportError, RgbaImage, render_report,

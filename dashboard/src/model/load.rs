@@ -35,6 +35,10 @@ pub enum LoadError {
     Telemetry { file: String, message: String },
     #[error("no flight named \"{flight}\" (start it with begin_flight)")]
     UnknownFlight { flight: String },
+    #[error("{dir} is not a sweep directory: {dir}/{file} does not exist")]
+    NoSweep { dir: PathBuf, file: &'static str },
+    #[error("{file}: {message}")]
+    Sweep { file: String, message: String },
 }
 
 impl DashboardModel {

@@ -1,13 +1,15 @@
 //! What the dashboard shows, with no UI: a run's metrics and telemetry, read
 //! from a run directory or fed row by row from a live run, and the pages that
-//! present them. The view reads only this model, so the off-screen report and
-//! the browser draw the same thing.
+//! present them; and a sweep's summary and rows ([`sweep`]). The view reads
+//! only this model, so the off-screen report and the browser draw the same thing.
 
 mod load;
 pub mod quantities;
+pub mod sweep;
 
 pub use load::{LoadError, parse_telemetry};
 pub use shared_types::api::FlightKind;
+pub use sweep::SweepModel;
 
 use shared_types::outputs::{
     AttitudeMetrics, FlightServices, RunMetrics, TelemetryRow, TrackingMetrics,

@@ -12,7 +12,8 @@
 //!   bar charts, egui_extras tables.
 //!
 //! Hosts that put the two together:
-//! - [`offscreen`]: a headless wgpu device, pages to PNG, [`render_report`].
+//! - [`offscreen`]: a headless wgpu device, pages to PNG, [`render_report`]
+//!   (a run) and [`render_sweep`] (a sweep).
 //! - `web` (wasm32 only): the browser app on a WebGL2 canvas, fed by `quadmpc serve`.
 
 pub mod model;
@@ -26,5 +27,5 @@ pub mod web;
 pub use model::{DashboardModel, FlightKind, LoadError, Page, SweepModel};
 #[cfg(not(target_arch = "wasm32"))]
 pub use offscreen::{
-    OffscreenRenderer, PageSize, RenderedPage, ReportError, RgbaImage, render_report,
+    OffscreenRenderer, PageSize, RenderedPage, ReportError, RgbaImage, render_report, render_sweep,
 };

@@ -144,6 +144,8 @@ pub struct ControllerView {
     pub rmse_sorted: Vec<f64>,
     /// `None` when no flight finished.
     pub rmse_box: Option<BoxStats>,
+    /// Flights flown, failed or not.
+    pub flights: usize,
     /// Every flight of this controller, placed by [`CaseView::axes`].
     pub map: Vec<MapPoint>,
 }
@@ -310,6 +312,7 @@ impl ControllerView {
             summary: summary.clone(),
             rmse_box: box_stats(&rmse_sorted),
             rmse_sorted,
+            flights: rows.len(),
             map: rows.iter().filter_map(|r| map_point(r, axes)).collect(),
         }
     }
@@ -376,10 +379,11 @@ pub fn box_stats(sorted: &[f64]) -> Option<BoxStats> {
     })
 }
 
-/// The steps of the empirical CDF of ascending `sorted`: (value, share of
-/// values ≤ it), starting from 0 at the smallest value.
-pub fn cdf_steps(sorted: &[f64]) -> Vec<[f64; 2]> {
-    let n = sorted.len() as f64;
+/// The steps of the empirical CDF of ascending `sorted` among `n` flights
+/// (the others failed: worse than any value): (value, share of the `n` at
+/// or below it), starting from 0 at the smallest value.
+pub fn cdf_steps(sorted: &[f64], n: usize) -> Vec<[f64; 2]> {
+    let n = n as f64;
     let mut points = Vec::with_capacity(2 * sorted.len());
     for (i, &v) in sorted.iter().enumerate() {
         points.push([v, i as f64 / n]);
@@ -412,8 +416,10 @@ mod tests {
     #[test]
     fn the_cdf_rises_by_one_over_n_at_each_value() {
         assert_eq!(
-            cdf_steps(&[1.0, 3.0]),
+            cdf_steps(&[1.0, 3.0], 2),
             [[1.0, 0.0], [1.0, 0.5], [3.0, 0.5], [3.0, 1.0]]
         );
+        // Two of four failed: the curve stops at one half.
+        assert_eq!(cdf_steps(&[1.0, 3.0], 4).last(), Some(&[3.0, 0.5]));
     }
 }

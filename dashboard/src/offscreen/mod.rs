@@ -1,11 +1,13 @@
 //! Off-screen rendering of dashboard pages to PNG, on any wgpu adapter
 //! (in CI: Mesa llvmpipe through GL/EGL, no display): the host that puts the
-//! view and the renderer together for `quadmpc report`.
+//! view and the renderer together for `quadmpc report` and `quadmpc sweep`.
 
 mod image;
 mod readback;
+mod sweep;
 
 pub use image::RgbaImage;
+pub use sweep::render_sweep;
 
 use crate::model::{DashboardModel, LoadError, Page};
 use crate::render::{SCENE_FORMAT, SceneRenderer};
@@ -62,7 +64,12 @@ impl PageSize {
 
     /// This size, taller when the page's tables need it.
     pub fn fit(self, model: &DashboardModel, page: &Page) -> Self {
-        let needed = (view::page_height(model, page) * self.pixels_per_point).ceil() as u32;
+        self.fit_height(view::page_height(model, page))
+    }
+
+    /// This size, taller when the page needs `points` of height.
+    pub fn fit_height(self, points: f32) -> Self {
+        let needed = (points * self.pixels_per_point).ceil() as u32;
         Self {
             height_px: self.height_px.max(needed),
             ..self
@@ -134,6 +141,15 @@ impl OffscreenRenderer {
         page: &Page,
         size: PageSize,
     ) -> Result<RgbaImage, RenderError> {
+        self.render_ui(size, |ui, state| view::ui(ui, model, page, state))
+    }
+
+    /// Draws what `draw` puts into a page of `size`, its 3D views included.
+    pub fn render_ui(
+        &mut self,
+        size: PageSize,
+        mut draw: impl FnMut(&mut egui::Ui, &mut ViewState),
+    ) -> Result<RgbaImage, RenderError> {
         let ctx = egui::Context::default();
         view::apply_style(&ctx);
         let input = self.raw_input(size);
@@ -143,7 +159,7 @@ impl OffscreenRenderer {
         // settle sizes that egui learns from the previous pass (tables, grids).
         let mut last = None;
         for pass in 0..3 {
-            let mut out = ctx.run_ui(input.clone(), |ui| view::ui(ui, model, page, &mut state));
+            let mut out = ctx.run_ui(input.clone(), |ui| draw(ui, &mut state));
             self.update_textures(&mut out.textures_delta, &mut state);
             textures.extend(self.render_scenes(&mut state));
             if pass == 2 {
@@ -294,11 +310,7 @@ pub struct RenderedPage {
 pub fn render_report(dir: &Path) -> Result<Vec<RenderedPage>, ReportError> {
     let model = DashboardModel::load(dir)?;
     let mut renderer = OffscreenRenderer::new(OffscreenRenderer::backends_from_env())?;
-    let out_dir = dir.join("report");
-    std::fs::create_dir_all(&out_dir).map_err(|e| RenderError::Write {
-        path: out_dir.clone(),
-        message: e.to_string(),
-    })?;
+    let out_dir = report_dir(dir)?;
     let mut pages = Vec::new();
     for page in model.pages() {
         let start = Instant::now();
@@ -311,6 +323,16 @@ pub fn render_report(dir: &Path) -> Result<Vec<RenderedPage>, ReportError> {
         });
     }
     Ok(pages)
+}
+
+/// `DIR/report`, made if need be.
+fn report_dir(dir: &Path) -> Result<PathBuf, RenderError> {
+    let out_dir = dir.join("report");
+    std::fs::create_dir_all(&out_dir).map_err(|e| RenderError::Write {
+        path: out_dir.clone(),
+        message: e.to_string(),
+    })?;
+    Ok(out_dir)
 }
 
 /// wgpu's native futures complete on the calling thread; park until they do.

@@ -1,6 +1,6 @@
 //! Grouped bar charts of the comparison pages (egui_plot).
 
-use super::plots::plot_frame;
+use super::plots::{category_label, category_marks, plot_frame};
 use super::{controller_color, controller_label};
 use egui::{RichText, Ui, Vec2, vec2};
 use egui_plot::{Bar, BarChart, PlotUi};
@@ -38,25 +38,8 @@ impl Bars<'_> {
             let size = vec2(self.size.x, self.size.y - 20.0);
             plot_frame(self.id, size, self.interactive)
                 .include_y(0.0)
-                .x_grid_spacer(move |_| {
-                    (0..names.len())
-                        .map(|i| egui_plot::GridMark {
-                            value: i as f64,
-                            step_size: 1.0,
-                        })
-                        .collect()
-                })
-                .x_axis_formatter({
-                    let names = groups.to_vec();
-                    move |mark, _| {
-                        let i = mark.value.round();
-                        if (mark.value - i).abs() < 1e-6 && i >= 0.0 {
-                            names.get(i as usize).cloned().unwrap_or_default()
-                        } else {
-                            String::new()
-                        }
-                    }
-                })
+                .x_grid_spacer(category_marks(names.len()))
+                .x_axis_formatter(move |mark, _| category_label(&names, mark))
                 .show(ui, |pui| {
                     for (ci, c) in controllers.iter().enumerate() {
                         self.controller_bars(pui, &layout, ci, c, &value, &thesis);

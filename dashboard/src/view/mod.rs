@@ -6,6 +6,7 @@
 //!
 //! - `overview`: one experiment/subject/variant, all controllers together.
 //! - `comparison`: every flight of an experiment family side by side.
+//! - `sweep`: a sweep's distributions, failures and paired comparisons ([`sweep_ui`]).
 //! - `title`, `scene_view`, `plots`, `bars`, `tables`: the pieces pages are made of.
 
 mod bars;
@@ -13,10 +14,11 @@ mod comparison;
 mod overview;
 mod plots;
 mod scene_view;
+mod sweep;
 mod tables;
 mod title;
 
-use crate::model::{DashboardModel, Flight, FlightKind, Page};
+use crate::model::{DashboardModel, Flight, FlightKind, Page, SweepModel};
 use crate::render::Scene;
 use egui::{Color32, Ui, Vec2, vec2};
 use quadmpc_metrics::format;
@@ -100,15 +102,30 @@ pub fn controller_label(controller: &str) -> String {
 
 /// Draws one page of the dashboard into `ui` (its whole available rectangle).
 pub fn ui(ui: &mut Ui, model: &DashboardModel, page: &Page, state: &mut ViewState) {
+    page_frame(ui, |ui| match page {
+        Page::Overview { group } => overview::page(ui, model, group, state),
+        Page::Comparison { experiment } => comparison::page(ui, model, experiment, state),
+    });
+}
+
+/// Draws the page of a sweep into `ui` (its whole available rectangle).
+pub fn sweep_ui(ui: &mut Ui, model: &SweepModel, state: &ViewState) {
+    page_frame(ui, |ui| sweep::page(ui, model, state.interactive));
+}
+
+/// Height (points) the sweep page needs to show all its cases.
+pub fn sweep_page_height(model: &SweepModel) -> f32 {
+    sweep::page_height(model)
+}
+
+/// A page on white with a margin, filling `ui`.
+fn page_frame(ui: &mut Ui, contents: impl FnOnce(&mut Ui)) {
     egui::Frame::new()
         .fill(Color32::WHITE)
         .inner_margin(10.0)
         .show(ui, |ui| {
             ui.set_min_size(ui.available_size());
-            match page {
-                Page::Overview { group } => overview::page(ui, model, group, state),
-                Page::Comparison { experiment } => comparison::page(ui, model, experiment, state),
-            }
+            contents(ui);
         });
 }
 

@@ -186,6 +186,30 @@ pub(super) fn plot_frame(
         .y_axis_formatter(|mark, _| mark_label(mark))
 }
 
+/// Grid lines at 0, 1, … n − 1 only: the places of named categories.
+pub(super) fn category_marks(
+    n: usize,
+) -> impl Fn(egui_plot::GridInput) -> Vec<egui_plot::GridMark> {
+    move |_| {
+        (0..n)
+            .map(|i| egui_plot::GridMark {
+                value: i as f64,
+                step_size: 1.0,
+            })
+            .collect()
+    }
+}
+
+/// The name of the category at a grid mark of [`category_marks`].
+pub(super) fn category_label(names: &[String], mark: egui_plot::GridMark) -> String {
+    let i = mark.value.round();
+    if (mark.value - i).abs() < 1e-6 && i >= 0.0 {
+        names.get(i as usize).cloned().unwrap_or_default()
+    } else {
+        String::new()
+    }
+}
+
 fn series(f: &Flight, s: Series) -> PlotPoints<'static> {
     f.rows
         .iter()

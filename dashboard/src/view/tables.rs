@@ -22,7 +22,7 @@ const HEADER_H: f32 = 18.0;
 const ROW_H: f32 = 17.0;
 
 /// One table cell: text, and a colour when it should stand out.
-struct Cell(String, Option<Color32>);
+pub(super) struct Cell(pub(super) String, pub(super) Option<Color32>);
 
 impl<T: Into<String>> From<T> for Cell {
     fn from(s: T) -> Self {
@@ -30,7 +30,7 @@ impl<T: Into<String>> From<T> for Cell {
     }
 }
 
-fn table(ui: &mut Ui, id: &str, headers: &[&str], rows: Vec<Vec<Cell>>) {
+pub(super) fn table(ui: &mut Ui, id: &str, headers: &[&str], rows: Vec<Vec<Cell>>) {
     TableBuilder::new(ui)
         .id_salt(id)
         .striped(true)
@@ -61,7 +61,7 @@ fn table(ui: &mut Ui, id: &str, headers: &[&str], rows: Vec<Vec<Cell>>) {
         });
 }
 
-fn caption(ui: &mut Ui, title: &str, note: &str) {
+pub(super) fn caption(ui: &mut Ui, title: &str, note: &str) {
     ui.horizontal(|ui| {
         ui.set_height(CAPTION_H);
         ui.label(
@@ -74,7 +74,7 @@ fn caption(ui: &mut Ui, title: &str, note: &str) {
     });
 }
 
-fn controller_cell(controller: &str) -> Cell {
+pub(super) fn controller_cell(controller: &str) -> Cell {
     Cell(
         controller_label(controller),
         Some(controller_color(controller)),

@@ -22,3 +22,4 @@ pub mod run;
 pub mod scenario_file;
 pub mod serve;
 pub mod sim;
+pub mod sweep;

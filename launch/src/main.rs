@@ -40,6 +40,11 @@ enum Command {
         #[arg(long)]
         attitude: Option<shared_types::ControllerKind>,
     },
+    /// Monte-Carlo sweep of the scenario's [sweep] draws: every controller
+    /// on the same draws, in this process on all cores (or through the
+    /// process graph); rows.csv, summary.json, report.md. `sweep merge`
+    /// joins shards.
+    Sweep(SweepCommand),
     /// Validate a scenario without flying it.
     Check { scenario: PathBuf },
     /// Re-make the dashboard images (DIR/report/*.png, off-screen) and report.md
@@ -84,6 +89,82 @@ enum Command {
     },
 }
 
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+struct SweepCommand {
+    #[command(subcommand)]
+    merge: Option<SweepMerge>,
+    #[command(flatten)]
+    fly: SweepFly,
+}
+
+#[derive(Subcommand)]
+enum SweepMerge {
+    /// Join the shards of one sweep and recompute its statistics from the
+    /// merged rows; refuses missing or duplicate samples.
+    Merge {
+        /// The shards' sweep directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The merged sweep directory (must be empty or new).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(clap::Args)]
+struct SweepFly {
+    /// The scenario; its [sweep] table says what to draw.
+    #[arg(required = true)]
+    scenario: Option<PathBuf>,
+    /// Samples (default: [sweep] samples, else 100).
+    #[arg(long)]
+    samples: Option<u32>,
+    /// Seed of the draws (default: [sweep] seed, else 1).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Samples flown at once (default: one per CPU).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Fly the samples with i mod N = I (default: from SLURM_ARRAY_* or
+    /// JOB_COMPLETION_INDEX, else all).
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+    /// N for a Kubernetes Indexed Job (else QUADMPC_SHARDS).
+    #[arg(long)]
+    shards: Option<u32>,
+    /// Fly through the process graph (five processes per flight) instead of in this process.
+    #[arg(long)]
+    graph: bool,
+    /// Which samples keep their telemetry as run directories.
+    #[arg(long, value_enum, default_value = "extremes")]
+    telemetry: quadmpc::sweep::Telemetry,
+    /// The sweep directory (must be empty or new).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn sweep(cmd: SweepCommand) -> anyhow::Result<()> {
+    if let Some(SweepMerge::Merge { dirs, out }) = cmd.merge {
+        return quadmpc::sweep::merge::main(&dirs, &out);
+    }
+    let f = cmd.fly;
+    let out = f
+        .out
+        .ok_or_else(|| anyhow::anyhow!("sweep: --out DIR is required"))?;
+    quadmpc::sweep::main(&quadmpc::sweep::SweepArgs {
+        scenario: f.scenario.expect("required by clap"),
+        samples: f.samples,
+        seed: f.seed,
+        jobs: f.jobs,
+        shard: f.shard,
+        shards: f.shards,
+        graph: f.graph,
+        out,
+        telemetry: f.telemetry,
+    })
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -103,6 +184,7 @@ fn main() -> ExitCode {
             only.as_deref(),
             attitude,
         ),
+        Command::Sweep(cmd) => sweep(cmd),
         Command::Check { scenario } => quadmpc::scenario_file::check(&scenario),
         Command::Report { dir } => quadmpc::report::main(&dir),
         Command::Serve {

@@ -11,6 +11,7 @@ use shared_types::graph;
 use shared_types::outputs::{
     FlightServices, RunMetrics, ServiceMetrics, TelemetryRow, rfc3339_utc, telemetry_file,
 };
+use shared_types::scenario::FlightPlan;
 use std::path::Path;
 use std::time::{Instant, SystemTime};
 
@@ -40,16 +41,71 @@ pub fn main_with(
             only.unwrap_or("")
         );
     }
+    fly_into(&flights, &scenario.name, &src, out, attitude, true).map(drop)
+}
+
+/// Flies `flights` (of the scenario `name`, source `src`) in this process;
+/// with `out`, writes the run directory. `table`: print a row per flight.
+pub fn fly_into(
+    flights: &[FlightPlan],
+    name: &str,
+    src: &str,
+    out: Option<&Path>,
+    attitude: Option<ControllerKind>,
+    table: bool,
+) -> Result<RunMetrics> {
     if let Some(dir) = out {
         std::fs::create_dir_all(dir.join("telemetry"))
             .with_context(|| format!("cannot create {}", dir.display()))?;
-        std::fs::write(dir.join("scenario.toml"), &src)
+        std::fs::write(dir.join("scenario.toml"), src)
             .with_context(|| format!("cannot write {}", dir.join("scenario.toml").display()))?;
     }
     let started = Instant::now();
-    let mut run = RunMetrics::new(&scenario.name, "in-process");
+    let mut run = RunMetrics::new(name, "in-process");
     run.started = rfc3339_utc(SystemTime::now());
     let width = flights.iter().map(|f| f.name.len()).max().unwrap_or(0);
+    if table {
+        print_header(width);
+    }
+    for plan in flights {
+        let result = fly(plan, attitude)?;
+        if table {
+            print_row(&result, width);
+        }
+        if let Some(dir) = out {
+            write_telemetry(&dir.join(telemetry_file(&result.flight)), &result.telemetry)?;
+        }
+        add(&mut run, plan, result);
+    }
+    run.complete = true;
+    run.wall_s = started.elapsed().as_secs_f64();
+    if let Some(dir) = out {
+        let path = dir.join("metrics.json");
+        let json = serde_json::to_string_pretty(&run)?;
+        std::fs::write(&path, json).with_context(|| format!("cannot write {}", path.display()))?;
+        if table {
+            crate::say!("wrote {}", dir.display());
+        }
+    }
+    Ok(run)
+}
+
+/// One flight's results into the run's metrics.
+fn add(run: &mut RunMetrics, plan: &FlightPlan, result: FlightResult) {
+    run.services.push(services(&result));
+    let divergence = result.divergence.as_ref().map(ToString::to_string);
+    if let Some(mut r) = quadmpc_metrics::robustness(plan, &result.telemetry, divergence.as_deref())
+    {
+        r.controller = result.controller.name().to_string();
+        run.robustness.push(r);
+    }
+    match result.metrics {
+        FlightMetrics::Tracking(m) => run.tracking.push(m),
+        FlightMetrics::Attitude(m) => run.attitude.push(m),
+    }
+}
+
+fn print_header(width: usize) {
     crate::say!(
         "{:<width$} {:<12} {:>8} {:>8} {:>8} {:>8}  {:>17}  {:>6}",
         "flight",
@@ -61,34 +117,6 @@ pub fn main_with(
         "at limit u2/u3/u4",
         "wall s"
     );
-    for plan in &flights {
-        let result = fly(plan, attitude)?;
-        print_row(&result, width);
-        if let Some(dir) = out {
-            write_telemetry(&dir.join(telemetry_file(&result.flight)), &result.telemetry)?;
-        }
-        run.services.push(services(&result));
-        let divergence = result.divergence.as_ref().map(ToString::to_string);
-        if let Some(mut r) =
-            quadmpc_metrics::robustness(plan, &result.telemetry, divergence.as_deref())
-        {
-            r.controller = result.controller.name().to_string();
-            run.robustness.push(r);
-        }
-        match result.metrics {
-            FlightMetrics::Tracking(m) => run.tracking.push(m),
-            FlightMetrics::Attitude(m) => run.attitude.push(m),
-        }
-    }
-    run.complete = true;
-    run.wall_s = started.elapsed().as_secs_f64();
-    if let Some(dir) = out {
-        let path = dir.join("metrics.json");
-        let json = serde_json::to_string_pretty(&run)?;
-        std::fs::write(&path, json).with_context(|| format!("cannot write {}", path.display()))?;
-        crate::say!("wrote {}", dir.display());
-    }
-    Ok(())
 }
 
 fn print_row(r: &FlightResult, width: usize) {
@@ -136,7 +164,7 @@ fn print_row(r: &FlightResult, width: usize) {
 }
 
 /// CSV with a header of the [`TelemetryRow`] field names (they carry units).
-fn write_telemetry(path: &Path, rows: &[TelemetryRow]) -> Result<()> {
+pub fn write_telemetry(path: &Path, rows: &[TelemetryRow]) -> Result<()> {
     let mut w =
         csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
     for row in rows {

@@ -188,7 +188,6 @@ fn column(rows: &[TelemetryRow], f: impl Fn(&TelemetryRow) -> f64) -> Vec<f64> {
 /// `controller` when another controller than the plan's flew.
 pub fn tracking(plan: &FlightPlan, rows: &[TelemetryRow]) -> TrackingMetrics {
     let dt = plan.ts_s();
-    let torque_limits = plan.vehicle.torque_limits_nm();
     let ex = column(rows, |r| r.ref_x_m - r.x_m);
     let ey = column(rows, |r| r.ref_y_m - r.y_m);
     let ez = column(rows, |r| r.ref_z_m - r.z_m);
@@ -243,16 +242,24 @@ pub fn tracking(plan: &FlightPlan, rows: &[TelemetryRow]) -> TrackingMetrics {
         missed_ticks: rows.last().map_or(0, |r| r.missed_ticks),
         diverged: false,
         diagnosis: None,
-        torque_sat_frac: U234 {
-            u2: saturation_share(&u[1], torque_limits[0]),
-            u3: saturation_share(&u[2], torque_limits[1]),
-            u4: saturation_share(&u[3], torque_limits[2]),
-        },
+        torque_sat_frac: torque_saturation(plan, rows),
         ts_s: plan.ts_s(),
         np: plan.flying().np,
         nc: plan.flying().nc,
         wall_s: 0.0,
         complete: rows.len() as u64 == plan.ticks(),
+    }
+}
+
+/// Share of ticks with each delivered torque at its limit (the plan's
+/// vehicle's).
+pub fn torque_saturation(plan: &FlightPlan, rows: &[TelemetryRow]) -> U234 {
+    let limits = plan.vehicle.torque_limits_nm();
+    let share = |f: fn(&TelemetryRow) -> f64, limit| saturation_share(&column(rows, f), limit);
+    U234 {
+        u2: share(|r| r.u2_nm, limits[0]),
+        u3: share(|r| r.u3_nm, limits[1]),
+        u4: share(|r| r.u4_nm, limits[2]),
     }
 }
 

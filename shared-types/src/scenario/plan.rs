@@ -77,6 +77,16 @@ impl FlightPlan {
         self.mismatch.vehicle_at(&self.vehicle, 0.0)
     }
 
+    /// The name without its controller: what the flights of the same
+    /// experiment, reference and options share, whichever controller flies.
+    pub fn case(&self) -> String {
+        let mut parts: Vec<&str> = self.name.split('/').collect();
+        if parts.get(2) == Some(&self.controller.name()) {
+            parts.remove(2);
+        }
+        parts.join("/")
+    }
+
     /// Settings of the controller the flight starts with.
     pub fn flying(&self) -> &MpcSettings {
         &self.mpc[&self.controller]

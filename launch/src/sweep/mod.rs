@@ -280,5 +280,8 @@ fn print_summary(s: &SweepSummary) {
 
 /// report/sweep.png; a renderer that fails costs only the picture.
 fn render_page(dir: &Path) {
-    let _ = dir; // RENDER_SWEEP_PENDING
+    match quadmpc_dashboard::render_sweep(dir) {
+        Ok(page) => crate::say!("wrote {} ({:.1} s)", page.path.display(), page.seconds),
+        Err(e) => eprintln!("warning: cannot render {}/report/sweep.png: {e}", dir.display()),
+    }
 }

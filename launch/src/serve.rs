@@ -5,10 +5,14 @@
 //! - `GET /api/runs`: the runs under DIR ([`RunSummary`] list);
 //! - `GET /api/runs/{id}`: its metrics.json;
 //! - `GET /api/runs/{id}/telemetry/{flight}`: a flight's CSV;
+//! - `GET /api/sweeps`: the sweep directories under DIR (those with
+//!   summary.json and rows.csv; [`SweepListing`] list);
+//! - `GET /api/sweeps/{id}`: its summary and rows as one
+//!   [`SweepData`](quadmpc_dashboard::model::sweep::SweepData) object;
 //! - `GET /ws/live`: WebSocket of the live run ([`LiveMessage`] text frames);
 //! - `POST /api/swap` `{"controller": "nmpc"}`: ask the live run to swap its MPC.
 //!
-//! An unknown run or flight is 404, a malformed request 400. Paths of
+//! An unknown run, sweep or flight is 404, a malformed request 400. Paths of
 //! requests are only compared with directory entries that exist, never
 //! joined onto the disk, and every file is read only if it resolves into the
 //! canonical DIR (or web directory): a symlink out of them is 403, so nothing
@@ -29,6 +33,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use guard::Guard;
 use live::{LiveHub, LiveReader};
+use quadmpc_dashboard::model::sweep::SweepListing;
 use runs::{RunsDir, Unreadable};
 use shared_types::ControllerKind;
 use shared_types::api::{LiveMessage, RunSummary, SwapBody};
@@ -236,6 +241,8 @@ fn router(state: AppState) -> Router {
         .route("/api/runs", get(list_runs))
         .route("/api/runs/{id}", get(run_metrics))
         .route("/api/runs/{id}/telemetry/{flight}", get(run_telemetry))
+        .route("/api/sweeps", get(list_sweeps))
+        .route("/api/sweeps/{id}", get(sweep_data))
         .route("/api/swap", post(swap))
         .route("/ws/live", get(live_socket))
         .fallback(get(page_file))
@@ -262,6 +269,20 @@ async fn run_telemetry(
 ) -> Result<Response, ApiError> {
     let text = blocking(move || s.runs.find(&id)?.telemetry(&flight)).await?;
     Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], text).into_response())
+}
+
+async fn list_sweeps(State(s): State<AppState>) -> Result<Response, ApiError> {
+    let listings: Vec<SweepListing> =
+        blocking(move || Ok(s.runs.sweeps().iter().map(|d| d.listing()).collect())).await?;
+    Ok(json(serde_json::to_string(&listings).expect("plain data")))
+}
+
+async fn sweep_data(
+    State(s): State<AppState>,
+    UrlPath(id): UrlPath<String>,
+) -> Result<Response, ApiError> {
+    let text = blocking(move || s.runs.find_sweep(&id)?.data_json()).await?;
+    Ok(json(text))
 }
 
 async fn swap(State(s): State<AppState>, body: Bytes) -> Result<Response, ApiError> {

@@ -1,11 +1,14 @@
-//! The run directories under the served directory. Requests name runs and
-//! flights by id; ids are only ever compared with the directory entries that
+//! The run and sweep directories under the served directory. Requests name
+//! runs, sweeps and flights by id; ids are only ever compared with the directory entries that
 //! exist, never joined onto a path, so a request cannot reach outside. What
 //! is on the disk may: a file or directory under DIR can be a symlink to
 //! anywhere, so every file is read through [`open_inside`], which refuses
 //! what does not resolve into the canonical DIR.
 
 use super::ApiError;
+use quadmpc_dashboard::model::sweep::{
+    ROWS_FILE, SUMMARY_FILE, SweepData, SweepListing, parse_rows, parse_summary,
+};
 use shared_types::api::{LIVE_FILE, LiveRun, RunSummary, telemetry_stem, valid_run_id};
 use shared_types::outputs::RunMetrics;
 use std::fs::File;
@@ -33,6 +36,20 @@ fn is_run_dir(root: &Path, path: &Path) -> bool {
     ["metrics.json", LIVE_FILE]
         .iter()
         .any(|f| open_inside(root, &path.join(f)).is_ok())
+}
+
+/// A directory of `quadmpc sweep`: its summary and its rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepDir {
+    pub id: String,
+    pub path: PathBuf,
+    root: PathBuf,
+}
+
+fn is_sweep_dir(root: &Path, path: &Path) -> bool {
+    [SUMMARY_FILE, ROWS_FILE]
+        .iter()
+        .all(|f| open_inside(root, &path.join(f)).is_ok())
 }
 
 /// Why a file under DIR is not read.
@@ -102,52 +119,77 @@ impl RunsDir {
     /// Every run: the served directory itself if it is a run, and each
     /// subdirectory that is one and has a usable id, ordered by id.
     pub fn list(&self) -> Vec<RunDir> {
-        let mut runs = Vec::new();
-        if is_run_dir(&self.root, &self.root) {
+        self.dirs(is_run_dir, "run")
+            .into_iter()
+            .map(|(id, path)| RunDir {
+                id,
+                path,
+                root: self.root.clone(),
+            })
+            .collect()
+    }
+
+    /// Every sweep, found as [`Self::list`] finds runs.
+    pub fn sweeps(&self) -> Vec<SweepDir> {
+        self.dirs(is_sweep_dir, "sweep")
+            .into_iter()
+            .map(|(id, path)| SweepDir {
+                id,
+                path,
+                root: self.root.clone(),
+            })
+            .collect()
+    }
+
+    /// (id, path) of the served directory itself if `is` says it is one
+    /// (its name, else `root_id`), then of each subdirectory that is one and
+    /// has a usable id, ordered by id.
+    fn dirs(&self, is: fn(&Path, &Path) -> bool, root_id: &str) -> Vec<(String, PathBuf)> {
+        let mut found = Vec::new();
+        if is(&self.root, &self.root) {
             let name = self
                 .root
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned());
             let id = name
                 .filter(|n| valid_run_id(n))
-                .unwrap_or_else(|| "run".to_string());
-            runs.push(RunDir {
-                id,
-                path: self.root.clone(),
-                root: self.root.clone(),
-            });
+                .unwrap_or_else(|| root_id.to_string());
+            found.push((id, self.root.clone()));
         }
         let entries = std::fs::read_dir(&self.root)
             .into_iter()
             .flatten()
             .flatten();
-        // `file_type` does not follow symlinks: a linked run directory is not a run here.
-        let mut subdirs: Vec<RunDir> = entries
+        // `file_type` does not follow symlinks: a linked directory is not listed.
+        let mut subdirs: Vec<(String, PathBuf)> = entries
             .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
             .filter_map(|e| {
                 let id = e.file_name().into_string().ok()?;
-                (valid_run_id(&id) && is_run_dir(&self.root, &e.path())).then(|| RunDir {
-                    id,
-                    path: e.path(),
-                    root: self.root.clone(),
-                })
+                (valid_run_id(&id) && is(&self.root, &e.path())).then(|| (id, e.path()))
             })
             .collect();
-        subdirs.sort_by(|a, b| a.id.cmp(&b.id));
-        runs.extend(subdirs);
-        runs
+        subdirs.sort_by(|a, b| a.0.cmp(&b.0));
+        found.extend(subdirs);
+        found
     }
 
     /// The run `id`: 400 if `id` cannot be a run id, 404 if there is no such run.
     pub fn find(&self, id: &str) -> Result<RunDir, ApiError> {
-        if !valid_run_id(id) {
-            return Err(ApiError::BadRequest(format!(
-                "'{id}' is not a run id (letters, digits and -_.=+: only, not starting with '.')"
-            )));
-        }
+        check_id(id, "run")?;
         self.list().into_iter().find(|r| r.id == id).ok_or_else(|| {
             ApiError::NotFound(format!("no run '{id}' under {}", self.root.display()))
         })
+    }
+
+    /// The sweep `id`: 400 if `id` cannot be an id, 404 if there is no such sweep.
+    pub fn find_sweep(&self, id: &str) -> Result<SweepDir, ApiError> {
+        check_id(id, "sweep")?;
+        self.sweeps()
+            .into_iter()
+            .find(|s| s.id == id)
+            .ok_or_else(|| {
+                ApiError::NotFound(format!("no sweep '{id}' under {}", self.root.display()))
+            })
     }
 
     /// The run flying now, if any.
@@ -156,6 +198,16 @@ impl RunsDir {
             .into_iter()
             .find_map(|r| r.live_record().map(|l| (r, l)))
     }
+}
+
+/// Ids of runs and sweeps are directory names: 400 for what cannot be one.
+fn check_id(id: &str, what: &str) -> Result<(), ApiError> {
+    if valid_run_id(id) {
+        return Ok(());
+    }
+    Err(ApiError::BadRequest(format!(
+        "'{id}' is not a {what} id (letters, digits and -_.=+: only, not starting with '.')"
+    )))
 }
 
 fn process_alive(pid: u32) -> bool {
@@ -190,24 +242,7 @@ impl RunDir {
 
     /// The error for a file of this run that is there but not served.
     fn refusal(&self, what: &str, e: Unreadable) -> ApiError {
-        match e {
-            Unreadable::NotFound => ApiError::NotFound(format!("run '{}' has no {what}", self.id)),
-            // Where it leads is for the server's operator, not the client.
-            Unreadable::Outside(real) => {
-                eprintln!(
-                    "serve: refused {what} of run '{}': it leads outside the served directory, to {}",
-                    self.id,
-                    real.display()
-                );
-                ApiError::Forbidden(format!(
-                    "{what} of run '{}' leads outside the served directory",
-                    self.id
-                ))
-            }
-            Unreadable::Io(e) => {
-                ApiError::Internal(format!("cannot read {what} of run '{}': {e}", self.id))
-            }
-        }
+        refusal(&format!("run '{}'", self.id), what, e)
     }
 
     pub fn summary(&self) -> RunSummary {
@@ -284,5 +319,62 @@ impl RunDir {
                 self.id
             ))),
         }
+    }
+}
+
+/// The error for a file `what` of `dir` ("run 'r1'") that is there but not served.
+fn refusal(dir: &str, what: &str, e: Unreadable) -> ApiError {
+    match e {
+        Unreadable::NotFound => ApiError::NotFound(format!("{dir} has no {what}")),
+        // Where it leads is for the server's operator, not the client.
+        Unreadable::Outside(real) => {
+            eprintln!(
+                "serve: refused {what} of {dir}: it leads outside the served directory, to {}",
+                real.display()
+            );
+            ApiError::Forbidden(format!(
+                "{what} of {dir} leads outside the served directory"
+            ))
+        }
+        Unreadable::Io(e) => ApiError::Internal(format!("cannot read {what} of {dir}: {e}")),
+    }
+}
+
+impl SweepDir {
+    fn read(&self, file: &str) -> Result<String, ApiError> {
+        read_inside(&self.root, &self.path.join(file))
+            .map_err(|e| refusal(&format!("sweep '{}'", self.id), file, e))
+    }
+
+    /// Its entry in the list; a summary that cannot be read leaves it
+    /// listed with empty fields (fetching it says what is wrong).
+    pub fn listing(&self) -> SweepListing {
+        let summary = self
+            .read(SUMMARY_FILE)
+            .ok()
+            .and_then(|text| parse_summary(SUMMARY_FILE, &text).ok());
+        SweepListing {
+            id: self.id.clone(),
+            scenario: summary
+                .as_ref()
+                .map(|s| s.scenario.clone())
+                .unwrap_or_default(),
+            samples: summary.as_ref().map_or(0, |s| s.samples),
+            samples_flown: summary.as_ref().map_or(0, |s| s.samples_flown),
+            complete: summary.is_some_and(|s| s.complete),
+        }
+    }
+
+    /// summary.json and rows.csv as one [`SweepData`] JSON object; files
+    /// that do not parse are 500 with what is wrong.
+    pub fn data_json(&self) -> Result<String, ApiError> {
+        let bad = |e: quadmpc_dashboard::LoadError| {
+            ApiError::Internal(format!("sweep '{}': {e}", self.id))
+        };
+        let data = SweepData {
+            summary: parse_summary(SUMMARY_FILE, &self.read(SUMMARY_FILE)?).map_err(bad)?,
+            rows: parse_rows(ROWS_FILE, &self.read(ROWS_FILE)?).map_err(bad)?,
+        };
+        Ok(serde_json::to_string(&data).expect("plain data"))
     }
 }

@@ -278,9 +278,16 @@ impl SweepSettings {
             }
         }
         self.validate_needs(scenario)?;
+        // Each end of each range, the other draws at the middle of theirs
+        // (a payload's time needs its mass to mean anything).
+        let mut middle = Draw::default();
+        for (p, d) in self.drawn() {
+            let [low, high] = d.support();
+            middle.set(p, low + (high - low) / 2.0);
+        }
         for (p, d) in self.drawn() {
             for end in d.support() {
-                let mut draw = Draw::default();
+                let mut draw = middle;
                 draw.set(p, end);
                 if let Err(e) = draw.apply(scenario).validate() {
                     return invalid(

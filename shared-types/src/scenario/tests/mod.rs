@@ -13,6 +13,7 @@ mod parse;
 mod prediction;
 mod rotor_limits;
 mod sections;
+mod sweep;
 mod warnings;
 
 pub(super) const MINIMAL: &str = r#"

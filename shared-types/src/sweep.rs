@@ -88,8 +88,9 @@ pub struct SweepSummary {
     /// The draws change the flights. When false every sample is the same
     /// flight, and comparisons use `practical_threshold_pct` instead of a test.
     pub random: bool,
-    /// A relative difference of the means at least this large, %, is called
-    /// a difference in a deterministic sweep.
+    /// A difference of the means of at least this share of the larger, %,
+    /// is called a difference in a deterministic sweep; in a random one a
+    /// significant difference below it is said to be small.
     pub practical_threshold_pct: f64,
     /// What was drawn, one phrase per parameter, e.g. "mass_scale ~ U(0.8, 1.2)".
     pub draws: Vec<String>,
@@ -166,7 +167,7 @@ pub struct Comparison {
     pub n: u32,
     /// Mean of a − b (failures: rate of a − rate of b).
     pub mean_diff: f64,
-    /// The difference relative to b's mean, %.
+    /// The difference relative to the larger of the two means, %.
     pub relative_pct: Option<f64>,
     /// 95 % interval of the mean paired difference (unadjusted).
     pub ci95: Option<[f64; 2]>,

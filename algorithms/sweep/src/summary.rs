@@ -219,12 +219,13 @@ fn compare_metric(
         .collect();
     let n = both.len();
     let diffs: Vec<f64> = both.iter().map(|(x, y)| x - y).collect();
-    let mean_b = both.iter().map(|p| p.1).sum::<f64>() / n.max(1) as f64;
+    let mean = |f: fn(&(f64, f64)) -> f64| both.iter().map(f).sum::<f64>() / n.max(1) as f64;
+    let larger = mean(|p| p.0).max(mean(|p| p.1));
     let mean_diff = diffs.iter().sum::<f64>() / n.max(1) as f64;
     let mut c = Comparison {
         n: n as u32,
         mean_diff,
-        relative_pct: (n > 0 && mean_b != 0.0).then(|| 100.0 * mean_diff / mean_b),
+        relative_pct: (n > 0 && larger > 0.0).then(|| 100.0 * mean_diff / larger),
         ..comparison(case, metric, a, b)
     };
     let unit = case.unit();
@@ -347,6 +348,15 @@ fn verdict(c: &Comparison, unit: &str) -> String {
         );
     }
     let lower = if c.mean_diff < 0.0 { &c.a } else { &c.b };
+    let small = c
+        .relative_pct
+        .is_some_and(|p| p.abs() < PRACTICAL_THRESHOLD_PCT);
+    if small && c.test != "practical threshold" {
+        return format!(
+            "{lower} lower by {size}: significant, but below the {} % that matters in practice",
+            num(PRACTICAL_THRESHOLD_PCT)
+        );
+    }
     format!("{lower} lower by {size}")
 }
 

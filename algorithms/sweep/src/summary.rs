@@ -353,8 +353,7 @@ fn verdict(c: &Comparison, unit: &str) -> String {
         .is_some_and(|p| p.abs() < PRACTICAL_THRESHOLD_PCT);
     if small && c.test != "practical threshold" {
         return format!(
-            "{lower} lower by {size}: significant, but below the {} % that matters in practice",
-            num(PRACTICAL_THRESHOLD_PCT)
+            "{lower} lower by {size}: significant, but below the {PRACTICAL_THRESHOLD_PCT} % that matters in practice"
         );
     }
     format!("{lower} lower by {size}")

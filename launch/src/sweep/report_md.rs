@@ -153,8 +153,8 @@ fn method(s: &SweepSummary) -> String {
     let tested = s.comparisons.iter().filter(|c| c.p_holm.is_some()).count();
     if !s.random {
         return format!(
-            "Every sample of this sweep is the same flight (nothing random is drawn), so no test applies: a difference of the means of at least {} % is called a difference, a smaller one is not.\n",
-            num(s.practical_threshold_pct)
+            "Every sample of this sweep is the same flight (nothing random is drawn), so no test applies: a difference of the means of at least {} % of the larger is called a difference, a smaller one is not.\n",
+            s.practical_threshold_pct
         );
     }
     format!(

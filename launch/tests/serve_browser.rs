@@ -1,7 +1,8 @@
 //! The browser dashboard in headless Chromium, driven through chromedriver
 //! (WebDriver over plain HTTP): the page served by `quadmpc serve` loads the
-//! wasm build, draws a finished run (asserted on the page's status element
-//! and on the controllers' colours in a screenshot) and follows a live flight.
+//! wasm build, draws a finished run and a sweep (asserted on the page's
+//! status element and on the controllers' colours in a screenshot) and
+//! follows a live flight.
 //!
 //! Needs the wasm build (`scripts/build-web.sh`) and `apt-get install -y
 //! chromium chromium-driver`; without them the test says why and passes,
@@ -351,6 +352,30 @@ fn the_page_draws_a_finished_run_and_follows_a_live_one() {
         changed > scene_px / 50,
         "the cut changed only {changed} of {scene_px} pixels of the 3D view"
     );
+
+    // A sweep: its page, each controller's box plot, CDF and failure map.
+    let sweep_dir = runs.join("sweep-a");
+    std::fs::create_dir_all(&sweep_dir).unwrap();
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../dashboard/tests/fixtures/sweep"
+    );
+    for f in ["summary.json", "rows.csv"] {
+        std::fs::copy(std::path::Path::new(fixture).join(f), sweep_dir.join(f)).unwrap();
+    }
+    driver.open(&format!("http://{}/?sweep=sweep-a", server.addr));
+    driver.wait("drawing sweep sweep-a", |s| {
+        s.state == "drawn" && s.text.contains("sweep sweep-a")
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    let shot = Shot::take(&driver, "sweep");
+    for controller in ["lmpc", "nmpc"] {
+        let n = shot.count(rgb(controller), ALL, ALL);
+        assert!(
+            n > 300,
+            "only {n} pixels of {controller}'s colour on the sweep page"
+        );
+    }
 
     // A live flight: the page picks it up, follows it and draws its path as it grows.
     let run_dir = runs.join("live1");

@@ -217,7 +217,7 @@ fn differences(ui: &mut Ui, case: &CaseView, size: Vec2, interactive: bool) {
     let y_of = move |j: usize| (n - 1 - j) as f64;
     let mut names: Vec<String> = case.differences.iter().map(difference_label).collect();
     names.reverse();
-    let title = "Paired differences a − b: mean, 95 % interval (red: significant after Holm)";
+    let title = "Paired a − b: mean and 95 % interval (red: significant after Holm)";
     chart(ui, title, size, |ui, size| {
         value_plot((&case.case, "differences"), size, interactive)
             .x_axis_label(format!("a − b [{}]", case.unit))

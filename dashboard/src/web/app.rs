@@ -1,9 +1,11 @@
-//! What the browser app does between frames: it loads the runs the server
-//! lists, follows a live run, and cuts the model at the slider's time.
+//! What the browser app does between frames: it loads the runs and sweeps
+//! the server lists, follows a live run, and cuts the model at the slider's time.
 
-use super::net::{LiveSocket, fetch_run, fetch_text, post_json, query_has, query_value};
+use super::net::{
+    LiveSocket, fetch_run, fetch_sweep, fetch_sweeps, fetch_text, post_json, query_has, query_value,
+};
 use super::{App, Inbox, Incoming, Source, set_status};
-use crate::model::{DashboardModel, Page};
+use crate::model::{DashboardModel, Page, SweepModel};
 use crate::render::SceneRenderer;
 use crate::view::{self, ViewState};
 use shared_types::api::{LiveMessage, RunSummary, SwapBody};
@@ -27,11 +29,14 @@ impl App {
             .unwrap_or_default();
         let wanted = query_value(&query, "run")
             .map(Source::Run)
+            .or_else(|| query_value(&query, "sweep").map(Source::Sweep))
             .or_else(|| query_has(&query, "live").then_some(Source::Live));
         let mut app = Self::idle(render, inbox, wanted);
         app.fetch_runs();
         if app.source == Some(Source::Live) {
             app.connect_live();
+        } else if let Some(Source::Sweep(id)) = app.source.clone() {
+            app.load_sweep(id);
         } else if let Some(Source::Run(id)) = app.source.clone() {
             app.load_run(id);
             app.time_s = query_value(&query, "t")
@@ -49,7 +54,9 @@ impl App {
             render,
             inbox,
             runs: Vec::new(),
+            sweeps: Vec::new(),
             source,
+            sweep: None,
             model: None,
             generation: 0,
             cut: None,
@@ -74,9 +81,12 @@ impl App {
         }
     }
 
+    /// Lists the sweeps, then the runs (which picks what to show first, so it
+    /// comes second).
     pub(super) fn fetch_runs(&self) {
         let inbox = self.inbox.clone();
         spawn_local(async move {
+            inbox.push(Incoming::Sweeps(fetch_sweeps().await));
             let result = async {
                 let text = fetch_text("api/runs").await?;
                 serde_json::from_str::<Vec<RunSummary>>(&text).map_err(|e| format!("api/runs: {e}"))
@@ -97,6 +107,20 @@ impl App {
         spawn_local(async move {
             let result = fetch_run(&id).await;
             inbox.push(Incoming::Run { id, result });
+        });
+    }
+
+    pub(super) fn load_sweep(&mut self, id: String) {
+        self.disconnect_live();
+        self.source = Some(Source::Sweep(id.clone()));
+        self.set_model(None);
+        self.time_s = None;
+        self.failed = false;
+        self.message = format!("loading sweep {id}");
+        let inbox = self.inbox.clone();
+        spawn_local(async move {
+            let result = fetch_sweep(&id).await;
+            inbox.push(Incoming::Sweep { id, result });
         });
     }
 
@@ -131,6 +155,8 @@ impl App {
                 Incoming::Runs(Ok(runs)) => self.runs_listed(runs),
                 Incoming::Runs(Err(e)) => self.fail(e),
                 Incoming::Run { id, result } => self.run_loaded(id, result),
+                Incoming::Sweeps(sweeps) => self.sweeps = sweeps,
+                Incoming::Sweep { id, result } => self.sweep_loaded(id, result),
                 Incoming::Live(m) => self.live_message(m),
                 Incoming::LiveClosed => {
                     if self.source == Some(Source::Live) {
@@ -143,15 +169,21 @@ impl App {
         }
     }
 
-    /// With nothing picked yet, shows the live run if there is one, else the last run.
+    /// With nothing picked yet, shows the live run if there is one, else the
+    /// last run, else the last sweep.
     fn runs_listed(&mut self, runs: Vec<RunSummary>) {
         if self.source.is_none() {
-            match runs.iter().find(|r| r.live) {
-                Some(_) => self.connect_live(),
-                None => match runs.last() {
-                    Some(r) => self.load_run(r.id.clone()),
-                    None => self.message = "no runs under the served directory".to_string(),
-                },
+            match (
+                runs.iter().find(|r| r.live),
+                runs.last(),
+                self.sweeps.last(),
+            ) {
+                (Some(_), _, _) => self.connect_live(),
+                (None, Some(r), _) => self.load_run(r.id.clone()),
+                (None, None, Some(s)) => self.load_sweep(s.id.clone()),
+                (None, None, None) => {
+                    self.message = "no runs or sweeps under the served directory".to_string()
+                }
             }
         }
         self.runs = runs;
@@ -170,6 +202,21 @@ impl App {
                 self.set_model(Some(model));
             }
             Err(e) => self.fail(format!("run {id}: {e}")),
+        }
+    }
+
+    /// A sweep arrived; it is shown only if it is still the one asked for.
+    fn sweep_loaded(&mut self, id: String, result: Result<SweepModel, String>) {
+        if self.source != Some(Source::Sweep(id.clone())) {
+            return;
+        }
+        match result {
+            Ok(sweep) => {
+                self.message = format!("sweep {id}");
+                self.failed = false;
+                self.sweep = Some(sweep);
+            }
+            Err(e) => self.fail(format!("sweep {id}: {e}")),
         }
     }
 
@@ -264,8 +311,10 @@ impl App {
         });
     }
 
+    /// Replaces the run shown; whatever it is, it is no longer a sweep.
     fn set_model(&mut self, model: Option<DashboardModel>) {
         self.model = model;
+        self.sweep = None;
         self.generation += 1;
     }
 

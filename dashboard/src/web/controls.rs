@@ -1,4 +1,4 @@
-//! The host controls above the view: run and page pickers, the time slider,
+//! The host controls above the view: run (or sweep) and page pickers, the time slider,
 //! and, for a live run, follow-live and the swap button.
 
 use super::{App, Source};
@@ -25,10 +25,11 @@ impl App {
         });
     }
 
-    /// The live run and every finished run, and a button to list them again.
+    /// The live run, every finished run and every sweep, and a button to list them again.
     fn run_picker(&mut self, ui: &mut egui::Ui) {
         let current = match &self.source {
             Some(Source::Run(id)) => id.clone(),
+            Some(Source::Sweep(id)) => format!("sweep {id}"),
             Some(Source::Live) => "● live run".to_string(),
             None => "(none)".to_string(),
         };
@@ -57,10 +58,23 @@ impl App {
                         pick = Some(Source::Run(r.id.clone()));
                     }
                 }
+                for s in &self.sweeps {
+                    let text = format!(
+                        "sweep {} — {} ({} of {} samples)",
+                        s.id, s.scenario, s.samples_flown, s.samples
+                    );
+                    let source = Source::Sweep(s.id.clone());
+                    if ui
+                        .selectable_label(self.source.as_ref() == Some(&source), text)
+                        .clicked()
+                    {
+                        pick = Some(source);
+                    }
+                }
             });
         if ui
             .button("⟳")
-            .on_hover_text("reload the list of runs")
+            .on_hover_text("reload the list of runs and sweeps")
             .clicked()
         {
             self.fetch_runs();
@@ -68,6 +82,7 @@ impl App {
         match pick {
             Some(Source::Live) => self.connect_live(),
             Some(Source::Run(id)) => self.load_run(id),
+            Some(Source::Sweep(id)) => self.load_sweep(id),
             None => {}
         }
     }

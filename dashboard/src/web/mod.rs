@@ -1,18 +1,18 @@
 //! The dashboard in the browser (`scripts/build-web.sh` builds it): eframe on
 //! wgpu's WebGL2 backend shows the same [`crate::view::ui`] and 3D scenes
 //! ([`crate::render::SceneRenderer`]) as the off-screen report. What the browser adds is only
-//! host chrome around that view: a run and page picker, pan/zoom/rotate of the
+//! host chrome around that view: a run, sweep and page picker, pan/zoom/rotate of the
 //! 3D views, a time slider that scrubs a run, follow-live mode on `/ws/live`,
 //! and a button that asks a live run to swap its MPC. Data comes from
 //! `quadmpc serve` through the types of `shared_types::api`.
 //!
 //! The page's `#status` element tells tests what the app did: `data-state` is
-//! `loading`, `drawn` (a frame showed the page with every 3D view rendered)
-//! or `error`; `data-live-rows` counts live ticks received; `data-follow`
+//! `loading`, `drawn` (a frame showed the page with every 3D view rendered,
+//! or a sweep's page) or `error`; `data-run` and `data-sweep` name what is shown; `data-live-rows` counts live ticks received; `data-follow`
 //! is `true` while the view follows a live run to its newest tick;
 //! `data-time` is the time of the last tick the page shows.
 //!
-//! - `app`: loading runs, following a live run, cutting a run at the slider's time.
+//! - `app`: loading runs and sweeps, following a live run, cutting a run at the slider's time.
 //! - `controls`: the host controls above the view.
 //! - `orbit`: rotating, panning and zooming the 3D views, and rendering them.
 //! - `net`: fetches, the `/ws/live` socket, the page's query.
@@ -25,6 +25,8 @@ mod orbit;
 mod status;
 
 use crate::model::DashboardModel;
+use crate::model::SweepModel;
+use crate::model::sweep::SweepListing;
 use crate::render::{Camera, SceneRenderer};
 use crate::view::{self, ViewState};
 use app::page_end_s;
@@ -40,7 +42,8 @@ use wasm_bindgen::prelude::*;
 
 /// Starts the dashboard on the canvas with id `canvas_id`. The page's query
 /// picks what to show first: `?run=ID` (with `&t=SECONDS`: cut at that time),
-/// `?live`, or nothing (the live run if there is one, else the last run by id).
+/// `?sweep=ID`, `?live`, or nothing (the live run if there is one, else the
+/// last run by id, else the last sweep).
 #[wasm_bindgen]
 pub async fn start(canvas_id: String) -> Result<(), JsValue> {
     let document = web_sys::window()
@@ -90,6 +93,11 @@ enum Incoming {
         id: String,
         result: Result<DashboardModel, String>,
     },
+    Sweeps(Vec<SweepListing>),
+    Sweep {
+        id: String,
+        result: Result<SweepModel, String>,
+    },
     Live(LiveMessage),
     LiveClosed,
     Swap(String),
@@ -111,6 +119,7 @@ impl Inbox {
 #[derive(Clone, PartialEq)]
 enum Source {
     Run(String),
+    Sweep(String),
     Live,
 }
 
@@ -119,7 +128,10 @@ struct App {
     render: egui_wgpu::RenderState,
     scenes: SceneRenderer,
     runs: Vec<RunSummary>,
+    sweeps: Vec<SweepListing>,
     source: Option<Source>,
+    /// The sweep shown, when `source` is one (then `model` is `None`).
+    sweep: Option<SweepModel>,
     /// The run or live run as loaded / received.
     model: Option<DashboardModel>,
     /// Counts replacements of `model`.
@@ -162,10 +174,17 @@ impl eframe::App for App {
         egui::Panel::top("controls").show(ui, |ui| self.controls(ui, &pages, end_s));
         self.update_cut();
         let shown = self.cut.as_ref().or(self.model.as_ref());
-        egui::CentralPanel::no_frame().show(ui, |ui| match (shown, pages.get(self.page)) {
-            (Some(model), Some(page)) => view::ui(ui, model, page, &mut self.state),
-            _ => {
-                ui.centered_and_justified(|ui| ui.label(&self.message));
+        egui::CentralPanel::no_frame().show(ui, |ui| {
+            match (&self.sweep, shown, pages.get(self.page)) {
+                // A sweep's cases stack taller than a screen.
+                (Some(sweep), _, _) => {
+                    egui::ScrollArea::vertical()
+                        .show(ui, |ui| view::sweep_ui(ui, sweep, &self.state));
+                }
+                (None, Some(model), Some(page)) => view::ui(ui, model, page, &mut self.state),
+                _ => {
+                    ui.centered_and_justified(|ui| ui.label(&self.message));
+                }
             }
         });
         self.orbit_input(ui);

@@ -1,8 +1,9 @@
-//! The browser's side of `quadmpc serve`: fetches of runs, the swap request,
+//! The browser's side of `quadmpc serve`: fetches of runs and sweeps, the swap request,
 //! the `/ws/live` socket, and the page's query string.
 
 use super::{Inbox, Incoming};
-use crate::model::DashboardModel;
+use crate::model::sweep::{SweepData, SweepListing};
+use crate::model::{DashboardModel, SweepModel};
 use shared_types::api::{self, LiveMessage};
 use shared_types::outputs::RunMetrics;
 use std::collections::HashMap;
@@ -48,6 +49,27 @@ pub(super) async fn fetch_run(id: &str) -> Result<DashboardModel, String> {
         Ok(files.remove(file))
     })
     .map_err(|e| e.to_string())
+}
+
+/// The sweeps the server lists; none from a server without the route.
+pub(super) async fn fetch_sweeps() -> Vec<SweepListing> {
+    let listed = async {
+        let text = fetch_text("api/sweeps").await?;
+        serde_json::from_str(&text).map_err(|e| format!("api/sweeps: {e}"))
+    }
+    .await;
+    listed.unwrap_or_else(|e: String| {
+        web_sys::console::warn_1(&format!("no sweeps listed: {e}").into());
+        Vec::new()
+    })
+}
+
+/// A sweep's summary and rows, as its model.
+pub(super) async fn fetch_sweep(id: &str) -> Result<SweepModel, String> {
+    let url = format!("api/sweeps/{id}");
+    let text = fetch_text(&url).await?;
+    let data: SweepData = serde_json::from_str(&text).map_err(|e| format!("{url}: {e}"))?;
+    SweepModel::from_parts(data.summary, data.rows).map_err(|e| e.to_string())
 }
 
 pub(super) async fn fetch_text(url: &str) -> Result<String, String> {

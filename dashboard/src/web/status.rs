@@ -8,21 +8,23 @@ impl App {
     pub(super) fn report_status(&self, painted_all: bool) {
         let state = if self.failed {
             "error"
-        } else if self.shown().is_some() && painted_all {
+        } else if self.sweep.is_some() || (self.shown().is_some() && painted_all) {
             "drawn"
         } else {
             "loading"
         };
-        let run = match &self.source {
-            Some(Source::Run(id)) => id.clone(),
-            Some(Source::Live) => self.live_run.clone().unwrap_or_default(),
-            None => String::new(),
+        let (run, sweep) = match &self.source {
+            Some(Source::Run(id)) => (id.clone(), String::new()),
+            Some(Source::Sweep(id)) => (String::new(), id.clone()),
+            Some(Source::Live) => (self.live_run.clone().unwrap_or_default(), String::new()),
+            None => (String::new(), String::new()),
         };
         set_status(
             state,
             &self.message,
             &[
                 ("run", run),
+                ("sweep", sweep),
                 ("scenes", self.state.scenes.len().to_string()),
                 ("live-rows", self.live_rows.to_string()),
                 (

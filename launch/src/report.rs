@@ -1,11 +1,15 @@
 //! `quadmpc report DIR`: re-makes what is made from a finished run directory —
 //! the dashboard images `DIR/report/*.png` (rendered off-screen on any wgpu
-//! adapter, no display) and `DIR/report.md`.
+//! adapter, no display) and `DIR/report.md`; of a sweep directory, its
+//! report.md and `report/sweep.png`.
 
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
 pub fn main(dir: &Path) -> Result<()> {
+    if crate::sweep::is_sweep(dir) {
+        return crate::sweep::report(dir);
+    }
     // report.md first: it needs no GPU, so a renderer that fails cannot cost it.
     let md = crate::report_md::write(dir)?;
     crate::say!("wrote {}", md.display());

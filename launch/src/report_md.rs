@@ -39,10 +39,34 @@ pub fn write(dir: &Path) -> Result<PathBuf> {
         .iter()
         .flat_map(|(w, _)| w.iter().map(ToString::to_string))
         .collect();
-    let md = render(&metrics, scenario.as_ref().map(|(_, s)| s), &warnings);
+    let mut md = render(&metrics, scenario.as_ref().map(|(_, s)| s), &warnings);
+    md.push_str(&sweeps(dir)?);
     let out = dir.join("report.md");
     std::fs::write(&out, md).with_context(|| format!("cannot write {}", out.display()))?;
     Ok(out)
+}
+
+/// The default job's robustness sweeps that `dir` holds, as a section.
+fn sweeps(dir: &Path) -> Result<String> {
+    let mut md = String::new();
+    for (sub, title) in crate::sweep::default_job::SWEEPS {
+        let sweep = dir.join(sub);
+        if !sweep.join("summary.json").is_file() {
+            continue;
+        }
+        if md.is_empty() {
+            md.push_str("## Robustness sweeps\n\n");
+        }
+        let summary = crate::sweep::read_summary(&sweep)?;
+        let _ = writeln!(md, "### {title} (`{sub}/`)\n");
+        md.push_str(&crate::sweep::report_section(
+            &summary,
+            "####",
+            &format!("{sub}/report/sweep.png"),
+            &format!("{sub}/"),
+        ));
+    }
+    Ok(md)
 }
 
 /// The report of `m`; the run's `scenario` gives the vehicle, whose

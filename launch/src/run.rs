@@ -29,6 +29,7 @@ static RUNS: AtomicU32 = AtomicU32::new(0);
 /// `quadmpc run`; `no_pin`: leave every process to the kernel's placement.
 pub fn main(scenario: Option<&Path>, out: Option<&Path>, no_pin: bool) -> Result<()> {
     hang_up_is_terminate();
+    let default_job = scenario.is_none();
     let (scenario, src) = scenario_file::load(scenario)?;
     // Found before anything is written: a missing binary leaves no run directory.
     let bins = Binaries::locate()?;
@@ -43,6 +44,9 @@ pub fn main(scenario: Option<&Path>, out: Option<&Path>, no_pin: bool) -> Result
     }
     let metrics = fly_all(&scenario, &src, &dir, &bins, no_pin)?;
     print_summary(&metrics);
+    if default_job {
+        crate::sweep::default_job::run(&dir)?;
+    }
     render_reports(&dir)?;
     Ok(())
 }

@@ -9,6 +9,10 @@ use std::path::Path;
 /// `scenarios/thesis.toml`.
 pub const THESIS_TOML: &str = include_str!("../../scenarios/thesis.toml");
 
+/// The default job's robustness sweep, the same file as
+/// `scenarios/circle-sweep.toml`.
+pub const CIRCLE_SWEEP_TOML: &str = include_str!("../../scenarios/circle-sweep.toml");
+
 /// Reads and validates a scenario; `None` gives the embedded default.
 /// Returns the scenario and its source text (recorded in the run directory).
 /// Its warnings go to stderr, one line each.

@@ -10,10 +10,10 @@ use shared_types::sweep::{
 };
 use std::collections::BTreeMap;
 
-/// A relative difference of the means of at least this, %, is called a
-/// difference when the sweep has nothing random (every sample the same
-/// flight), where no test applies.
-pub const PRACTICAL_THRESHOLD_PCT: f64 = 5.0;
+/// A difference of the means of at least this share of the larger, %, is
+/// called a difference when the sweep has nothing random (every sample the
+/// same flight), where no test applies; the one threshold of every report.
+pub use quadmpc_metrics::findings::robustness::PRACTICAL_THRESHOLD_PCT;
 
 /// Significance level of every test and interval.
 pub const ALPHA: f64 = 0.05;

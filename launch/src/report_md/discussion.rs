@@ -1,6 +1,7 @@
 //! The discussion: each finding of the run as one sentence with its numbers.
 
 use super::label;
+use quadmpc_metrics::findings::robustness::PRACTICAL_THRESHOLD_PCT;
 use quadmpc_metrics::findings::{
     Disturbed, Diverged, Findings, ModelGap, PathFindings, Saturation, Sensitivity,
 };
@@ -30,7 +31,7 @@ fn ordering(s: &mut String, p: &PathFindings) {
     let _ = writeln!(
         s,
         "- **{}**, no disturbance: horizontal RMSE LMPC {} m, FBL+LMPC {} m, NMPC {} m. \
-         The thesis's ordering NMPC ≤ FBL+LMPC < LMPC {}. The spread between the best and the worst is {} % of the worst.",
+         The thesis's ordering NMPC ≤ FBL+LMPC < LMPC {}. The spread between the best and the worst is {} % of the worst{}.",
         p.trajectory,
         num(o.lmpc_m),
         num(o.fbl_lmpc_m),
@@ -41,6 +42,13 @@ fn ordering(s: &mut String, p: &PathFindings) {
             "**does not hold** here"
         },
         num(o.spread_pct),
+        if o.spread_pct < PRACTICAL_THRESHOLD_PCT {
+            format!(
+                ": below the {PRACTICAL_THRESHOLD_PCT} % that matters in practice, so no controller tracks better here"
+            )
+        } else {
+            String::new()
+        },
     );
 }
 
@@ -77,9 +85,11 @@ fn disturbance(s: &mut String, p: &PathFindings) {
     let parts: Vec<String> = p.disturbance.iter().map(sensitivity).collect();
     let verdict = p.degradation.map_or_else(String::new, |d| {
         format!(
-            " The thesis's \"LMPC and FBL+LMPC degrade more than NMPC\" **{}** in RMSE \
-             (largest gap to NMPC: {} % of the undisturbed RMSE).",
-            if d.holds { "holds" } else { "does not hold" },
+            " On this one noise seed the thesis's \"LMPC and FBL+LMPC degrade more than NMPC\" \
+             would {}hold in RMSE (largest gap to NMPC: {} % of the undisturbed RMSE); one seed \
+             cannot say whether that is significant (the default job's angle-noise sweep \
+             flies the circle over many seeds).",
+            if d.holds { "" } else { "not " },
             num(d.largest_gap_pct)
         )
     });

@@ -2,7 +2,7 @@
 //! processes, `jobs` flights at once, each in its own iceoryx2 namespace and
 //! run directory (`graph/sample-NNNNNN/`, with its telemetry and logs).
 
-use super::{Plan, SweepArgs, interrupt};
+use super::{Plan, interrupt};
 use crate::flight::{self, FlightContext};
 use crate::graph::{self as process_graph, Binaries};
 use crate::placement::{self, Placer};
@@ -26,14 +26,14 @@ pub fn fly(
     plan: &Plan,
     indices: &[u32],
     jobs: usize,
-    args: &SweepArgs,
+    out: &Path,
     done: &(dyn Fn(Vec<SweepRow>) + Sync),
 ) -> Result<()> {
     let bins = Binaries::locate()?;
     let placement = placement::decide(&plan.scenario.graph, false);
     let ctx = Shared {
         plan,
-        out: &args.out,
+        out,
         bins: &bins,
         run: SWEEPS.fetch_add(1, Ordering::Relaxed),
         started: rfc3339_utc(SystemTime::now()),

@@ -5,6 +5,7 @@
 //! with telemetry, report.md and report/sweep.png. `quadmpc sweep merge`
 //! joins shards.
 
+pub mod default_job;
 mod extremes;
 mod files;
 mod graph;
@@ -25,6 +26,7 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 pub use files::{read_rows, read_summary};
+pub use report_md::section as report_section;
 
 /// Which flights keep their telemetry.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -99,16 +101,34 @@ impl Plan {
     }
 }
 
+/// How a resolved sweep is flown and kept.
+struct Options<'a> {
+    out: &'a Path,
+    jobs: Option<usize>,
+    graph: bool,
+    telemetry: Telemetry,
+}
+
 pub fn main(args: &SweepArgs) -> Result<()> {
     let plan = resolve(args)?;
+    let options = Options {
+        out: &args.out,
+        jobs: args.jobs,
+        graph: args.graph,
+        telemetry: args.telemetry,
+    };
+    execute(&plan, &options).map(drop)
+}
+
+fn execute(plan: &Plan, o: &Options) -> Result<SweepSummary> {
     let indices = plan.indices();
-    files::create_dir(&args.out)?;
-    std::fs::write(args.out.join("scenario.toml"), &plan.src)?;
+    files::create_dir(o.out)?;
+    std::fs::write(o.out.join("scenario.toml"), &plan.src)?;
     interrupt::install();
-    let jobs = args
+    let jobs = o
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
-    let mode = if args.graph { "graph" } else { "in-process" };
+    let mode = if o.graph { "graph" } else { "in-process" };
     crate::say!(
         "sweep of '{}': {} of {} samples{}, seed {}, {} {}, {mode}",
         plan.scenario.name,
@@ -123,32 +143,31 @@ pub fn main(args: &SweepArgs) -> Result<()> {
         if jobs == 1 { "worker" } else { "workers" }
     );
     let started = Instant::now();
-    let (rows, flown) = fly(&plan, &indices, jobs, args)?;
+    let (mut rows, flown) = fly(plan, &indices, jobs, o)?;
     let complete = flown.is_ok() && !interrupt::requested();
-    let mut rows = rows;
     rows.sort_by_key(|r| r.sample);
-    files::write_rows(&args.out, &rows)?;
+    files::write_rows(o.out, &rows)?;
     let summary = summarize(
         &rows,
         plan.context(mode, complete, started.elapsed().as_secs_f64()),
     );
-    files::write_summary(&args.out, &summary)?;
+    files::write_summary(o.out, &summary)?;
     print_summary(&summary);
-    if args.telemetry == Telemetry::Extremes {
-        extremes::write(&args.out, &plan, &summary)?;
+    if o.telemetry == Telemetry::Extremes {
+        extremes::write(o.out, plan, &summary)?;
     }
-    report_md::write(&args.out, &summary)?;
-    render_page(&args.out);
+    report_md::write(o.out, &summary)?;
+    render_page(o.out);
     flown?;
     if !complete {
         bail!(
             "interrupted: {} of {} samples flown; rows.csv and summary.json in {} hold them",
             summary.samples_flown,
             indices.len(),
-            args.out.display()
+            o.out.display()
         );
     }
-    Ok(())
+    Ok(summary)
 }
 
 /// The scenario, its `[sweep]`, and the command line's overrides.
@@ -178,9 +197,9 @@ fn fly(
     plan: &Plan,
     indices: &[u32],
     jobs: usize,
-    args: &SweepArgs,
+    o: &Options,
 ) -> Result<(Vec<SweepRow>, Result<()>)> {
-    let file = Mutex::new(files::RowsFile::create(&args.out)?);
+    let file = Mutex::new(files::RowsFile::create(o.out)?);
     let rows = Mutex::new(Vec::new());
     let bar = progress(indices.len());
     let write_error = Mutex::new(None);
@@ -192,10 +211,10 @@ fn fly(
         rows.lock().expect("not poisoned").extend(sample);
         bar.inc(1);
     };
-    let flown = if args.graph {
-        graph::fly(plan, indices, jobs, args, &done)
+    let flown = if o.graph {
+        graph::fly(plan, indices, jobs, o.out, &done)
     } else {
-        let keep = (args.telemetry == Telemetry::All).then_some(args.out.as_path());
+        let keep = (o.telemetry == Telemetry::All).then_some(o.out);
         fly_in_process(plan, indices, jobs, keep, &done)
     };
     bar.finish();
@@ -278,10 +297,27 @@ fn print_summary(s: &SweepSummary) {
     }
 }
 
+/// A sweep directory, not a run directory: rows and a summary, no metrics.json.
+pub fn is_sweep(dir: &Path) -> bool {
+    dir.join(files::SUMMARY).is_file() && dir.join(files::ROWS).is_file()
+}
+
+/// `quadmpc report` of a sweep directory: report.md and report/sweep.png
+/// again from summary.json and rows.csv.
+pub fn report(dir: &Path) -> Result<()> {
+    let md = report_md::write(dir, &read_summary(dir)?)?;
+    crate::say!("wrote {}", md.display());
+    render_page(dir);
+    Ok(())
+}
+
 /// report/sweep.png; a renderer that fails costs only the picture.
 fn render_page(dir: &Path) {
     match quadmpc_dashboard::render_sweep(dir) {
         Ok(page) => crate::say!("wrote {} ({:.1} s)", page.path.display(), page.seconds),
-        Err(e) => eprintln!("warning: cannot render {}/report/sweep.png: {e}", dir.display()),
+        Err(e) => eprintln!(
+            "warning: cannot render {}/report/sweep.png: {e}",
+            dir.display()
+        ),
     }
 }

@@ -441,7 +441,26 @@ pub struct BenchReport {
     pub flight: Option<BenchFlight>,
     /// Why the process-graph rows are missing, if they are.
     pub process_graph_error: Option<String>,
+    /// In-process sweeps of the 43 s circle, one per controller timed.
+    #[serde(default)]
+    pub sweeps: Vec<BenchSweep>,
     pub targets: Vec<BenchTarget>,
+}
+
+/// A sweep flown in this process on every CPU: how many flights a second.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct BenchSweep {
+    pub controller: String,
+    /// Simulated length of each flight, s.
+    pub flight_s: f64,
+    pub flights: usize,
+    /// Workers (CPUs) flying them.
+    pub jobs: usize,
+    pub wall_s: f64,
+    pub flights_per_s: f64,
+    pub flights_per_s_per_core: f64,
+    /// 10 000 flights at this rate, s.
+    pub ten_thousand_flights_s: f64,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

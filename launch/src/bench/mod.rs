@@ -9,10 +9,12 @@
 mod print;
 mod process_graph;
 mod solves;
+mod sweeps;
 
 pub use print::print_table;
 pub use process_graph::{graph_flight, ipc_hop};
 pub use solves::{fbl_mapping, horizon_scaling, plant_step, solves};
+pub use sweeps::sweep_rate;
 
 use crate::graph::Binaries;
 use anyhow::Result;
@@ -28,6 +30,8 @@ pub struct Effort {
     pub cold_samples: usize,
     pub micro_iterations: usize,
     pub ipc_round_trips: usize,
+    /// Samples of the sweep rate, LMPC and NMPC.
+    pub sweep_samples: [u32; 2],
 }
 
 impl Effort {
@@ -36,12 +40,14 @@ impl Effort {
         cold_samples: 200,
         micro_iterations: 20_000,
         ipc_round_trips: 20_000,
+        sweep_samples: [400, 100],
     };
     pub const QUICK: Effort = Effort {
         solve_steps: 200,
         cold_samples: 20,
         micro_iterations: 2000,
         ipc_round_trips: 2000,
+        sweep_samples: [40, 10],
     };
 }
 
@@ -98,6 +104,20 @@ fn targets(r: &BenchReport) -> Vec<BenchTarget> {
             s.solve_us.median <= 2000.0,
         );
     }
+    for (s, limit_s) in r.sweeps.iter().zip([300.0, 600.0]) {
+        add(
+            format!(
+                "10 000 flights of the {:.0} s circle, {}, in-process sweep",
+                s.flight_s, s.controller
+            ),
+            format!("≤ {limit_s:.0} s"),
+            format!(
+                "{:.0} s at {:.1} flights/s ({:.1} per core)",
+                s.ten_thousand_flights_s, s.flights_per_s, s.flights_per_s_per_core
+            ),
+            s.ten_thousand_flights_s <= limit_s,
+        );
+    }
     if let Some(f) = &r.flight {
         add(
             format!("lock-step circle, {:.0} s, lmpc, wall", f.sim_s),
@@ -129,6 +149,9 @@ pub fn report(scenario: &Scenario, effort: Effort, graph: bool) -> Result<BenchR
         plant_rk4_step_ns: plant_step(&scenario.vehicle, effort),
         ..Default::default()
     };
+    for (controller, samples) in ["lmpc", "nmpc"].into_iter().zip(effort.sweep_samples) {
+        r.sweeps.push(sweep_rate(controller, samples)?);
+    }
     if graph {
         let measured = ipc_hop(effort.ipc_round_trips, false).and_then(|one| {
             let two = ipc_hop(effort.ipc_round_trips, true)?;

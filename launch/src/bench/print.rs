@@ -11,6 +11,7 @@ pub fn print_table(r: &BenchReport) {
     );
     solves(r);
     unit_costs(r);
+    sweeps(r);
     if let Some(f) = &r.flight {
         flight(f);
     }
@@ -18,6 +19,37 @@ pub fn print_table(r: &BenchReport) {
         crate::say!("\nprocess graph: not measured: {e}");
     }
     targets(r);
+}
+
+fn sweeps(r: &BenchReport) {
+    if r.sweeps.is_empty() {
+        return;
+    }
+    crate::say!("\nin-process sweep (scenarios/circle-sweep.toml, one controller, every CPU)");
+    crate::say!(
+        "{:<10} {:>8} {:>8} {:>5} {:>8} {:>10} {:>14} {:>16}",
+        "controller",
+        "flight s",
+        "flights",
+        "jobs",
+        "wall s",
+        "flights/s",
+        "per core",
+        "10 000 flights s"
+    );
+    for s in &r.sweeps {
+        crate::say!(
+            "{:<10} {:>8.0} {:>8} {:>5} {:>8.1} {:>10.1} {:>14.1} {:>16.0}",
+            s.controller,
+            s.flight_s,
+            s.flights,
+            s.jobs,
+            s.wall_s,
+            s.flights_per_s,
+            s.flights_per_s_per_core,
+            s.ten_thousand_flights_s
+        );
+    }
 }
 
 fn solves(r: &BenchReport) {

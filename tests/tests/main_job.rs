@@ -500,3 +500,41 @@ fn the_default_jobs_results_are_those_on_record() {
         diff.iter().take(20).cloned().collect::<Vec<_>>().join("\n")
     );
 }
+
+#[test]
+fn the_default_job_ends_with_its_robustness_sweeps_in_report_md() {
+    let (done, _, report) = main_job();
+    assert!(report.contains("## Robustness sweeps"), "no sweep section");
+    for (dir, controllers) in [("sweep-noise", 3), ("sweep-wind", 3)] {
+        let path = done.run.run_dir().join(dir).join("summary.json");
+        let text =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let s: shared_types::sweep::SweepSummary = serde_json::from_str(&text).unwrap();
+        assert!(s.complete && s.random, "{dir}");
+        assert_eq!((s.samples_flown, s.samples), (50, 50), "{dir}");
+        for case in &s.cases {
+            assert_eq!(case.controllers.len(), controllers, "{dir} {}", case.case);
+            assert!(
+                report.contains(&format!("#### {}", case.case)),
+                "{dir}: {} not in report.md",
+                case.case
+            );
+        }
+        // Every comparison the summary makes is a row of report.md, with its verdict.
+        for c in &s.comparisons {
+            assert!(report.contains(&c.verdict), "{dir}: {}", c.verdict);
+        }
+        let worst = s
+            .extremes
+            .iter()
+            .find(|e| e.which == "worst")
+            .expect("a worst sample");
+        assert!(
+            done.run
+                .run_dir()
+                .join(dir)
+                .join(&worst.scenario_file)
+                .is_file()
+        );
+    }
+}

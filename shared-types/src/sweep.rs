@@ -59,14 +59,18 @@ pub struct SweepRow {
 }
 
 impl SweepRow {
-    /// The columns that depend on the machine's speed, not on the flight.
-    pub const TIMING_COLUMNS: [&'static str; 5] = [
-        "solve_p50_us",
-        "solve_p99_us",
-        "solve_max_us",
-        "missed_ticks",
-        "wall_s",
-    ];
+    /// The row without what depends on the machine's speed (compute, missed
+    /// ticks, wall time): what any split of a sweep reproduces exactly.
+    pub fn without_timings(self) -> Self {
+        Self {
+            solve_p50_us: 0.0,
+            solve_p99_us: 0.0,
+            solve_max_us: 0.0,
+            missed_ticks: 0,
+            wall_s: 0.0,
+            ..self
+        }
+    }
 }
 
 /// `summary.json`.
@@ -101,6 +105,23 @@ pub struct SweepSummary {
     pub extremes: Vec<Extreme>,
     /// Wall time of the sweep (a merge: the sum over its shards), s.
     pub wall_s: f64,
+}
+
+impl SweepSummary {
+    /// The summary without what depends on the machine's speed, as
+    /// [`SweepRow::without_timings`].
+    pub fn without_timings(mut self) -> Self {
+        self.wall_s = 0.0;
+        for c in self.cases.iter_mut().flat_map(|c| c.controllers.iter_mut()) {
+            (
+                c.solve_p50_us,
+                c.solve_p99_us,
+                c.solve_max_us,
+                c.missed_ticks,
+            ) = (0.0, 0.0, 0.0, 0);
+        }
+        self
+    }
 }
 
 /// Shard `index` of `count`: the samples with i mod count = index.

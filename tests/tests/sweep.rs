@@ -87,34 +87,17 @@ fn summary(dir: &Path) -> SweepSummary {
     serde_json::from_str(&text).expect("a summary")
 }
 
-/// Everything but the machine's timings (and where the rows came from).
+/// Everything but the machine's timings (and which shard the rows were).
 fn deterministic_rows(dir: &Path) -> Vec<SweepRow> {
     rows(dir)
         .into_iter()
-        .map(|mut r| {
-            (
-                r.solve_p50_us,
-                r.solve_p99_us,
-                r.solve_max_us,
-                r.missed_ticks,
-                r.wall_s,
-            ) = (0.0, 0.0, 0.0, 0, 0.0);
-            r
-        })
+        .map(SweepRow::without_timings)
         .collect()
 }
 
 fn deterministic_summary(dir: &Path) -> SweepSummary {
-    let mut s = summary(dir);
-    (s.wall_s, s.shard) = (0.0, None);
-    for c in s.cases.iter_mut().flat_map(|c| c.controllers.iter_mut()) {
-        (
-            c.solve_p50_us,
-            c.solve_p99_us,
-            c.solve_max_us,
-            c.missed_ticks,
-        ) = (0.0, 0.0, 0.0, 0);
-    }
+    let mut s = summary(dir).without_timings();
+    s.shard = None;
     s
 }
 

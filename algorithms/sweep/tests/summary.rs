@@ -89,7 +89,11 @@ fn a_small_paired_difference_is_found_under_a_large_spread() {
     let ci = c.ci_holm.unwrap();
     assert!(ci[1] < 0.0, "the Holm interval excludes 0: {ci:?}");
     assert!(c.verdict.starts_with("a lower"), "{}", c.verdict);
-    assert!(c.verdict.contains("below the 5 %"), "1.8 % is small: {}", c.verdict);
+    assert!(
+        c.verdict.contains("below the 5 %"),
+        "1.8 % is small: {}",
+        c.verdict
+    );
     // The unpaired view could not tell: the spread is ten times the difference.
     let a = s.cases[0].controllers[0].rmse.unwrap();
     let b = s.cases[0].controllers[1].rmse.unwrap();

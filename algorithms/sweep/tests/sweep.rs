@@ -61,20 +61,8 @@ fn fly(samples: &[u32], jobs: usize) -> Vec<SweepRow> {
     rows
 }
 
-/// The row with its machine-dependent columns cleared.
-fn deterministic(mut r: SweepRow) -> SweepRow {
-    (
-        r.solve_p50_us,
-        r.solve_p99_us,
-        r.solve_max_us,
-        r.missed_ticks,
-        r.wall_s,
-    ) = (0.0, 0.0, 0.0, 0, 0.0);
-    r
-}
-
 fn summary(rows: &[SweepRow]) -> SweepSummary {
-    let mut s = summarize(
+    let s = summarize(
         rows,
         SummaryContext {
             scenario: "sweep-test".into(),
@@ -88,15 +76,7 @@ fn summary(rows: &[SweepRow]) -> SweepSummary {
             wall_s: 0.0,
         },
     );
-    for c in s.cases.iter_mut().flat_map(|c| c.controllers.iter_mut()) {
-        (
-            c.solve_p50_us,
-            c.solve_p99_us,
-            c.solve_max_us,
-            c.missed_ticks,
-        ) = (0.0, 0.0, 0.0, 0);
-    }
-    s
+    s.without_timings()
 }
 
 #[test]
@@ -108,7 +88,11 @@ fn shards_flown_in_any_order_give_the_rows_and_summary_of_the_whole_sweep() {
         .flat_map(|shard| fly(shard, 1))
         .collect();
     sharded.sort_by_key(|r| r.sample);
-    let clean = |rows: Vec<SweepRow>| rows.into_iter().map(deterministic).collect::<Vec<_>>();
+    let clean = |rows: Vec<SweepRow>| {
+        rows.into_iter()
+            .map(SweepRow::without_timings)
+            .collect::<Vec<_>>()
+    };
     assert_eq!(summary(&whole), summary(&sharded));
     assert_eq!(clean(whole.clone()), clean(sharded));
     let masses: Vec<f64> = whole.iter().filter_map(|r| r.mass_scale).collect();

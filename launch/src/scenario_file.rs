@@ -79,5 +79,14 @@ pub fn check(path: &Path) -> Result<()> {
             f.ts_s()
         )?;
     }
+    if let Some(sweep) = &scenario.sweep {
+        writeln!(
+            out,
+            "  sweep: {} samples, seed {}: {}",
+            sweep.samples,
+            sweep.seed,
+            sweep.describe().join("; ")
+        )?;
+    }
     Ok(())
 }

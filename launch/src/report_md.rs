@@ -104,10 +104,10 @@ fn header(s: &mut String, m: &RunMetrics) {
     let _ = writeln!(s, "# quadmpc report — scenario `{}`\n", m.scenario);
     let _ = writeln!(
         s,
-        "Started {} · mode {} · {} flights · wall time {} s{}\n",
+        "Started {} · mode {} · {} · wall time {} s{}\n",
         m.started,
         m.mode,
-        flights,
+        crate::count(flights, "flight"),
         num(m.wall_s),
         if m.complete {
             ""

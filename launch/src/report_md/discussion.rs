@@ -123,10 +123,10 @@ fn saturation(s: &mut String, sat: &[Saturation]) {
         .iter()
         .map(|x| {
             format!(
-                "{} up to {} of the ticks ({} flights)",
+                "{} up to {} of the ticks ({})",
                 label(&x.controller),
                 pct(x.worst_frac),
-                x.flights
+                crate::count(x.flights, "flight")
             )
         })
         .collect();

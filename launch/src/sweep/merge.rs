@@ -41,10 +41,10 @@ pub fn main(dirs: &[PathBuf], out: &Path) -> Result<()> {
     let summary = summarize(&rows, plan.context(&first.summary.mode, true, wall_s));
     files::write_summary(out, &summary)?;
     crate::say!(
-        "merged {} shards: {} samples, {} rows into {}",
-        parts.len(),
-        summary.samples_flown,
-        rows.len(),
+        "merged {}: {}, {} into {}",
+        crate::count(parts.len(), "shard"),
+        crate::count(summary.samples_flown as usize, "sample"),
+        crate::count(rows.len(), "row"),
         out.display()
     );
     extremes::write(out, &plan, &summary)?;

@@ -62,8 +62,11 @@ fn header(s: &SweepSummary) -> String {
         " **Incomplete: the sweep was interrupted.**".to_string()
     };
     format!(
-        "{} of {} samples (seed {}, {}), every controller on the same draws. Drawn: {draws}.{complete}",
-        s.samples_flown, s.samples, s.seed, s.mode
+        "{} of {} (seed {}, {}), every controller on the same draws. Drawn: {draws}.{complete}",
+        s.samples_flown,
+        crate::count(s.samples as usize, "sample"),
+        s.seed,
+        s.mode
     )
 }
 

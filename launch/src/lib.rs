@@ -27,6 +27,7 @@ pub fn count(n: usize, noun: &str) -> String {
 pub mod bench;
 pub mod flight;
 pub mod graph;
+pub mod overrides;
 pub mod placement;
 pub mod recorder;
 pub mod report;

@@ -21,8 +21,13 @@ enum Command {
     /// (no file: the embedded thesis experiment matrix).
     Run {
         scenario: Option<PathBuf>,
+        #[command(flatten)]
+        set: Set,
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Fly only flights whose name contains this text.
+        #[arg(long)]
+        only: Option<String>,
         /// Do not pin a flight's services to one CPU: the kernel places them.
         #[arg(long)]
         no_pin: bool,
@@ -30,6 +35,8 @@ enum Command {
     /// Fly a scenario in one process (same step functions, no IPC): fast checks and sweeps.
     Sim {
         scenario: Option<PathBuf>,
+        #[command(flatten)]
+        set: Set,
         #[arg(long)]
         out: Option<PathBuf>,
         /// Fly only flights whose name contains this text.
@@ -46,7 +53,11 @@ enum Command {
     /// joins shards.
     Sweep(SweepCommand),
     /// Validate a scenario without flying it.
-    Check { scenario: PathBuf },
+    Check {
+        scenario: PathBuf,
+        #[command(flatten)]
+        set: Set,
+    },
     /// Re-make the dashboard images (DIR/report/*.png, off-screen) and report.md
     /// of a finished run directory.
     Report { dir: PathBuf },
@@ -89,6 +100,17 @@ enum Command {
     },
 }
 
+/// `--set key=value`, repeatable: one scenario setting overridden by its
+/// dotted TOML path before validation.
+#[derive(clap::Args)]
+struct Set {
+    /// Override a scenario setting by its dotted TOML path, before validation
+    /// (repeatable): `reference.duration_s=10`, `experiments[0].controllers=["lmpc"]`,
+    /// `plant.model=full` (a bare word is a string).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
 #[derive(clap::Args)]
 #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 struct SweepCommand {
@@ -117,6 +139,8 @@ struct SweepFly {
     /// The scenario; its [sweep] table says what to draw.
     #[arg(required = true)]
     scenario: Option<PathBuf>,
+    #[command(flatten)]
+    set: Set,
     /// Samples (default: [sweep] samples, else 100).
     #[arg(long)]
     samples: Option<u32>,
@@ -154,6 +178,7 @@ fn sweep(cmd: SweepCommand) -> anyhow::Result<()> {
         .ok_or_else(|| anyhow::anyhow!("sweep: --out DIR is required"))?;
     quadmpc::sweep::main(&quadmpc::sweep::SweepArgs {
         scenario: f.scenario.expect("required by clap"),
+        set: f.set.set,
         samples: f.samples,
         seed: f.seed,
         jobs: f.jobs,
@@ -170,22 +195,32 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run {
             scenario,
+            set,
             out,
+            only,
             no_pin,
-        } => quadmpc::run::main(scenario.as_deref(), out.as_deref(), no_pin),
+        } => quadmpc::run::main(&quadmpc::run::RunArgs {
+            scenario: scenario.as_deref(),
+            set: &set.set,
+            out: out.as_deref(),
+            only: only.as_deref(),
+            no_pin,
+        }),
         Command::Sim {
             scenario,
+            set,
             out,
             only,
             attitude,
-        } => quadmpc::sim::main_with(
-            scenario.as_deref(),
-            out.as_deref(),
-            only.as_deref(),
+        } => quadmpc::sim::main(&quadmpc::sim::SimArgs {
+            scenario: scenario.as_deref(),
+            set: &set.set,
+            out: out.as_deref(),
+            only: only.as_deref(),
             attitude,
-        ),
+        }),
         Command::Sweep(cmd) => sweep(cmd),
-        Command::Check { scenario } => quadmpc::scenario_file::check(&scenario),
+        Command::Check { scenario, set } => quadmpc::scenario_file::check(&scenario, &set.set),
         Command::Report { dir } => quadmpc::report::main(&dir),
         Command::Serve {
             dir,

@@ -26,14 +26,28 @@ use std::time::{Instant, SystemTime};
 /// Runs started by this process, for unique namespaces.
 static RUNS: AtomicU32 = AtomicU32::new(0);
 
-/// `quadmpc run`; `no_pin`: leave every process to the kernel's placement.
-pub fn main(scenario: Option<&Path>, out: Option<&Path>, no_pin: bool) -> Result<()> {
+/// What `quadmpc run` was asked.
+pub struct RunArgs<'a> {
+    /// No file: the embedded default job.
+    pub scenario: Option<&'a Path>,
+    /// `--set key=value` overrides of the scenario.
+    pub set: &'a [String],
+    pub out: Option<&'a Path>,
+    /// Fly only the flights whose name contains this.
+    pub only: Option<&'a str>,
+    /// Leave every process to the kernel's placement.
+    pub no_pin: bool,
+}
+
+/// `quadmpc run`.
+pub fn main(args: &RunArgs) -> Result<()> {
     hang_up_is_terminate();
-    let default_job = scenario.is_none();
-    let (scenario, src) = scenario_file::load(scenario)?;
+    let default_job = args.scenario.is_none();
+    let (scenario, src) = scenario_file::load_with(args.scenario, args.set)?;
+    let flights = scenario_file::select(&scenario, args.only)?;
     // Found before anything is written: a missing binary leaves no run directory.
     let bins = Binaries::locate()?;
-    let dir = create_run_dir(out)?;
+    let dir = create_run_dir(args.out)?;
     crate::say!("run directory: {}", dir.display());
     let swept = graph::sweep_dead_runs();
     if !swept.is_empty() {
@@ -42,7 +56,7 @@ pub fn main(scenario: Option<&Path>, out: Option<&Path>, no_pin: bool) -> Result
             swept.len()
         );
     }
-    let metrics = fly_all(&scenario, &src, &dir, &bins, no_pin)?;
+    let metrics = fly_all(&scenario, flights, &src, &dir, &bins, args.no_pin)?;
     print_summary(&metrics);
     if default_job {
         crate::sweep::default_job::run(&dir)?;
@@ -82,12 +96,7 @@ fn create_run_dir(out: Option<&Path>) -> Result<PathBuf> {
             dir
         }
     };
-    if dir.read_dir().is_ok_and(|mut d| d.next().is_some()) {
-        bail!(
-            "run directory {} is not empty: choose another --out",
-            dir.display()
-        );
-    }
+    scenario_file::refuse_non_empty(&dir, "run directory")?;
     for sub in ["telemetry", "logs"] {
         std::fs::create_dir_all(dir.join(sub))
             .with_context(|| format!("cannot create {}", dir.join(sub).display()))?;
@@ -96,12 +105,13 @@ fn create_run_dir(out: Option<&Path>) -> Result<PathBuf> {
         .with_context(|| format!("cannot resolve {}", dir.display()))
 }
 
-/// Flies every flight and writes the run directory. Returns the metrics of
+/// Flies `flights` (of `scenario`) and writes the run directory. Returns the metrics of
 /// a complete run; an interrupted or failed run is an error (its metrics
 /// are on disk, marked incomplete). `graph.parallel_flights` flights fly at
 /// once, each in its own namespace; the first failure stops the others.
 pub fn fly_all(
     scenario: &Scenario,
+    flights: Vec<FlightPlan>,
     src: &str,
     dir: &Path,
     bins: &Binaries,
@@ -119,7 +129,6 @@ pub fn fly_all(
     write_metrics(dir, &base)?;
     let started = Instant::now();
     let run = RUNS.fetch_add(1, Ordering::Relaxed);
-    let flights = scenario.flights();
     let placement = placement::decide(&scenario.graph, no_pin);
     crate::say!("placement: {}", placement.why);
     let state = Flights {
@@ -158,7 +167,7 @@ struct Flights<'a> {
     base: RunMetrics,
     bars: MultiProgress,
     /// Each flight's part of metrics.json as last known (in the air or
-    /// finished), in flight order whatever order they finish in: the file
+    /// finished), in the order of `flights` whatever order they finish in: the file
     /// is rewritten from these whenever one changes, so a killed launcher
     /// leaves every flight it started listed.
     parts: Mutex<Vec<Option<RunMetrics>>>,
@@ -174,21 +183,23 @@ impl Flights<'_> {
     /// cancelled.
     fn work(&self) {
         while !self.cancel.load(Ordering::Relaxed) {
-            let Some(plan) = self.flights.get(self.next.fetch_add(1, Ordering::Relaxed)) else {
+            let slot = self.next.fetch_add(1, Ordering::Relaxed);
+            let Some(plan) = self.flights.get(slot) else {
                 break;
             };
-            if !self.fly(plan) {
+            if !self.fly(slot, plan) {
                 break;
             }
         }
     }
 
-    /// Flies `plan`; whether this worker goes on.
-    fn fly(&self, plan: &FlightPlan) -> bool {
+    /// Flies `plan`, the `slot`th of the run's flights; whether this worker goes on.
+    fn fly(&self, slot: usize, plan: &FlightPlan) -> bool {
         let namespace = graph::flight_namespace(self.run, plan.index);
-        let progress = self.bars.add(progress_bar(plan, self.flights.len()));
+        let title = format!("flight {}/{} {}", slot + 1, self.flights.len(), plan.name);
+        let progress = self.bars.add(progress_bar(plan, &title));
         let cpu = self.placer.place();
-        let update = |o: &FlightOutcome| self.record(plan, o);
+        let update = |o: &FlightOutcome| self.record(slot, plan, o);
         let ctx = FlightContext {
             plan,
             run_dir: self.dir,
@@ -219,14 +230,15 @@ impl Flights<'_> {
                 outcome.diagnosis.clone().unwrap_or_default()
             ));
         }
-        self.record(plan, &outcome);
+        self.record(slot, plan, &outcome);
         true
     }
 
-    /// Keeps what `plan` has so far and rewrites metrics.json with it.
-    fn record(&self, plan: &FlightPlan, o: &FlightOutcome) {
+    /// Keeps what `plan` (the `slot`th flight) has so far and rewrites
+    /// metrics.json with it.
+    fn record(&self, slot: usize, plan: &FlightPlan, o: &FlightOutcome) {
         let mut all = self.parts.lock().expect("not poisoned");
-        all[plan.index] = Some(part(plan, o));
+        all[slot] = Some(part(plan, o));
         let mut metrics = assemble(&self.base, &all);
         metrics.wall_s = self.started.elapsed().as_secs_f64();
         if let Err(e) = write_metrics(self.dir, &metrics) {
@@ -333,14 +345,14 @@ fn write_metrics(dir: &Path, metrics: &RunMetrics) -> Result<()> {
     std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))
 }
 
-fn progress_bar(plan: &FlightPlan, flights: usize) -> ProgressBar {
+fn progress_bar(plan: &FlightPlan, title: &str) -> ProgressBar {
     let bar = ProgressBar::new(plan.ticks());
     let style =
         ProgressStyle::with_template("{prefix:.bold} [{bar:30}] {pos}/{len} ticks {elapsed} {msg}")
             .expect("valid template")
             .progress_chars("=> ");
     bar.set_style(style);
-    bar.set_prefix(format!("flight {}/{flights} {}", plan.index + 1, plan.name));
+    bar.set_prefix(title.to_string());
     bar
 }
 

@@ -1,7 +1,9 @@
 //! Loading scenarios: from a file, or the embedded thesis matrix.
 
 use anyhow::{Context, Result};
-use shared_types::scenario::{MAX_SCENARIO_BYTES, Scenario, ScenarioWarning, too_large};
+use shared_types::scenario::{
+    FlightPlan, MAX_SCENARIO_BYTES, Scenario, ScenarioWarning, too_large,
+};
 use std::io::Read;
 use std::path::Path;
 
@@ -17,23 +19,74 @@ pub const CIRCLE_SWEEP_TOML: &str = include_str!("../../scenarios/circle-sweep.t
 /// Returns the scenario and its source text (recorded in the run directory).
 /// Its warnings go to stderr, one line each.
 pub fn load(path: Option<&Path>) -> Result<(Scenario, String)> {
-    let (scenario, src, warnings) = load_with_warnings(path)?;
-    let origin = path.map_or("embedded thesis.toml".into(), |p| p.display().to_string());
+    load_with(path, &[])
+}
+
+/// As [`load`], with the command line's `--set key=value` overrides applied
+/// before validation; the text returned is the edited one, so a run
+/// directory's scenario.toml flies the same again.
+pub fn load_with(path: Option<&Path>, overrides: &[String]) -> Result<(Scenario, String)> {
+    let (scenario, src, warnings) = load_with_warnings(path, overrides)?;
     for w in &warnings {
-        eprintln!("warning: {origin}: {w}");
+        eprintln!("warning: {}: {w}", origin(path, overrides));
     }
     Ok((scenario, src))
 }
 
-/// [`load`] without printing: the scenario, its text and its warnings.
-pub fn load_with_warnings(path: Option<&Path>) -> Result<(Scenario, String, Vec<ScenarioWarning>)> {
-    let (src, origin) = match path {
-        Some(p) => (read_capped(p)?, p.display().to_string()),
-        None => (THESIS_TOML.to_string(), "embedded thesis.toml".to_string()),
+/// [`load_with`] without printing: the scenario, its text and its warnings.
+pub fn load_with_warnings(
+    path: Option<&Path>,
+    overrides: &[String],
+) -> Result<(Scenario, String, Vec<ScenarioWarning>)> {
+    let src = match path {
+        Some(p) => read_capped(p)?,
+        None => THESIS_TOML.to_string(),
     };
-    let scenario = Scenario::parse(&src).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
+    let src = crate::overrides::apply(&src, overrides).with_context(|| origin(path, &[]))?;
+    let scenario =
+        Scenario::parse(&src).map_err(|e| anyhow::anyhow!("{}: {e}", origin(path, overrides)))?;
     let warnings = scenario.warnings(&src);
     Ok((scenario, src, warnings))
+}
+
+/// Where a scenario's text came from, for its messages (whose lines are of
+/// the edited text when there are overrides).
+fn origin(path: Option<&Path>, overrides: &[String]) -> String {
+    let file = path.map_or("embedded thesis.toml".into(), |p| p.display().to_string());
+    if overrides.is_empty() {
+        file
+    } else {
+        format!("{file} with --set")
+    }
+}
+
+/// The flights of `scenario` whose name contains `only` (all without it);
+/// none matching is an error. Each keeps its `index` in the scenario.
+pub fn select(scenario: &Scenario, only: Option<&str>) -> Result<Vec<FlightPlan>> {
+    let flights: Vec<_> = scenario
+        .flights()
+        .into_iter()
+        .filter(|f| only.is_none_or(|o| f.name.contains(o)))
+        .collect();
+    if flights.is_empty() {
+        anyhow::bail!(
+            "no flight of '{}' matches --only '{}'",
+            scenario.name,
+            only.unwrap_or("")
+        );
+    }
+    Ok(flights)
+}
+
+/// Refuses an output directory that holds files (`what`: "run directory").
+pub fn refuse_non_empty(dir: &Path, what: &str) -> Result<()> {
+    if dir.read_dir().is_ok_and(|mut d| d.next().is_some()) {
+        anyhow::bail!(
+            "{what} {} is not empty: choose another --out",
+            dir.display()
+        );
+    }
+    Ok(())
 }
 
 /// The file's text, refused without reading on when it is larger than any
@@ -61,14 +114,16 @@ fn read_capped(p: &Path) -> Result<String> {
     })
 }
 
-/// `quadmpc check`: validate and summarise (warnings on stderr).
-pub fn check(path: &Path) -> Result<()> {
+/// `quadmpc check`: validate and summarise (warnings on stderr), with the
+/// `--set` overrides applied.
+pub fn check(path: &Path, overrides: &[String]) -> Result<()> {
     use std::io::Write;
-    let (scenario, _) = load(Some(path))?;
+    let (scenario, _) = load_with(Some(path), overrides)?;
     let flights = scenario.flights();
     // Written, not printed: `quadmpc check f | head` must not panic on a closed pipe.
     let mut out = std::io::stdout().lock();
-    writeln!(out, "{}: ok — {} flights", path.display(), flights.len())?;
+    let n = crate::count(flights.len(), "flight");
+    writeln!(out, "{}: ok — {n}", path.display())?;
     for f in &flights {
         writeln!(
             out,
@@ -82,8 +137,8 @@ pub fn check(path: &Path) -> Result<()> {
     if let Some(sweep) = &scenario.sweep {
         writeln!(
             out,
-            "  sweep: {} samples, seed {}: {}",
-            sweep.samples,
+            "  sweep: {}, seed {}: {}",
+            crate::count(sweep.samples as usize, "sample"),
             sweep.seed,
             sweep.describe().join("; ")
         )?;

@@ -4,7 +4,7 @@
 //! with mode "in-process", and the scenario flown).
 
 use crate::scenario_file;
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use quadmpc_sim::{FlightMetrics, FlightResult, fly};
 use shared_types::ControllerKind;
 use shared_types::graph;
@@ -15,33 +15,52 @@ use shared_types::scenario::FlightPlan;
 use std::path::Path;
 use std::time::{Instant, SystemTime};
 
-/// `quadmpc sim [SCENARIO] [--out DIR] [--only TEXT]`.
-pub fn main(scenario: Option<&Path>, out: Option<&Path>, only: Option<&str>) -> Result<()> {
-    main_with(scenario, out, only, None)
+/// What `quadmpc sim` was asked.
+pub struct SimArgs<'a> {
+    /// No file: the embedded default job.
+    pub scenario: Option<&'a Path>,
+    /// `--set key=value` overrides of the scenario.
+    pub set: &'a [String],
+    /// The run directory to write (refused when it holds files).
+    pub out: Option<&'a Path>,
+    /// Fly only the flights whose name contains this.
+    pub only: Option<&'a str>,
+    /// Every flight's attitude controller instead of the scenario's.
+    pub attitude: Option<ControllerKind>,
 }
 
-/// As [`main`], with every flight's attitude controller replaced by
-/// `attitude` (e.g. the fallback PD) when given.
+/// `quadmpc sim [SCENARIO] [--set K=V]… [--out DIR] [--only TEXT] [--attitude C]`.
+pub fn main(args: &SimArgs) -> Result<()> {
+    let (scenario, src) = scenario_file::load_with(args.scenario, args.set)?;
+    let flights = scenario_file::select(&scenario, args.only)?;
+    if let Some(dir) = args.out {
+        scenario_file::refuse_non_empty(dir, "run directory")?;
+    }
+    fly_into(
+        &flights,
+        &scenario.name,
+        &src,
+        args.out,
+        args.attitude,
+        true,
+    )
+    .map(drop)
+}
+
+/// [`main`] without overrides.
 pub fn main_with(
     scenario: Option<&Path>,
     out: Option<&Path>,
     only: Option<&str>,
     attitude: Option<ControllerKind>,
 ) -> Result<()> {
-    let (scenario, src) = scenario_file::load(scenario)?;
-    let flights: Vec<_> = scenario
-        .flights()
-        .into_iter()
-        .filter(|f| only.is_none_or(|o| f.name.contains(o)))
-        .collect();
-    if flights.is_empty() {
-        bail!(
-            "no flight of '{}' matches --only '{}'",
-            scenario.name,
-            only.unwrap_or("")
-        );
-    }
-    fly_into(&flights, &scenario.name, &src, out, attitude, true).map(drop)
+    main(&SimArgs {
+        scenario,
+        set: &[],
+        out,
+        only,
+        attitude,
+    })
 }
 
 /// Flies `flights` (of the scenario `name`, source `src`) in this process;

@@ -42,6 +42,8 @@ pub enum Telemetry {
 #[derive(Debug, Clone)]
 pub struct SweepArgs {
     pub scenario: PathBuf,
+    /// `--set key=value` overrides of the scenario.
+    pub set: Vec<String>,
     pub samples: Option<u32>,
     pub seed: Option<u64>,
     pub jobs: Option<usize>,
@@ -130,17 +132,16 @@ fn execute(plan: &Plan, o: &Options) -> Result<SweepSummary> {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
     let mode = if o.graph { "graph" } else { "in-process" };
     crate::say!(
-        "sweep of '{}': {} of {} samples{}, seed {}, {} {}, {mode}",
+        "sweep of '{}': {} of {}{}, seed {}, {}, {mode}",
         plan.scenario.name,
         indices.len(),
-        plan.samples,
+        crate::count(plan.samples as usize, "sample"),
         plan.shard.map_or(String::new(), |s| format!(
             " (shard {}/{})",
             s.index, s.count
         )),
         plan.seed,
-        jobs,
-        if jobs == 1 { "worker" } else { "workers" }
+        crate::count(jobs, "worker")
     );
     let started = Instant::now();
     let (mut rows, flown) = fly(plan, &indices, jobs, o)?;
@@ -161,9 +162,9 @@ fn execute(plan: &Plan, o: &Options) -> Result<SweepSummary> {
     flown?;
     if !complete {
         bail!(
-            "interrupted: {} of {} samples flown; rows.csv and summary.json in {} hold them",
+            "interrupted: {} of {} flown; rows.csv and summary.json in {} hold them",
             summary.samples_flown,
-            indices.len(),
+            crate::count(indices.len(), "sample"),
             o.out.display()
         );
     }
@@ -172,7 +173,7 @@ fn execute(plan: &Plan, o: &Options) -> Result<SweepSummary> {
 
 /// The scenario, its `[sweep]`, and the command line's overrides.
 pub(crate) fn resolve(args: &SweepArgs) -> Result<Plan> {
-    let (scenario, src) = scenario_file::load(Some(&args.scenario))?;
+    let (scenario, src) = scenario_file::load_with(Some(&args.scenario), &args.set)?;
     let settings = scenario.sweep.clone().unwrap_or_default();
     let samples = args.samples.unwrap_or(settings.samples);
     if !(1..=MAX_SAMPLES).contains(&samples) {

@@ -1,0 +1,191 @@
+//! The `quadmpc` command line as a user meets it: `--only` and `--set` on
+//! every command that loads a scenario, refused output directories,
+//! counts in the singular.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Two short tracking flights (1 s each).
+const SCENARIO: &str = r#"
+name = "short"
+[[experiments]]
+name = "t"
+kind = "tracking"
+trajectories = ["circle", "helix"]
+controllers = ["lmpc"]
+duration_s = 1.0
+"#;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("quadmpc-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scenario = dir.join("s.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    dir
+}
+
+fn quadmpc(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_quadmpc"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .unwrap()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn run_only_matching_nothing_names_scenario_and_text_and_writes_nothing() {
+    let dir = scratch("only");
+    let o = quadmpc(
+        &["run", "s.toml", "--only", "nowhere", "--out", "run"],
+        &dir,
+    );
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("no flight of 'short' matches --only 'nowhere'"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.join("run").exists());
+    assert!(!dir.join("runs").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn set_overrides_the_scenario_of_check() {
+    let dir = scratch("set-check");
+    let o = quadmpc(&["check", "s.toml"], &dir);
+    assert!(stdout(&o).contains("ok — 2 flights"), "{}", stdout(&o));
+    let o = quadmpc(
+        &[
+            "check",
+            "s.toml",
+            "--set",
+            "experiments[0].trajectories=[\"helix\"]",
+            "--set",
+            "sweep.samples=1",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("ok — 1 flight\n"), "{out}");
+    assert!(
+        out.contains("t/helix/lmpc") && !out.contains("circle"),
+        "{out}"
+    );
+    assert!(out.contains("sweep: 1 sample,"), "{out}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn set_errors_name_the_argument_or_the_key_and_line() {
+    let dir = scratch("set-errors");
+    for (arg, why) in [
+        ("np20", "--set 'np20': expected key=value"),
+        ("=1", "--set '=1': the key before '=' is empty"),
+        (
+            "experiments[1].name=x",
+            "experiments[1] is past the end (experiments has 1 entry)",
+        ),
+    ] {
+        let o = quadmpc(&["check", "s.toml", "--set", arg], &dir);
+        assert!(!o.status.success(), "{arg}");
+        assert!(stderr(&o).contains(why), "{arg}: {}", stderr(&o));
+    }
+    // A value the scenario refuses: its key and its line in the edited text.
+    let arg = "plant.model=fancy".to_string();
+    let edited = quadmpc::overrides::apply(SCENARIO, std::slice::from_ref(&arg)).unwrap();
+    let line = 1 + edited.lines().position(|l| l.contains("fancy")).unwrap();
+    let o = quadmpc(&["check", "s.toml", "--set", &arg], &dir);
+    let want =
+        format!("s.toml with --set: line {line}, column 9: plant.model: unknown variant `fancy`");
+    assert!(stderr(&o).contains(&want), "{want}\n{}", stderr(&o));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn set_edits_the_embedded_default_job() {
+    let dir = scratch("set-default");
+    let o = quadmpc(&["run", "--set", "name=renamed", "--only", "nowhere"], &dir);
+    assert!(
+        stderr(&o).contains("no flight of 'renamed' matches"),
+        "{}",
+        stderr(&o)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn sim_records_the_edited_scenario_and_refuses_a_non_empty_out() {
+    let dir = scratch("sim");
+    let o = quadmpc(
+        &[
+            "sim",
+            "s.toml",
+            "--only",
+            "helix",
+            "--set",
+            "reference.duration_s=0.5",
+            "--set",
+            "experiments[0].duration_s=0.5",
+            "--out",
+            "run",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let recorded = std::fs::read_to_string(dir.join("run/scenario.toml")).unwrap();
+    assert!(recorded.contains("duration_s = 0.5"), "{recorded}");
+    let o = quadmpc(&["check", "run/scenario.toml"], &dir);
+    assert!(stdout(&o).contains("(0.5 s,"), "{}", stdout(&o));
+
+    let o = quadmpc(&["sim", "s.toml", "--out", "run"], &dir);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("run/ is not empty: choose another --out")
+            || stderr(&o).contains("run is not empty: choose another --out"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("run/scenario.toml")).unwrap(),
+        recorded,
+        "a refused --out is left as it was"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn sweep_takes_set() {
+    let dir = scratch("sweep");
+    let o = quadmpc(
+        &[
+            "sweep",
+            "s.toml",
+            "--set",
+            "sweep.samples=1",
+            "--set",
+            "experiments[0].trajectories=[\"circle\"]",
+            "--telemetry",
+            "none",
+            "--out",
+            "sweep",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("1 of 1 sample,"), "{}", stdout(&o));
+    let summary = std::fs::read_to_string(dir.join("sweep/summary.json")).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
+    assert_eq!(summary["samples"], 1);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -20,9 +20,11 @@ enum Command {
     /// Fly a scenario through the process graph and write the run directory
     /// (no file: the embedded thesis experiment matrix).
     Run {
+        /// The scenario file (default: the embedded thesis.toml, then its sweeps).
         scenario: Option<PathBuf>,
         #[command(flatten)]
         set: Set,
+        /// The run directory (must be empty or new; default: runs/<UTC time>).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Fly only flights whose name contains this text.
@@ -34,9 +36,11 @@ enum Command {
     },
     /// Fly a scenario in one process (same step functions, no IPC): fast checks and sweeps.
     Sim {
+        /// The scenario file (default: the embedded thesis.toml).
         scenario: Option<PathBuf>,
         #[command(flatten)]
         set: Set,
+        /// Also write a run directory here (must be empty or new).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Fly only flights whose name contains this text.
@@ -54,18 +58,24 @@ enum Command {
     Sweep(SweepCommand),
     /// Validate a scenario without flying it.
     Check {
+        /// The scenario file.
         scenario: PathBuf,
         #[command(flatten)]
         set: Set,
     },
     /// Re-make the dashboard images (DIR/report/*.png, off-screen) and report.md
     /// of a finished run directory.
-    Report { dir: PathBuf },
+    Report {
+        /// A run directory (or a sweep directory).
+        dir: PathBuf,
+    },
     /// Serve the browser dashboard for the runs under DIR (or one run
     /// directory) and the live run.
     Serve {
+        /// The runs to serve: a tree of run and sweep directories, or one run directory.
         #[arg(default_value = "runs")]
         dir: PathBuf,
+        /// TCP port to listen on.
         #[arg(long, default_value_t = 8080)]
         port: u16,
         /// Address to listen on. Beyond loopback, POST /api/swap needs a
@@ -86,6 +96,7 @@ enum Command {
     Bench {
         /// Scenario whose vehicle and controller settings to time (default: the thesis's).
         scenario: Option<PathBuf>,
+        /// Print one `quadmpc.bench/1` JSON object instead of the table.
         #[arg(long)]
         json: bool,
         /// Fewer samples: a quick look, not a measurement to quote.
@@ -95,6 +106,7 @@ enum Command {
     /// The echo side of `quadmpc bench`'s IPC hop (started by the bench).
     #[command(name = "ipc-echo", hide = true)]
     IpcEcho {
+        /// The iceoryx2 namespace of the hop.
         #[arg(long)]
         namespace: String,
     },

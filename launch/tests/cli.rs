@@ -1,6 +1,6 @@
 //! The `quadmpc` command line as a user meets it: `--only` and `--set` on
-//! every command that loads a scenario, refused output directories,
-//! counts in the singular.
+//! every command that loads a scenario, refused output directories, help
+//! text for every option, counts in the singular.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -188,4 +188,66 @@ fn sweep_takes_set() {
     let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
     assert_eq!(summary["samples"], 1);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The option and argument lines of clap's help ("  -x, --name <V>  text",
+/// "      --name <V>", "  <ARG>  text") that carry no description, on the
+/// line itself or (long help) on the more indented line below it.
+fn undescribed(help: &str) -> Vec<String> {
+    let lines: Vec<&str> = help.lines().collect();
+    let indent = |l: &str| l.len() - l.trim_start().len();
+    let is_name =
+        |l: &str| (2..=6).contains(&indent(l)) && l.trim_start().starts_with(['-', '<', '[']);
+    let described = |i: usize| {
+        let name = lines[i].trim_start();
+        let inline = name
+            .find("  ")
+            .is_some_and(|j| !name[j..].trim().is_empty());
+        let below = lines.get(i + 1).is_some_and(|next| {
+            indent(next) > indent(lines[i]) && !is_name(next) && !next.trim().is_empty()
+        });
+        inline || below
+    };
+    (0..lines.len())
+        .filter(|&i| is_name(lines[i]) && !described(i))
+        .map(|i| lines[i].to_string())
+        .collect()
+}
+
+#[test]
+fn every_option_of_every_command_has_help() {
+    let dir = std::env::temp_dir();
+    let commands: &[&[&str]] = &[
+        &[],
+        &["run"],
+        &["sim"],
+        &["sweep"],
+        &["sweep", "merge"],
+        &["check"],
+        &["report"],
+        &["serve"],
+        &["bench"],
+    ];
+    for cmd in commands {
+        let mut args = cmd.to_vec();
+        args.push("--help");
+        let o = quadmpc(&args, &dir);
+        let help = stdout(&o);
+        assert!(o.status.success() && help.contains("Usage:"), "{args:?}");
+        assert_eq!(
+            undescribed(&help),
+            Vec::<String>::new(),
+            "{args:?}:\n{help}"
+        );
+    }
+    assert!(stdout(&quadmpc(&["run", "--help"], &dir)).contains("--set <KEY=VALUE>"));
+}
+
+#[test]
+fn the_help_check_finds_an_undescribed_option() {
+    let help = "Arguments:\n  <SCENARIO>\n  [DIR]\n          The runs\n\nOptions:\n      --out <OUT>\n      --only <ONLY>  Fly only these\n  -h, --help\n";
+    assert_eq!(
+        undescribed(help),
+        ["  <SCENARIO>", "      --out <OUT>", "  -h, --help"]
+    );
 }

@@ -35,6 +35,7 @@ pub enum Telemetry {
     Extremes,
     /// Every sample (large: one run directory per sample).
     All,
+    /// None: rows.csv and summary.json only.
     None,
 }
 

@@ -533,7 +533,7 @@ impl VelocityFormMpc {
                     (fx[i] + forced).abs() <= ANGLE_LIMITS_RAD[i % 3]
                 })
             };
-            let Some(it) = blk.qp.solve(None, None, &blk.q, &blk.b, angles_ok) else {
+            let Some(it) = blk.qp.solve(None, || None, &blk.q, &blk.b, angles_ok) else {
                 solved = false;
                 break;
             };

@@ -315,14 +315,16 @@ impl SoftAngleQp {
         })
     }
 
-    /// Solves with the current data (`p`/`a` given when they changed since
-    /// the last call); `angles_ok` tells whether the angles predicted by a
-    /// relaxed solution's moves keep the limits. Returns the interior-point
-    /// iterations of the solves made, or `None` if no usable solution.
-    pub fn solve(
+    /// Solves with the current data (`p` given when it changed since the
+    /// last call, `a` giving A when it changed and the full QP is needed:
+    /// its angle rows are only worth making then); `angles_ok` tells whether
+    /// the angles predicted by a relaxed solution's moves keep the limits.
+    /// Returns the interior-point iterations of the solves made, or `None`
+    /// if no usable solution.
+    pub fn solve<'m>(
         &mut self,
         p: Option<&DMatrix<f64>>,
-        a: Option<&DMatrix<f64>>,
+        a: impl FnOnce() -> Option<&'m DMatrix<f64>>,
         q: &[f64],
         b: &[f64],
         angles_ok: impl FnOnce(&[f64]) -> bool,
@@ -341,7 +343,7 @@ impl SoftAngleQp {
         if let Some(p) = p {
             full.set_p(p);
         }
-        if let Some(a) = a {
+        if let Some(a) = a() {
             full.set_a(a);
         }
         full.set_q(q);

@@ -235,14 +235,13 @@ impl Problem {
             self.jac_x[i] = jx;
             self.jac_u[i] = ju;
         }
-        // S_{i+1} = A_i S_i + B_i E_i, E_i = [I … I 0 …] (moves l ≤ i).
+        // S_{i+1} = A_i S_i + B_i E_i, E_i = [I … I 0 …] (moves l ≤ i). A
+        // move l > i has not happened by step i: its block, and its entries
+        // of S (zero since set-up), stay zero.
         self.sens.fill(Matrix6x3::zeros());
         for i in 0..np {
-            for (l, block) in self.sens.iter_mut().enumerate() {
-                *block = self.jac_x[i] * *block;
-                if l <= i {
-                    *block += self.jac_u[i];
-                }
+            for (l, block) in self.sens.iter_mut().enumerate().take(i + 1) {
+                *block = self.jac_x[i] * *block + self.jac_u[i];
                 for (k, &row) in ANGLE_ROWS.iter().enumerate() {
                     for c in 0..3 {
                         self.sy[(3 * i + k, 3 * l + c)] = block[(row, c)];
@@ -256,11 +255,14 @@ impl Problem {
         self.y_aff.gemv(-1.0, &self.sy, &self.moves, 1.0);
 
         // Cost: Σ (y_aff + S ΔU − r)ᵀQ(…) + ΔUᵀRΔU, times 2 for the ½ of the QP.
-        self.qsy.copy_from(&self.sy);
         for i in 0..np3 {
-            let w = self.q_weights[i % 3];
-            self.resid[i] = w * (self.y_aff[i] - r[i % 3]);
-            self.qsy.row_mut(i).scale_mut(w);
+            self.resid[i] = self.q_weights[i % 3] * (self.y_aff[i] - r[i % 3]);
+        }
+        // Q·S column by column (contiguous), not row by row.
+        for (q_col, s_col) in self.qsy.column_iter_mut().zip(self.sy.column_iter()) {
+            for (i, (q, s)) in q_col.into_iter().zip(s_col.iter()).enumerate() {
+                *q = s * self.q_weights[i % 3];
+            }
         }
         self.q_moves.gemv_tr(2.0, &self.sy, &self.resid, 0.0);
         self.p_moves.gemm_tr(2.0, &self.sy, &self.qsy, 0.0);
@@ -275,14 +277,9 @@ impl Problem {
             (bounds.coupled_lower, bounds.coupled_upper) = rot.bounds(self.thrust_n);
         }
         let o = self.input.write_b(&mut self.b, nc, u_prev, &bounds);
+        // The angle rows of A (±S) are written only when the full QP is
+        // needed (`angle_rows_of_a`): the relaxed QP answers most iterates.
         if self.angle_rows {
-            for c in 0..nc3 {
-                for i in 0..np3 {
-                    let v = self.sy[(i, c)];
-                    self.a[(o + i, c)] = v;
-                    self.a[(o + np3 + i, c)] = -v;
-                }
-            }
             for i in 0..np3 {
                 let lim = ANGLE_LIMITS_RAD[i % 3];
                 self.b[o + i] = lim - self.y_aff[i];
@@ -290,6 +287,20 @@ impl Problem {
             }
         }
     }
+}
+
+/// The angle rows of A at this iterate, +S then −S from row `first` on
+/// (the input and rotor rows above them do not change).
+fn angle_rows_of_a<'m>(
+    a: &'m mut DMatrix<f64>,
+    sy: &DMatrix<f64>,
+    first: usize,
+) -> &'m DMatrix<f64> {
+    let shape = sy.shape();
+    a.view_mut((first, 0), shape).copy_from(sy);
+    a.view_mut((first + shape.0, 0), shape)
+        .zip_apply(sy, |lower, s| *lower = -s);
+    a
 }
 
 /// NMPC of the attitude; see the module documentation.
@@ -311,6 +322,10 @@ impl Nmpc {
         let mut problem = Problem::new(settings, &limits, vehicle);
         // Set the QP up (and let clarabel equilibrate it) on the data at rest.
         problem.linearise(&Vector6::zeros(), &Vector3::zeros(), &Vector3::zeros());
+        if problem.angle_rows {
+            let first = problem.input_rows();
+            angle_rows_of_a(&mut problem.a, &problem.sy, first);
+        }
         let qp = SoftAngleQp::new(
             &problem.p,
             problem.p_pattern(),
@@ -344,14 +359,19 @@ impl Nmpc {
     ) -> Option<f64> {
         let pb = &mut self.problem;
         pb.linearise(x0, u_prev, r);
-        let (sy, y_aff, y) = (&pb.sy, &pb.y_aff, &mut pb.y_check);
+        let first_angle_row = pb.input_rows();
+        let (sy, y_aff, y, a) = (&pb.sy, &pb.y_aff, &mut pb.y_check, &mut pb.a);
         let angles_ok = |moves: &[f64]| {
             y.copy_from(y_aff);
             y.gemv(1.0, sy, &DVectorView::from_slice(moves, moves.len()), 1.0);
             within_angle_limits(y.as_slice())
         };
+        let full_a = move || {
+            let a = a; // moved, not reborrowed: the A returned outlives the closure
+            Some(angle_rows_of_a(a, sy, first_angle_row))
+        };
         self.qp
-            .solve(Some(&pb.p), Some(&pb.a), &pb.q, &pb.b, angles_ok)?;
+            .solve(Some(&pb.p), full_a, &pb.q, &pb.b, angles_ok)?;
         let z = self.qp.moves();
         let step = z
             .iter()

@@ -18,6 +18,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use shared_types::ServiceKind;
 use shared_types::outputs::{RunMetrics, rfc3339_utc};
 use shared_types::scenario::{FlightPlan, LoopMode, Scenario};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicUsize, Ordering};
@@ -217,12 +218,16 @@ impl Flights<'_> {
         let outcome = match flown {
             Ok(o) => o,
             Err(e) => {
-                progress.abandon_with_message("failed");
+                self.finished(&progress, format!("{title}: failed"));
                 self.fail(format!("flight {}: {e:#}", plan.name));
                 return false;
             }
         };
-        progress.finish_with_message(summary_line(&outcome));
+        let ticks = format!("{}/{} ticks", outcome.rows.len(), plan.ticks());
+        self.finished(
+            &progress,
+            format!("{title}: {ticks}, {}", summary_line(&outcome)),
+        );
         if (outcome.interrupted && !outcome.cancelled) || outcome.fatal {
             self.fail(format!(
                 "flight {}: {}",
@@ -232,6 +237,18 @@ impl Flights<'_> {
         }
         self.record(slot, plan, &outcome);
         true
+    }
+
+    /// A finished flight's bar gives way to its one line: above the other
+    /// bars on a terminal, else a plain line on stdout (a log, a pipe).
+    fn finished(&self, bar: &ProgressBar, line: String) {
+        bar.finish_and_clear();
+        self.bars.remove(bar);
+        if std::io::stderr().is_terminal() {
+            let _ = self.bars.println(line);
+        } else {
+            crate::say!("{line}");
+        }
     }
 
     /// Keeps what `plan` (the `slot`th flight) has so far and rewrites
@@ -362,9 +379,15 @@ fn summary_line(o: &FlightOutcome) -> String {
         "{:.1} s wall, {:.0} ticks/s, {missed} missed",
         o.wall_s, o.services.ticks_per_s
     );
-    if o.diverged {
-        s.push_str(", DIVERGED");
-    }
+    s.push_str(if o.diverged {
+        ", DIVERGED"
+    } else if o.interrupted {
+        ", interrupted"
+    } else if o.fatal {
+        ", failed"
+    } else {
+        ", ok"
+    });
     if let Some(d) = &o.diagnosis {
         s.push_str(&format!(" — {d}"));
     }

@@ -1,6 +1,7 @@
 //! The `quadmpc` command line as a user meets it: `--only` and `--set` on
 //! every command that loads a scenario, refused output directories, help
-//! text for every option, counts in the singular.
+//! text for every option, counts in the singular, plain progress lines
+//! when the output is a file.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -250,4 +251,36 @@ fn the_help_check_finds_an_undescribed_option() {
         undescribed(help),
         ["  <SCENARIO>", "      --out <OUT>", "  -h, --help"]
     );
+}
+
+/// Through the process graph (needs `cargo build -p quadmpc-services`).
+#[test]
+fn run_into_files_prints_one_plain_line_per_flight() {
+    let dir = scratch("run-lines");
+    let o = quadmpc(&["run", "s.toml", "--only", "t/", "--out", "run"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    // In the order they land, which parallel flights may swap.
+    let mut lines: Vec<&str> = out.lines().filter(|l| l.starts_with("flight ")).collect();
+    lines.sort();
+    assert_eq!(lines.len(), 2, "{out}");
+    assert!(
+        lines[0].starts_with("flight 1/2 t/circle/lmpc: 100/100 ticks, "),
+        "{out}"
+    );
+    assert!(
+        lines[1].starts_with("flight 2/2 t/helix/lmpc: 100/100 ticks, "),
+        "{out}"
+    );
+    assert!(
+        lines
+            .iter()
+            .all(|l| l.contains(" s wall") && l.contains(", ok"))
+    );
+    assert!(
+        !stderr(&o).contains("ticks"),
+        "no bars in a file: {}",
+        stderr(&o)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

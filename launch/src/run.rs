@@ -59,7 +59,8 @@ pub fn main(args: &RunArgs) -> Result<()> {
     }
     let metrics = fly_all(&scenario, flights, &src, &dir, &bins, args.no_pin)?;
     print_summary(&metrics);
-    if default_job {
+    // `--only` asks for those flights alone, not the default job's sweeps.
+    if default_job && args.only.is_none() {
         crate::sweep::default_job::run(&dir)?;
     }
     render_reports(&dir)?;

@@ -117,11 +117,22 @@ fn read_capped(p: &Path) -> Result<String> {
 /// `quadmpc check`: validate and summarise (warnings on stderr), with the
 /// `--set` overrides applied.
 pub fn check(path: &Path, overrides: &[String]) -> Result<()> {
-    use std::io::Write;
     let (scenario, _) = load_with(Some(path), overrides)?;
+    // Written, not printed: `quadmpc check f | head` must not panic, and
+    // the pipe closed early is what the reader wanted, not an error.
+    match summarise(&mut std::io::stdout().lock(), path, &scenario) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => Ok(r?),
+    }
+}
+
+/// `check`'s listing: the count, one line per flight, the sweep.
+fn summarise(
+    out: &mut impl std::io::Write,
+    path: &Path,
+    scenario: &Scenario,
+) -> std::io::Result<()> {
     let flights = scenario.flights();
-    // Written, not printed: `quadmpc check f | head` must not panic on a closed pipe.
-    let mut out = std::io::stdout().lock();
     let n = crate::count(flights.len(), "flight");
     writeln!(out, "{}: ok — {n}", path.display())?;
     for f in &flights {

@@ -284,3 +284,51 @@ fn run_into_files_prints_one_plain_line_per_flight() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The embedded default job with `--set` and `--only`: the edited thesis
+/// matrix recorded, one flight flown, and not the default job's sweeps.
+#[test]
+fn run_default_job_only_flies_the_edited_flights_alone() {
+    let dir = scratch("run-default");
+    let o = quadmpc(
+        &[
+            "run",
+            "--set",
+            "name=thesis-edited",
+            "--only",
+            "attitude-thesis/step/lmpc",
+            "--out",
+            "run",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let lines: Vec<&str> = out.lines().filter(|l| l.starts_with("flight ")).collect();
+    assert_eq!(lines.len(), 1, "{out}");
+    assert!(
+        lines[0].starts_with("flight 1/1 attitude-thesis/step/lmpc: "),
+        "{out}"
+    );
+    let recorded = std::fs::read_to_string(dir.join("run/scenario.toml")).unwrap();
+    assert!(recorded.contains("name = \"thesis-edited\""));
+    assert!(!dir.join("run/sweep-noise").exists(), "{out}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn check_into_a_closed_pipe_is_not_an_error() {
+    let dir = scratch("pipe");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_quadmpc"))
+        .args(["check", "s.toml"])
+        .current_dir(&dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stderr(&o), "");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

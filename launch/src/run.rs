@@ -53,8 +53,8 @@ pub fn main(args: &RunArgs) -> Result<()> {
     let swept = graph::sweep_dead_runs();
     if !swept.is_empty() {
         crate::say!(
-            "removed {} shared-memory files of runs whose launcher was killed",
-            swept.len()
+            "removed {} of runs whose launcher was killed",
+            crate::count(swept.len(), "shared-memory file")
         );
     }
     let metrics = fly_all(&scenario, flights, &src, &dir, &bins, args.no_pin)?;
@@ -537,9 +537,9 @@ fn print_lateness(s: &shared_types::outputs::FlightServices, real_time: bool) {
     }
     if s.late_ticks.len() > 5 {
         crate::say!(
-            "{}: … {} more late ticks in metrics.json",
+            "{}: … {} in metrics.json",
             s.flight,
-            s.late_ticks.len() - 5
+            crate::count(s.late_ticks.len() - 5, "more late tick")
         );
     }
 }

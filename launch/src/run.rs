@@ -241,13 +241,16 @@ impl Flights<'_> {
     }
 
     /// A finished flight's bar gives way to its one line: above the other
-    /// bars on a terminal, else a plain line on stdout (a log, a pipe).
+    /// bars when they are drawn (stderr a terminal), and a plain line on
+    /// stdout when that is a log or a pipe (or no bars are drawn).
     fn finished(&self, bar: &ProgressBar, line: String) {
         bar.finish_and_clear();
         self.bars.remove(bar);
-        if std::io::stderr().is_terminal() {
-            let _ = self.bars.println(line);
-        } else {
+        let bars_drawn = std::io::stderr().is_terminal();
+        if bars_drawn {
+            let _ = self.bars.println(&line);
+        }
+        if !bars_drawn || !std::io::stdout().is_terminal() {
             crate::say!("{line}");
         }
     }

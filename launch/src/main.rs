@@ -20,15 +20,16 @@ enum Command {
     /// Fly a scenario through the process graph and write the run directory
     /// (no file: the embedded thesis experiment matrix).
     Run {
-        /// The scenario file (default: the embedded thesis.toml, then its sweeps).
+        /// The scenario file (default: the embedded thesis.toml and, without
+        /// --only, its two robustness sweeps).
         scenario: Option<PathBuf>,
         #[command(flatten)]
         set: Set,
         /// The run directory (must be empty or new; default: runs/<UTC time>).
-        #[arg(long)]
+        #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Fly only flights whose name contains this text.
-        #[arg(long)]
+        #[arg(long, value_name = "TEXT")]
         only: Option<String>,
         /// Do not pin a flight's services to one CPU: the kernel places them.
         #[arg(long)]
@@ -41,10 +42,10 @@ enum Command {
         #[command(flatten)]
         set: Set,
         /// Also write a run directory here (must be empty or new).
-        #[arg(long)]
+        #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Fly only flights whose name contains this text.
-        #[arg(long)]
+        #[arg(long, value_name = "TEXT")]
         only: Option<String>,
         /// Fly every flight with this attitude controller instead of the
         /// scenario's (e.g. `fallback-pd`).
@@ -84,10 +85,10 @@ enum Command {
         #[arg(long, default_value = "127.0.0.1")]
         bind: std::net::IpAddr,
         /// The built page (default: `QUADMPC_WEB_DIR`, else dashboard/web/dist of this source tree).
-        #[arg(long)]
+        #[arg(long, value_name = "DIR")]
         web: Option<PathBuf>,
         /// File holding the token that POST requests must carry (on any bind).
-        #[arg(long)]
+        #[arg(long, value_name = "FILE")]
         token_file: Option<PathBuf>,
     },
     /// Time each controller, the plant step, the IPC hop and a lock-step
@@ -141,7 +142,7 @@ enum SweepMerge {
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
         /// The merged sweep directory (must be empty or new).
-        #[arg(long)]
+        #[arg(long, value_name = "DIR")]
         out: PathBuf,
     },
 }
@@ -176,7 +177,7 @@ struct SweepFly {
     #[arg(long, value_enum, default_value = "extremes")]
     telemetry: quadmpc::sweep::Telemetry,
     /// The sweep directory (must be empty or new).
-    #[arg(long)]
+    #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
 }
 

@@ -99,6 +99,16 @@ fn set(table: &mut dyn TableLike, path: &[Segment], value: Value) -> Result<()> 
                 a.replace(i, value);
                 Ok(())
             }
+            Some(Item::ArrayOfTables(a)) if i < a.len() => match value {
+                Value::InlineTable(t) => {
+                    *a.get_mut(i).expect("i < len") = t.into_table();
+                    Ok(())
+                }
+                _ => bail!(
+                    "{}[{i}] is a table: give one ({{ … }}) or set its keys",
+                    last.key
+                ),
+            },
             Some(item) => bail!("{}", past_end(last.key, i, item)),
             None => bail!("there is no {} to index", last.key),
         },
@@ -176,6 +186,21 @@ mod tests {
         assert!(
             format!("{e:#}").contains("experiments[1] is past the end (experiments has 1 entry)"),
             "{e:#}"
+        );
+    }
+
+    #[test]
+    fn replaces_an_element_of_an_array() {
+        let out = set1("experiments[0]={ name = \"b\", controllers = [\"lmpc\"] }").unwrap();
+        let doc: toml::Table = toml::from_str(&out).unwrap();
+        assert_eq!(doc["experiments"][0]["name"].as_str(), Some("b"));
+        let e = format!("{:#}", set1("experiments[0]=3").unwrap_err());
+        assert!(e.contains("experiments[0] is a table"), "{e}");
+        let out = set1("experiments[0].controllers[0]=fbl-lmpc").unwrap();
+        let doc: toml::Table = toml::from_str(&out).unwrap();
+        assert_eq!(
+            doc["experiments"][0]["controllers"][0].as_str(),
+            Some("fbl-lmpc")
         );
     }
 

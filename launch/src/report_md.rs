@@ -41,9 +41,25 @@ pub fn write(dir: &Path) -> Result<PathBuf> {
         .collect();
     let mut md = render(&metrics, scenario.as_ref().map(|(_, s)| s), &warnings);
     md.push_str(&sweeps(dir)?);
+    md.push_str(&figures(dir));
     let out = dir.join("report.md");
     std::fs::write(&out, md).with_context(|| format!("cannot write {}", out.display()))?;
     Ok(out)
+}
+
+/// The dashboard's pages of the run, linked where `quadmpc report`
+/// renders them (`report/<page>.png`, relative to report.md). Nothing when
+/// the run's telemetry does not load: the images would not exist either.
+fn figures(dir: &Path) -> String {
+    let Ok(model) = quadmpc_dashboard::DashboardModel::load(dir) else {
+        return String::new();
+    };
+    let mut md = String::from("## Figures\n\n");
+    for page in model.pages() {
+        let stem = page.file_stem();
+        let _ = writeln!(md, "![{stem}](report/{stem}.png)\n");
+    }
+    md
 }
 
 /// The default job's robustness sweeps that `dir` holds, as a section.

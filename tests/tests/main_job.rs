@@ -538,3 +538,22 @@ fn the_default_job_ends_with_its_robustness_sweeps_in_report_md() {
         );
     }
 }
+
+#[test]
+fn report_md_links_every_image_of_the_run_relatively() {
+    let (done, _, report) = main_job();
+    let dir = done.run.run_dir();
+    let linked: Vec<&str> = report
+        .lines()
+        .filter_map(|l| l.strip_prefix("![")?.split_once("](")?.1.strip_suffix(')'))
+        .collect();
+    for path in &linked {
+        assert!(
+            dir.join(path).is_file(),
+            "report.md links {path}, which is not in the run"
+        );
+    }
+    let pages = std::fs::read_dir(dir.join("report")).unwrap().count();
+    let own = linked.iter().filter(|p| p.starts_with("report/")).count();
+    assert_eq!(own, pages, "every image in report/ is linked once");
+}

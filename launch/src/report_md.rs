@@ -117,7 +117,11 @@ fn coupling(c: &AttitudeCoefficients) -> Coupling {
 
 fn header(s: &mut String, m: &RunMetrics) {
     let flights = m.tracking.len() + m.attitude.len();
-    let _ = writeln!(s, "# quadmpc report — scenario `{}`\n", m.scenario);
+    let _ = writeln!(
+        s,
+        "# quadmpc report — scenario `{}`\n\nThe scenario flown, as it was resolved: [scenario.toml](scenario.toml).\n",
+        m.scenario
+    );
     let _ = writeln!(
         s,
         "Started {} · mode {} · {} · wall time {} s{}\n",

@@ -7,6 +7,7 @@
 //! No text here: the callers format these with [`crate::format`].
 //! The claims and the settings they hold for: docs/thesis.md.
 
+pub mod load;
 pub mod robustness;
 
 use robustness::RobustnessFindings;
@@ -29,6 +30,8 @@ pub struct Findings {
     pub attitude_settings: Vec<FamilySettings>,
     /// The flights beyond the thesis's regime.
     pub robustness: RobustnessFindings,
+    /// Each MPC's compute per tick against its sample time.
+    pub load: Vec<load::ControllerLoad>,
 }
 
 /// The verdicts on one trajectory.
@@ -184,6 +187,7 @@ impl Findings {
                 .filter(|g| !g.steps.is_empty()),
             attitude_settings: attitude_settings(&m.attitude),
             robustness: RobustnessFindings::new(&m.robustness),
+            load: load::load(m),
         }
     }
 }

@@ -1,11 +1,13 @@
 //! The discussion: each finding of the run as one sentence with its numbers.
 
 use super::label;
+use quadmpc_metrics::findings::load::ControllerLoad;
 use quadmpc_metrics::findings::robustness::PRACTICAL_THRESHOLD_PCT;
 use quadmpc_metrics::findings::{
     Disturbed, Diverged, Findings, ModelGap, PathFindings, Saturation, Sensitivity,
 };
 use quadmpc_metrics::format::{num, pct};
+use shared_types::ControllerKind;
 use std::fmt::Write as _;
 
 pub(super) fn section(s: &mut String, f: &Findings, warnings: &[String]) {
@@ -16,6 +18,7 @@ pub(super) fn section(s: &mut String, f: &Findings, warnings: &[String]) {
         disturbance(s, p);
     }
     saturation(s, &f.saturation);
+    load(s, &f.load);
     envelope(s, &f.diverged, warnings);
     if let Some(gap) = &f.model_gap {
         model_gap(s, gap);
@@ -113,6 +116,45 @@ fn sensitivity(x: &Sensitivity) -> String {
             num(x.sigma_rad)
         ),
     }
+}
+
+/// The thesis's conclusions on load, against the compute measured here.
+fn load(s: &mut String, load: &[ControllerLoad]) {
+    if load.is_empty() {
+        return;
+    }
+    let parts: Vec<String> = load
+        .iter()
+        .map(|l| {
+            format!(
+                "{} median {} µs, worst p99 {} µs ({} of its {} ms sample time)",
+                l.controller.label(),
+                num(l.median_us),
+                num(l.p99_us),
+                pct(l.p99_share),
+                num(l.ts_s * 1e3)
+            )
+        })
+        .collect();
+    let find = |k| load.iter().find(|l| l.controller == k);
+    let nmpc = find(ControllerKind::Nmpc).map_or(String::new(), |n| {
+        format!(
+            " The thesis finds NMPC very hard to run in real time on conventional hardware: here its worst tick {} its deadline.",
+            if n.p99_share < 1.0 { "keeps" } else { "**misses**" }
+        )
+    });
+    let fbl = match (find(ControllerKind::FblLmpc), find(ControllerKind::Nmpc)) {
+        (Some(f), Some(n)) if f.median_us > 0.0 => format!(
+            " It finds FBL+LMPC preferable for its considerably lower load: here NMPC's median is {}× FBL+LMPC's.",
+            num(n.median_us / f.median_us)
+        ),
+        _ => String::new(),
+    };
+    let _ = writeln!(
+        s,
+        "- **Compute per tick** (the attitude-mpc service on this machine; timings, not reproducible): {}.{nmpc}{fbl}",
+        parts.join("; ")
+    );
 }
 
 fn saturation(s: &mut String, sat: &[Saturation]) {

@@ -93,3 +93,35 @@ fn scenario_warnings_qualify_the_envelope_line_or_close_the_discussion() {
     );
     assert!(lost.ends_with(&format!("{said}\n")), "{lost}");
 }
+
+#[test]
+fn the_load_conclusions_are_set_against_each_mpcs_compute() {
+    use shared_types::outputs::{FlightServices, ServiceMetrics};
+    let mut m = RunMetrics::new("unit", "lock-step");
+    for (ctrl, median, p99) in [("fbl-lmpc", 4.0, 20.0), ("nmpc", 40.0, 12_000.0)] {
+        let t = tracking(ctrl, 0.1, false);
+        let mut s = FlightServices {
+            flight: t.flight.clone(),
+            ..Default::default()
+        };
+        let mut mpc = ServiceMetrics::default();
+        (mpc.compute_us.median, mpc.compute_us.p99) = (median, p99);
+        s.services.insert("attitude-mpc".into(), mpc);
+        m.tracking.push(t);
+        m.services.push(s);
+    }
+    let md = render(&m, None, &[]);
+    let line = md
+        .lines()
+        .find(|l| l.starts_with("- **Compute per tick**"))
+        .expect("a load line");
+    // 12 ms of a 10 ms tick.
+    assert!(
+        line.contains("its worst tick **misses** its deadline"),
+        "{line}"
+    );
+    assert!(
+        line.contains("NMPC's median is 10.000× FBL+LMPC's"),
+        "{line}"
+    );
+}

@@ -17,7 +17,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use shared_types::ServiceKind;
 use shared_types::outputs::{RunMetrics, rfc3339_utc};
-use shared_types::scenario::{FlightPlan, LoopMode, Scenario};
+use shared_types::scenario::{FlightPlan, Scenario};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -122,10 +122,7 @@ pub fn fly_all(
     let scenario_file = dir.join("scenario.toml");
     std::fs::write(&scenario_file, src)
         .with_context(|| format!("cannot write {}", scenario_file.display()))?;
-    let mode = match scenario.graph.mode {
-        LoopMode::LockStep => "lock-step",
-        LoopMode::RealTime => "real-time",
-    };
+    let mode = scenario.graph.mode.name();
     let mut base = RunMetrics::new(&scenario.name, mode);
     base.started = rfc3339_utc(SystemTime::now());
     write_metrics(dir, &base)?;

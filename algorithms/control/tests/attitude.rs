@@ -439,11 +439,7 @@ fn nmpc_reports_iterations_and_status() {
 #[test]
 fn a_failed_solve_falls_back_to_the_shifted_plan_and_recovers() {
     let v = VehicleParams::default();
-    for kind in [
-        ControllerKind::Lmpc,
-        ControllerKind::FblLmpc,
-        ControllerKind::Nmpc,
-    ] {
+    for kind in ControllerKind::THESIS {
         let s = MpcSettings {
             input_limits: FblInputLimits::StateDependent,
             ..thesis_settings()
@@ -473,11 +469,7 @@ fn a_failed_solve_falls_back_to_the_shifted_plan_and_recovers() {
 #[test]
 fn bad_settings_are_rejected_with_a_reason() {
     let v = VehicleParams::default();
-    for kind in [
-        ControllerKind::Lmpc,
-        ControllerKind::FblLmpc,
-        ControllerKind::Nmpc,
-    ] {
+    for kind in ControllerKind::THESIS {
         let s = MpcSettings {
             nc: 40,
             np: 20,

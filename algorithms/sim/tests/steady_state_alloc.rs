@@ -261,11 +261,7 @@ fn kalman_estimator_allocates_nothing_in_steady_state() {
 #[test]
 fn coupled_rotor_limits_and_offset_free_steps_allocate_nothing() {
     let v = VehicleParams::default();
-    for kind in [
-        ControllerKind::Lmpc,
-        ControllerKind::FblLmpc,
-        ControllerKind::Nmpc,
-    ] {
+    for kind in ControllerKind::THESIS {
         let s = MpcSettings {
             rotor_limits: RotorLimits::Coupled,
             offset_free: true,

@@ -28,15 +28,7 @@ pub fn run(dir: &Path) -> Result<()> {
     {
         crate::say!("robustness sweep: {title}");
         let scenario = Scenario::parse(&src).map_err(|e| anyhow::anyhow!("{sub}: {e}"))?;
-        let settings = scenario.sweep.clone().unwrap_or_default();
-        let plan = Plan {
-            seed: settings.seed,
-            samples: settings.samples,
-            shard: None,
-            src,
-            settings,
-            scenario,
-        };
+        let plan = Plan::new(scenario, src);
         let options = Options {
             out: &dir.join(sub),
             jobs: None,

@@ -11,7 +11,7 @@ use indicatif::ProgressBar;
 use quadmpc_sweep::summary::sample_dir;
 use quadmpc_sweep::{Flown, Sample};
 use shared_types::outputs::rfc3339_utc;
-use shared_types::scenario::{FlightPlan, LoopMode};
+use shared_types::scenario::FlightPlan;
 use shared_types::sweep::SweepRow;
 use std::path::Path;
 use std::sync::Mutex;
@@ -117,10 +117,7 @@ impl Shared<'_> {
         let namespace = process_graph::flight_namespace(self.run, first + plan.index);
         let cpu = self.placer.place();
         let progress = ProgressBar::hidden();
-        let mode = match plan.graph.mode {
-            LoopMode::LockStep => "lock-step",
-            LoopMode::RealTime => "real-time",
-        };
+        let mode = plan.graph.mode.name();
         let ctx = FlightContext {
             plan,
             run_dir: dir,

@@ -26,14 +26,8 @@ pub fn main(dirs: &[PathBuf], out: &Path) -> Result<()> {
     let rows = join(&parts)?;
     let scenario = Scenario::parse(&first.scenario)
         .map_err(|e| anyhow::anyhow!("{}/scenario.toml: {e}", first.dir.display()))?;
-    let plan = Plan {
-        settings: scenario.sweep.clone().unwrap_or_default(),
-        seed: first.summary.seed,
-        samples: first.summary.samples,
-        shard: None,
-        src: first.scenario.clone(),
-        scenario,
-    };
+    let mut plan = Plan::new(scenario, first.scenario.clone());
+    (plan.seed, plan.samples) = (first.summary.seed, first.summary.samples);
     files::create_dir(out)?;
     std::fs::write(out.join("scenario.toml"), &plan.src)?;
     files::write_rows(out, &rows)?;

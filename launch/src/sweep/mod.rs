@@ -66,6 +66,20 @@ pub(crate) struct Plan {
 }
 
 impl Plan {
+    /// The sweep its `[sweep]` declares (samples and seed from there, every
+    /// shard).
+    fn new(scenario: Scenario, src: String) -> Self {
+        let settings = scenario.sweep.clone().unwrap_or_default();
+        Self {
+            seed: settings.seed,
+            samples: settings.samples,
+            shard: None,
+            src,
+            settings,
+            scenario,
+        }
+    }
+
     /// The sample indices this process flies.
     fn indices(&self) -> Vec<u32> {
         (0..self.samples)
@@ -175,22 +189,16 @@ fn execute(plan: &Plan, o: &Options) -> Result<SweepSummary> {
 /// The scenario, its `[sweep]`, and the command line's overrides.
 pub(crate) fn resolve(args: &SweepArgs) -> Result<Plan> {
     let (scenario, src) = scenario_file::load_with(Some(&args.scenario), &args.set)?;
-    let settings = scenario.sweep.clone().unwrap_or_default();
-    let samples = args.samples.unwrap_or(settings.samples);
-    if !(1..=MAX_SAMPLES).contains(&samples) {
-        bail!("--samples {samples}: must be 1..={MAX_SAMPLES}");
+    let mut plan = Plan::new(scenario, src);
+    plan.samples = args.samples.unwrap_or(plan.samples);
+    if !(1..=MAX_SAMPLES).contains(&plan.samples) {
+        bail!("--samples {}: must be 1..={MAX_SAMPLES}", plan.samples);
     }
-    let shard = shard::resolve(args.shard.as_deref(), args.shards, |k| {
+    plan.seed = args.seed.unwrap_or(plan.seed);
+    plan.shard = shard::resolve(args.shard.as_deref(), args.shards, |k| {
         std::env::var(k).ok()
     })?;
-    Ok(Plan {
-        seed: args.seed.unwrap_or(settings.seed),
-        scenario,
-        src,
-        settings,
-        samples,
-        shard,
-    })
+    Ok(plan)
 }
 
 /// Flies the samples, appending each to rows.csv as it lands. Returns the

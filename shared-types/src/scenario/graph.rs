@@ -15,6 +15,16 @@ pub enum LoopMode {
     RealTime,
 }
 
+impl LoopMode {
+    /// The name a scenario and metrics.json give it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::LockStep => "lock-step",
+            Self::RealTime => "real-time",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GraphSettings {

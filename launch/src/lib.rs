@@ -30,6 +30,7 @@ pub mod graph;
 pub mod overrides;
 pub mod placement;
 pub mod recorder;
+pub mod recording;
 pub mod report;
 pub mod report_md;
 pub mod run;

@@ -7,19 +7,25 @@
 //! after it (the plant reports that with tick k + 1), as the in-process
 //! runner does. A part that never came (a killed service) is held from the
 //! previous row and counted as a gap.
+//!
+//! With a [`FlightRecording`] it also records every message it receives,
+//! as received, and subscribes to the two loop topics the CSV leaves out
+//! (ticks, sensor readings).
 
+use crate::recording::{FlightRecording, Recorded};
 use anyhow::{Context, Result};
 use iceoryx2::prelude::Node;
 use quadmpc_services::topic::{Ipc, Message, Subscription};
 use shared_types::graph;
+use shared_types::outputs::{EventRecord, RecordingSummary};
 use shared_types::outputs::{LateTick, MAX_LATE_TICKS, TelemetryRow};
 use shared_types::services::{
-    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, PARAMETERS, RECORDER_BUFFER, SETPOINT,
-    TRUE_STATE, Topic,
+    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, PARAMETERS, RECORDER_BUFFER, SENSOR, SETPOINT,
+    TICK, TRUE_STATE, Topic,
 };
 use shared_types::{
-    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, ParameterEstimate, Setpoint, Stamp,
-    StateEstimate, TrueState,
+    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, ParameterEstimate, SensorReading,
+    Setpoint, Stamp, StateEstimate, Tick, TrueState,
 };
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -174,9 +180,17 @@ pub struct ProcessTiming {
     pub messages: u64,
 }
 
+/// The recording of every message, and the subscriptions only it needs.
+struct Recording {
+    file: FlightRecording,
+    ticks: Subscription<Tick>,
+    sensor: Subscription<SensorReading>,
+}
+
 pub struct Recorder {
     /// Control ticks of the flight.
     ticks: u64,
+    recording: Option<Recording>,
     truth: Subscription<TrueState>,
     setpoints: Subscription<Setpoint>,
     attitude: Subscription<AttitudeCommand>,
@@ -225,18 +239,34 @@ fn us(ns: u64) -> f64 {
 }
 
 impl Recorder {
-    /// Records a flight of `ticks` control ticks into `csv_path`.
-    pub fn open(node: &Node<Ipc>, csv_path: &Path, ticks: u64) -> Result<Self> {
+    /// Records a flight of `ticks` control ticks into `csv_path`, and
+    /// every message into `recording`.
+    pub fn open(
+        node: &Node<Ipc>,
+        csv_path: &Path,
+        ticks: u64,
+        recording: Option<FlightRecording>,
+    ) -> Result<Self> {
         let file = File::create(csv_path)
             .with_context(|| format!("cannot create {}", csv_path.display()))?;
-        Self::with_writer(
+        let mut recorder = Self::with_writer(
             node,
             Some(TelemetryFile {
                 file,
                 has_header: false,
             }),
             ticks,
-        )
+        )?;
+        recorder.recording = recording
+            .map(|file| {
+                Ok::<_, anyhow::Error>(Recording {
+                    file,
+                    ticks: recorded(node, &TICK)?,
+                    sensor: recorded(node, &SENSOR)?,
+                })
+            })
+            .transpose()?;
+        Ok(recorder)
     }
 
     /// Assembles rows into [`Self::rows`] without writing a file, for a
@@ -248,6 +278,7 @@ impl Recorder {
     fn with_writer(node: &Node<Ipc>, writer: Option<TelemetryFile>, ticks: u64) -> Result<Self> {
         Ok(Self {
             ticks,
+            recording: None,
             truth: recorded(node, &TRUE_STATE)?,
             setpoints: recorded(node, &SETPOINT)?,
             attitude: recorded(node, &ATTITUDE_COMMAND)?,
@@ -289,6 +320,9 @@ impl Recorder {
     /// the other topics.
     pub fn drain(&mut self) -> Result<()> {
         while let Some((m, sent)) = self.truth.receive_sent()? {
+            if let Some(r) = &mut self.recording {
+                r.file.true_state(&m, sent)?;
+            }
             if !self.fit(&m) {
                 continue;
             }
@@ -303,7 +337,18 @@ impl Recorder {
             part.truth = Some(m);
             part.sent.truth = sent;
         }
+        if let Some(r) = &mut self.recording {
+            while let Some((m, sent)) = r.ticks.receive_sent()? {
+                r.file.ticked(&m, m.stamp.sim_time_s, sent)?;
+            }
+            while let Some((m, sent)) = r.sensor.receive_sent()? {
+                r.file.ticked(&m, m.stamp.sim_time_s, sent)?;
+            }
+        }
         while let Some((m, sent)) = self.setpoints.receive_sent()? {
+            if let Some(r) = &mut self.recording {
+                r.file.setpoint(&m, sent)?;
+            }
             if self.fit(&m) {
                 self.count_answer(&m.stamp);
                 advance(&mut self.answers.setpoint, m.stamp.tick);
@@ -313,6 +358,7 @@ impl Recorder {
             }
         }
         while let Some((m, sent)) = self.attitude.receive_sent()? {
+            self.record(&m, &m.stamp, sent)?;
             if self.fit(&m) {
                 self.count_answer(&m.stamp);
                 advance(&mut self.answers.attitude_command, m.stamp.tick);
@@ -322,6 +368,7 @@ impl Recorder {
             }
         }
         while let Some((m, sent)) = self.estimates.receive_sent()? {
+            self.record(&m, &m.stamp, sent)?;
             if self.fit(&m) {
                 self.count_answer(&m.stamp);
                 advance(&mut self.answers.estimate, m.stamp.tick);
@@ -331,12 +378,14 @@ impl Recorder {
             }
         }
         // The estimator's second answer: its compute is counted with the estimate.
-        while let Some(m) = self.parameters.receive()? {
+        while let Some((m, sent)) = self.parameters.receive_sent()? {
+            self.record(&m, &m.stamp, sent)?;
             if self.fit(&m) {
                 self.parts.entry(m.stamp.tick).or_default().parameters = Some(m);
             }
         }
         while let Some((m, sent)) = self.actuators.receive_sent()? {
+            self.record(&m, &m.stamp, sent)?;
             // Id 0 is the plant's own fallback, which publishes no commands.
             if self.fit(&m) && m.controller_id != 0 {
                 self.count_answer(&m.stamp);
@@ -350,13 +399,58 @@ impl Recorder {
                 part.sent.actuators.push((m.controller_id, sent));
             }
         }
-        self.gaps.overflowed = self.truth.lost()
-            + self.setpoints.lost()
-            + self.attitude.lost()
-            + self.estimates.lost()
-            + self.parameters.lost()
-            + self.actuators.lost();
+        self.gaps.overflowed = self.lost().values().sum();
         Ok(())
+    }
+
+    /// Samples overwritten unread in the recorder's buffers, by topic.
+    fn lost(&self) -> BTreeMap<String, u64> {
+        let mut lost = BTreeMap::from([
+            (TRUE_STATE.name.to_string(), self.truth.lost()),
+            (SETPOINT.name.to_string(), self.setpoints.lost()),
+            (ATTITUDE_COMMAND.name.to_string(), self.attitude.lost()),
+            (ESTIMATE.name.to_string(), self.estimates.lost()),
+            (PARAMETERS.name.to_string(), self.parameters.lost()),
+            (ACTUATOR_COMMAND.name.to_string(), self.actuators.lost()),
+        ]);
+        if let Some(r) = &self.recording {
+            lost.insert(TICK.name.to_string(), r.ticks.lost());
+            lost.insert(SENSOR.name.to_string(), r.sensor.lost());
+        }
+        lost
+    }
+
+    fn record<M: Recorded>(&mut self, m: &M, stamp: &Stamp, sent_ns: u64) -> Result<()> {
+        match &mut self.recording {
+            Some(r) => r.file.ticked(m, stamp.sim_time_s, sent_ns),
+            None => Ok(()),
+        }
+    }
+
+    /// Records a message that has no tick of its own (a status report, a
+    /// command of the launcher), sent at `sent_ns`.
+    pub fn record_untimed<M: Recorded>(&mut self, m: &M, sent_ns: u64) -> Result<()> {
+        match &mut self.recording {
+            Some(r) => r.file.untimed(m, sent_ns),
+            None => Ok(()),
+        }
+    }
+
+    /// Makes what is recorded so far readable in the file.
+    pub fn flush_recording(&mut self) -> Result<()> {
+        match &mut self.recording {
+            Some(r) => r.file.flush(),
+            None => Ok(()),
+        }
+    }
+
+    /// Ends the recording with the flight's event records.
+    pub fn finish_recording(&mut self, events: &[EventRecord]) -> Result<Option<RecordingSummary>> {
+        let lost = self.lost();
+        self.recording
+            .take()
+            .map(|r| r.file.finish(events, &lost))
+            .transpose()
     }
 
     /// The recorder checks what it receives like every service: a message

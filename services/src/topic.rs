@@ -239,6 +239,11 @@ impl<T: Message> Inbox<T> {
         self.subscription.receive()
     }
 
+    /// As [`Subscription::receive_sent`].
+    pub fn receive_sent(&self) -> Result<Option<(T, u64)>> {
+        self.subscription.receive_sent()
+    }
+
     /// As [`Subscription::lost`].
     pub fn lost(&self) -> u64 {
         self.subscription.lost()

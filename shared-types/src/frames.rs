@@ -15,9 +15,51 @@ pub fn rotation(euler: [f64; 3]) -> [[f64; 3]; 3] {
     ]
 }
 
+/// The same rotation as a unit quaternion `[x, y, z, w]` (z-y-x: yaw, then
+/// pitch, then roll), as 3D viewers take a pose.
+pub fn quaternion(euler: [f64; 3]) -> [f64; 4] {
+    let [roll, pitch, yaw] = euler.map(|a| a / 2.0);
+    let (sr, cr) = roll.sin_cos();
+    let (sp, cp) = pitch.sin_cos();
+    let (sy, cy) = yaw.sin_cos();
+    [
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_quaternion_is_the_rotation_matrix() {
+        let euler = [0.3, -0.7, 2.1];
+        let [x, y, z, w] = quaternion(euler);
+        let from_q = [
+            [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y - z * w),
+                2.0 * (x * z + y * w),
+            ],
+            [
+                2.0 * (x * y + z * w),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z - x * w),
+            ],
+            [
+                2.0 * (x * z - y * w),
+                2.0 * (y * z + x * w),
+                1.0 - 2.0 * (x * x + y * y),
+            ],
+        ];
+        let r = rotation(euler);
+        for (a, b) in from_q.iter().flatten().zip(r.iter().flatten()) {
+            assert!((a - b).abs() < 1e-12, "{from_q:?} vs {r:?}");
+        }
+    }
 
     #[test]
     fn rotation_signs_follow_the_conventions() {

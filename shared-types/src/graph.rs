@@ -117,9 +117,12 @@ pub const LOOP: [Node; 5] = [
     },
 ];
 
-/// Topics the launcher records into a flight's telemetry.
-pub const RECORDED: [Topic; 6] = [
+/// Topics of the loop the launcher records: all of them, into the flight's
+/// recording; all but tick and sensor also into its telemetry CSV.
+pub const RECORDED: [Topic; 8] = [
     TRUE_STATE,
+    TICK,
+    SENSOR,
     SETPOINT,
     ATTITUDE_COMMAND,
     ESTIMATE,

@@ -334,7 +334,7 @@ pub struct SampleHeader {
 
 /// Status reports from services to the launcher.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(
     feature = "ipc",
     derive(ZeroCopySend),
@@ -379,7 +379,7 @@ impl LoopControl {
 }
 
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(
     feature = "ipc",
     derive(ZeroCopySend),

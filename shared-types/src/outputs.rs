@@ -273,6 +273,21 @@ pub struct FlightServices {
     /// [`MAX_LATE_TICKS`]; the flight's metrics count them all).
     #[serde(default)]
     pub late_ticks: Vec<LateTick>,
+    /// `None`: the flight was not recorded (`graph.record = "none"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recording: Option<RecordingSummary>,
+}
+
+/// A flight's recording of every message (`recordings/<flight>.mcap`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct RecordingSummary {
+    pub messages: u64,
+    pub bytes: u64,
+    /// Messages the recorder never saw: overwritten in its buffers before
+    /// it read them. Real-time mode never waits for the recorder, so it
+    /// may lose some; lock-step waits. A replay refuses to verify a
+    /// recording with losses.
+    pub lost_messages: u64,
 }
 
 /// Late ticks kept per flight in [`FlightServices::late_ticks`].
@@ -550,14 +565,14 @@ pub struct BenchTarget {
     pub met: bool,
 }
 
-/// File name of a flight's telemetry, relative to the run directory:
-/// `telemetry/<stem>.csv`, the stem an injective, readable encoding of the
+/// The stem of a flight's files (`telemetry/<stem>.csv`,
+/// `recordings/<stem>.mcap`): an injective, readable encoding of the
 /// name, so two flights never share a file. '/' becomes '_'; letters,
 /// digits, '-', '=' and '.' stay (a '.' only where it cannot start a stem or
 /// make ".."); every other byte, '_' and '~' included, is `~XX` (hex). The
 /// stem is one path component, safe in a URL segment as it is:
 /// `tracking/circle/lmpc/sigma=0.02` → `tracking_circle_lmpc_sigma=0.02`.
-pub fn telemetry_file(flight: &str) -> String {
+pub fn flight_stem(flight: &str) -> String {
     let mut stem = String::with_capacity(flight.len());
     let mut prev = None;
     for b in flight.bytes() {
@@ -569,7 +584,18 @@ pub fn telemetry_file(flight: &str) -> String {
         }
         prev = Some(b);
     }
-    format!("telemetry/{stem}.csv")
+    stem
+}
+
+/// The flight's telemetry CSV, relative to the run directory.
+pub fn telemetry_file(flight: &str) -> String {
+    format!("telemetry/{}.csv", flight_stem(flight))
+}
+
+/// The flight's recording of every message (MCAP), relative to the run
+/// directory; the same stem as its telemetry.
+pub fn recording_file(flight: &str) -> String {
+    format!("recordings/{}.mcap", flight_stem(flight))
 }
 
 /// File of a flight's resolved plan ([`crate::scenario::FlightPlan`], JSON),

@@ -86,12 +86,12 @@ const fn topic(name: &'static str, publishers: Side, subscribers: Side, history:
 
 const MPC: usize = MAX_MPC_INSTANCES;
 
-/// Plant → trajectory, and the server (it wakes on ticks).
-pub const TICK: Topic = topic("quadmpc/tick", side(1, 0, 0), side(1, 0, 1), 0);
+/// Plant → trajectory, and the server (it wakes on ticks); recorded.
+pub const TICK: Topic = topic("quadmpc/tick", side(1, 0, 0), side(1, 1, 1), 0);
 /// Trajectory → position loop; recorded.
 pub const SETPOINT: Topic = topic("quadmpc/setpoint", side(1, 0, 0), side(1, 1, 1), 0);
-/// Plant → estimator.
-pub const SENSOR: Topic = topic("quadmpc/sensor", side(1, 0, 0), side(1, 0, 0), 0);
+/// Plant → estimator; recorded.
+pub const SENSOR: Topic = topic("quadmpc/sensor", side(1, 0, 0), side(1, 1, 0), 0);
 /// Estimator → position loop and the MPCs; recorded.
 pub const ESTIMATE: Topic = topic("quadmpc/estimate", side(1, 0, 0), side(1 + MPC, 1, 1), 0);
 /// Estimator → position loop and the MPCs (read as context: the latest

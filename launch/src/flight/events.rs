@@ -166,7 +166,7 @@ impl Flight<'_> {
         let next = self.schedule.due.last().map(|e| (e.at / ts).round() as u64);
         let asked = self.schedule.requested();
         if let Some(k) = next.filter(|k| asked.is_none_or(|h| *k < h)) {
-            self.control.send_at(LoopControl::Hold, k)?;
+            self.command(LoopControl::Hold, k)?;
             self.schedule.hold = Hold::Requested(k);
         }
         Ok(())
@@ -180,7 +180,7 @@ impl Flight<'_> {
         }
         self.schedule.resume_after_ready(new);
         if !self.schedule.held() {
-            self.control.send_at(LoopControl::Hold, 0)?;
+            self.command(LoopControl::Hold, 0)?;
             self.schedule.hold = Hold::Requested(0);
         }
         Ok(())
@@ -189,7 +189,7 @@ impl Flight<'_> {
     /// Starts or resumes the clock, with the hold for the next event set first.
     pub(super) fn go(&mut self) -> Result<()> {
         self.request_hold()?;
-        self.control.send(LoopControl::Go)
+        self.command(LoopControl::Go, 0)
     }
 
     /// Applies one event: a swap starts the new MPC (in shadow mode until

@@ -11,12 +11,13 @@ use super::watch::Watch;
 use super::{Control, Flight, FlightContext, READY_TIMEOUT};
 use crate::graph::Graph;
 use crate::recorder::Recorder;
+use crate::recording::FlightRecording;
 use anyhow::{Context, Result, bail};
 use quadmpc_services::event_loop::{self, Ending, Next};
 use quadmpc_services::namespace;
 use quadmpc_services::topic::Inbox;
-use shared_types::outputs::{plan_file, telemetry_file};
-use shared_types::scenario::FlightPlan;
+use shared_types::outputs::{flight_stem, plan_file, recording_file, telemetry_file};
+use shared_types::scenario::{FlightPlan, Record};
 use shared_types::services::{LOOP_BUFFER, RECORDER_BUFFER, STATUS, SWAP_REQUEST};
 use shared_types::{LoopControl, ServiceKind, ServiceStatus, SwapRequest};
 use std::path::{Path, PathBuf};
@@ -54,9 +55,16 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
     let status = Inbox::<ServiceStatus>::open(&node, &STATUS, RECORDER_BUFFER)?;
     let requests = Inbox::<SwapRequest>::open(&node, &SWAP_REQUEST, LOOP_BUFFER)?;
     let csv = ctx.run_dir.join(telemetry_file(&plan.name));
+    let recording = match plan.graph.record {
+        Record::Mcap => Some(FlightRecording::create(
+            &ctx.run_dir.join(recording_file(&plan.name)),
+            plan,
+        )?),
+        Record::None => None,
+    };
     let mut f = Flight {
         ctx,
-        recorder: Recorder::open(&node, &csv, plan.ticks())?,
+        recorder: Recorder::open(&node, &csv, plan.ticks(), recording)?,
         control: Control::open(&node)?,
         swaps: Swaps::open(&node)?,
         _node: node,
@@ -80,14 +88,9 @@ pub fn fly(ctx: &FlightContext) -> Result<FlightOutcome> {
 }
 
 /// The flight's processes, not started yet: its plan written, its logs
-/// under `logs/<telemetry file's stem>/`.
+/// under `logs/<flight stem>/`.
 fn new_graph(ctx: &FlightContext) -> Result<Graph> {
-    let file = telemetry_file(&ctx.plan.name);
-    let stem = Path::new(&file)
-        .file_stem()
-        .expect("file name")
-        .to_string_lossy()
-        .to_string();
+    let stem = flight_stem(&ctx.plan.name);
     Graph::new(
         ctx.namespace,
         ctx.bins,
@@ -153,7 +156,7 @@ impl Flight<'_> {
     /// service is ready.
     fn start_when_ready(&mut self, since: Instant) -> Result<()> {
         if self.graph.procs.iter().all(|p| p.ready) {
-            self.swaps.send_handover(0)?;
+            self.send_handover(0)?;
             self.go()?;
             self.stage = Stage::Flying;
             self.watch.flying();
@@ -183,7 +186,7 @@ impl Flight<'_> {
         self.resolve_events();
         self.watch_liveness();
         self.watch_progress();
-        self.checkpoint_when_due();
+        self.checkpoint_when_due()?;
         Ok(self.stage != Stage::Over)
     }
 
@@ -205,7 +208,7 @@ impl Flight<'_> {
 
     fn stop(&mut self) -> Result<Next> {
         self.stage = Stage::Over;
-        self.control.send(LoopControl::Stop)?;
+        self.command(LoopControl::Stop, 0)?;
         Ok(Next::Done)
     }
 
@@ -251,7 +254,8 @@ impl Flight<'_> {
         let rows = std::mem::take(&mut self.recorder.rows);
         self.logbook
             .close(&self.ctx.plan.name, &rows, &self.swaps.names);
-        let outcome = self.outcome(rows, how, self.logbook.fatal);
+        let mut outcome = self.outcome(rows, how, self.logbook.fatal);
+        outcome.services.recording = self.recorder.finish_recording(&self.logbook.events)?;
         let namespace = self.ctx.namespace.to_string();
         drop(self);
         Ok(FlightOutcome {
@@ -269,7 +273,7 @@ impl Flight<'_> {
         if self.stage != Stage::Over {
             self.stage = Stage::Over;
             // Best effort: the children are stopped by signal anyway.
-            let _ = self.control.send(LoopControl::Stop);
+            let _ = self.command(LoopControl::Stop, 0);
         }
         let forced = self
             .graph

@@ -46,7 +46,7 @@ use indicatif::ProgressBar;
 use life::Stage;
 use logbook::Logbook;
 use outcome::Tally;
-use quadmpc_services::topic::{Ipc, Outbox};
+use quadmpc_services::topic::{Ipc, Outbox, monotonic_ns};
 use shared_types::scenario::{FlightPlan, LoopMode};
 use shared_types::services::CONTROL;
 use shared_types::{ControlMessage, LoopControl};
@@ -131,17 +131,30 @@ impl Control {
         })
     }
 
-    fn send(&mut self, command: LoopControl) -> Result<()> {
-        self.send_at(command, 0)
-    }
-
-    fn send_at(&mut self, command: LoopControl, at_tick: u64) -> Result<()> {
+    fn send(&mut self, command: LoopControl, at_tick: u64) -> Result<ControlMessage> {
         self.seq += 1;
-        self.port.send(ControlMessage {
+        let message = ControlMessage {
             seq: self.seq,
             command: command as u32,
             _reserved: 0,
             at_tick,
-        })
+        };
+        self.port.send(message)?;
+        Ok(message)
+    }
+}
+
+impl Flight<'_> {
+    /// Sends the graph a command (`at_tick`: of a Hold), and records it.
+    fn command(&mut self, command: LoopControl, at_tick: u64) -> Result<()> {
+        let message = self.control.send(command, at_tick)?;
+        self.recorder.record_untimed(&message, monotonic_ns())
+    }
+
+    /// Asks the plant to hand over to the wanted MPC ([`Swaps::send_handover`]),
+    /// and records it.
+    fn send_handover(&mut self, on_time_ticks: u32) -> Result<()> {
+        let handover = self.swaps.send_handover(on_time_ticks)?;
+        self.recorder.record_untimed(&handover, monotonic_ns())
     }
 }

@@ -118,11 +118,13 @@ impl Flight<'_> {
     }
 
     /// Hands the run a snapshot every [`CHECKPOINT_PERIOD`].
-    pub(super) fn checkpoint_when_due(&mut self) {
+    pub(super) fn checkpoint_when_due(&mut self) -> Result<()> {
         if self.tally.checkpointed.elapsed() >= CHECKPOINT_PERIOD {
             self.tally.checkpointed = Instant::now();
             (self.ctx.checkpoint)(&self.snapshot());
+            self.recorder.flush_recording()?;
         }
+        Ok(())
     }
 
     /// Per process: pid, messages, compute time, rejections; and the
@@ -156,6 +158,7 @@ impl Flight<'_> {
             placement: self.watch.placement.clone(),
             answer_latency_us: quadmpc_metrics::percentiles(&self.recorder.answer_latency_us),
             late_ticks: self.recorder.late_ticks.clone(),
+            recording: None,
         }
     }
 }

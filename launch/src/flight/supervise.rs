@@ -27,7 +27,8 @@ pub(super) struct Supervision {
 
 impl Flight<'_> {
     pub(super) fn read_statuses(&mut self, status: &Inbox<ServiceStatus>) -> Result<()> {
-        while let Some(s) = status.receive()? {
+        while let Some((s, sent)) = status.receive_sent()? {
+            self.recorder.record_untimed(&s, sent)?;
             if let Some(state) = ServiceState::from_u32(s.state) {
                 self.on_status(&s, state);
             }

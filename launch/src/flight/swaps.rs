@@ -7,7 +7,7 @@ use super::Flight;
 use super::life::Stage;
 use anyhow::Result;
 use iceoryx2::prelude::Node;
-use quadmpc_services::topic::{Inbox, Ipc, Outbox};
+use quadmpc_services::topic::{Inbox, Ipc, Outbox, monotonic_ns};
 use shared_types::scenario::Event;
 use shared_types::services::{HANDOVER, SWAP_REPLY};
 use shared_types::{ControllerKind, Handover, ServiceKind, SwapReply, SwapRequest, SwapVerdict};
@@ -56,16 +56,18 @@ impl Swaps {
 
     /// Asks the plant to apply the wanted instance once it has answered on
     /// time for `on_time_ticks` ticks.
-    pub(super) fn send_handover(&mut self, on_time_ticks: u32) -> Result<()> {
+    /// Returns what was sent, for the recording.
+    pub(super) fn send_handover(&mut self, on_time_ticks: u32) -> Result<Handover> {
         self.handover_seq += 1;
-        self.handover.send(Handover {
+        let handover = Handover {
             seq: self.handover_seq,
             to_controller: self.want,
             on_time_ticks,
-        })?;
+        };
+        self.handover.send(handover)?;
         self.handing_over = Some(self.want);
         self.handover_sent.insert(self.want, Instant::now());
-        Ok(())
+        Ok(handover)
     }
 
     /// What flies once the swaps under way and waiting are done.
@@ -83,7 +85,8 @@ impl Flight<'_> {
     /// viewer may ask again), so no burst of requests can start more MPC
     /// processes than the topics have ports for.
     pub(super) fn read_swap_requests(&mut self, requests: &Inbox<SwapRequest>) -> Result<()> {
-        while let Some(r) = requests.receive()? {
+        while let Some((r, sent)) = requests.receive_sent()? {
+            self.recorder.record_untimed(&r, sent)?;
             let verdict = self.judge_swap(r.controller_kind);
             if verdict == SwapVerdict::Accepted {
                 let kind = ControllerKind::from_u32(r.controller_kind).expect("judged");
@@ -91,11 +94,13 @@ impl Flight<'_> {
             } else {
                 eprintln!("launcher: swap request {r:?}: {}", verdict.describe());
             }
-            self.swaps.replies.send(SwapReply {
+            let reply = SwapReply {
                 seq: r.seq,
                 requester: r.requester,
                 verdict: verdict as u32,
-            })?;
+            };
+            self.swaps.replies.send(reply)?;
+            self.recorder.record_untimed(&reply, monotonic_ns())?;
         }
         Ok(())
     }
@@ -230,8 +235,7 @@ impl Flight<'_> {
             .living(ServiceKind::AttitudeMpc, Some(self.swaps.want))
             .is_some_and(|i| self.graph.procs[i].ready);
         if ready && self.swaps.handing_over != Some(self.swaps.want) {
-            self.swaps
-                .send_handover(self.ctx.plan.graph.handover_on_time_ticks)?;
+            self.send_handover(self.ctx.plan.graph.handover_on_time_ticks)?;
         }
         Ok(())
     }

@@ -25,6 +25,18 @@ impl LoopMode {
     }
 }
 
+/// What a flight through the graph keeps of its messages beside the
+/// telemetry CSV.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Record {
+    /// Every message of every topic, one MCAP file per flight
+    /// (`recordings/<flight>.mcap`, docs/recordings.md).
+    #[default]
+    Mcap,
+    None,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GraphSettings {
@@ -49,6 +61,7 @@ pub struct GraphSettings {
     /// a crash is. Long enough that a loaded machine's late ticks do not
     /// kill a healthy service, s.
     pub dead_after_s: f64,
+    pub record: Record,
 }
 
 impl Default for GraphSettings {
@@ -62,6 +75,7 @@ impl Default for GraphSettings {
             parallel_flights: 1,
             one_cpu_per_flight: true,
             dead_after_s: 2.0,
+            record: Record::Mcap,
         }
     }
 }

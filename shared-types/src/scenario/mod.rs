@@ -41,7 +41,7 @@ pub use controllers::{
 pub use error::{Invalid, ScenarioError, ScenarioWarning, locate, too_large};
 pub use estimator::{EstimatorMode, EstimatorSettings, ParameterEstimatorSettings};
 pub use experiments::{AttitudeTest, Event, Experiment, ExperimentKind, HorizonOverride};
-pub use graph::{GraphSettings, LoopMode};
+pub use graph::{GraphSettings, LoopMode, Record};
 pub use limits::{
     ENVELOPE_RADIUS_M, MAX_EVENTS, MAX_FLIGHT_TICKS, MAX_FLIGHTS, MAX_NAME_CHARS,
     MAX_PARALLEL_FLIGHTS, MAX_PATH_EXTENT_M, MAX_PLANT_STEPS, MAX_RATE_RAD_S, MAX_SCENARIO_BYTES,

@@ -233,6 +233,12 @@ impl Graph {
         &self.namespace
     }
 
+    /// The next MPC started gets instance id `id` (a replay of instance
+    /// `id` of a recorded flight tags its answers as that one did).
+    pub fn number_mpcs_from(&mut self, id: u32) {
+        self.next_mpc_id = id;
+    }
+
     /// Starts a service; `controller` is required for `attitude-mpc` and
     /// gets the next instance id. Returns the process's index.
     pub fn spawn(

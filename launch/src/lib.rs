@@ -31,6 +31,7 @@ pub mod overrides;
 pub mod placement;
 pub mod recorder;
 pub mod recording;
+pub mod replay;
 pub mod report;
 pub mod report_md;
 pub mod run;

@@ -64,6 +64,34 @@ enum Command {
         #[command(flatten)]
         set: Set,
     },
+    /// Play a recorded flight back: one service fed its recorded inputs
+    /// (open loop, --service), or the whole flight flown again and every
+    /// message compared (closed loop, --verify).
+    Replay {
+        /// The run directory that holds the recording.
+        run: PathBuf,
+        /// The flight: its name (`thesis/circle/lmpc`) or its files' stem.
+        flight: String,
+        /// Open loop: the service to feed the recorded inputs (its answers
+        /// are compared with the recorded ones).
+        #[arg(long, value_parser = replayable)]
+        service: Option<shared_types::ServiceKind>,
+        /// Open loop, attitude-mpc: run this MPC instead of the one that
+        /// flew, and print how its answers differ.
+        #[arg(long)]
+        controller: Option<shared_types::ControllerKind>,
+        /// Open loop, attitude-mpc: the MPC instance of the flight to
+        /// replay, as its event records number them (default: 1, the first).
+        #[arg(long)]
+        id: Option<u32>,
+        /// Closed loop: fly the flight again from RUN/scenario.toml and
+        /// check every message is identical to the recording.
+        #[arg(long)]
+        verify: bool,
+        /// With --verify: the new run directory (default: RUN/replays/<flight>).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Re-make the dashboard images (DIR/report/*.png, off-screen) and report.md
     /// of a finished run directory.
     Report {
@@ -203,6 +231,14 @@ fn sweep(cmd: SweepCommand) -> anyhow::Result<()> {
     })
 }
 
+/// A service name, for `replay --service`.
+fn replayable(name: &str) -> Result<shared_types::ServiceKind, String> {
+    shared_types::ServiceKind::ALL
+        .into_iter()
+        .find(|k| k.name() == name)
+        .ok_or_else(|| format!("'{name}': one of attitude-mpc, position-pid, estimator"))
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -235,6 +271,23 @@ fn main() -> ExitCode {
         Command::Sweep(cmd) => sweep(cmd),
         Command::Check { scenario, set } => quadmpc::scenario_file::check(&scenario, &set.set),
         Command::Report { dir } => quadmpc::report::main(&dir),
+        Command::Replay {
+            run,
+            flight,
+            service,
+            controller,
+            id,
+            verify,
+            out,
+        } => quadmpc::replay::main(&quadmpc::replay::ReplayArgs {
+            run: &run,
+            flight: &flight,
+            service,
+            controller,
+            id,
+            verify,
+            out: out.as_deref(),
+        }),
         Command::Serve {
             dir,
             port,

@@ -67,6 +67,19 @@ pub fn main(args: &RunArgs) -> Result<()> {
     Ok(())
 }
 
+/// Flies `flights` into a new run directory `dir` (empty or new), as
+/// `quadmpc run` does, without the reports.
+pub fn fly_into(
+    scenario: &Scenario,
+    flights: Vec<FlightPlan>,
+    src: &str,
+    dir: &Path,
+    bins: &Binaries,
+) -> Result<RunMetrics> {
+    let dir = create_run_dir(Some(dir))?;
+    fly_all(scenario, flights, src, &dir, bins, false)
+}
+
 /// A hang-up (the terminal closed, `kill -HUP`) stops the run as SIGTERM
 /// does: the graph stopped in order, what was recorded kept. Its default
 /// would end the launcher on the spot.

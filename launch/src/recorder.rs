@@ -11,21 +11,25 @@
 //! With a [`FlightRecording`] it also records every message it receives,
 //! as received, and subscribes to the two loop topics the CSV leaves out
 //! (ticks, sensor readings).
+//!
+//! A recorder that writes files tells the plant how far it has drained
+//! ([`RECORDER_PROGRESS`]): in lock-step the plant keeps within
+//! `RECORDER_WINDOW` ticks of it, so a starved launcher loses nothing.
 
 use crate::recording::{FlightRecording, Recorded};
 use anyhow::{Context, Result};
 use iceoryx2::prelude::Node;
-use quadmpc_services::topic::{Ipc, Message, Subscription};
+use quadmpc_services::topic::{Ipc, Message, Outbox, Subscription};
 use shared_types::graph;
 use shared_types::outputs::{EventRecord, RecordingSummary};
 use shared_types::outputs::{LateTick, MAX_LATE_TICKS, TelemetryRow};
 use shared_types::services::{
-    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, PARAMETERS, RECORDER_BUFFER, SENSOR, SETPOINT,
-    TICK, TRUE_STATE, Topic,
+    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, PARAMETERS, RECORDER_BUFFER, RECORDER_PROGRESS,
+    SENSOR, SETPOINT, TICK, TRUE_STATE, Topic,
 };
 use shared_types::{
-    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, ParameterEstimate, SensorReading,
-    Setpoint, Stamp, StateEstimate, Tick, TrueState,
+    ActuatorCommand, AttitudeCommand, ControllerKind, Finite, ParameterEstimate, RecorderProgress,
+    SensorReading, Setpoint, Stamp, StateEstimate, Tick, TrueState,
 };
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -180,6 +184,31 @@ pub struct ProcessTiming {
     pub messages: u64,
 }
 
+/// What the recorder tells the plant of its progress.
+struct Progress {
+    outbox: Outbox<RecorderProgress>,
+    /// Newest true state drained.
+    newest: Option<u64>,
+    sent: Option<u64>,
+}
+
+impl Progress {
+    /// After a drain: every message of the ticks before the newest true
+    /// state is in, as the plant sends state k + 1 only once tick k's
+    /// answers are in, and a drain reads the true states first. Sent only
+    /// when it got further.
+    fn report(&mut self) -> Result<()> {
+        let Some(done) = self.newest.and_then(|t| t.checked_sub(1)) else {
+            return Ok(());
+        };
+        if self.sent.is_some_and(|s| s >= done) {
+            return Ok(());
+        }
+        self.sent = Some(done);
+        self.outbox.send(RecorderProgress { tick: done })
+    }
+}
+
 /// The recording of every message, and the subscriptions only it needs.
 struct Recording {
     file: FlightRecording,
@@ -200,6 +229,8 @@ pub struct Recorder {
     parts: BTreeMap<u64, Parts>,
     /// `None` for a reader that only follows the flight (`quadmpc serve`).
     writer: Option<TelemetryFile>,
+    /// `None` for such a reader too: the loop never waits for it.
+    progress: Option<Progress>,
     pub rows: Vec<TelemetryRow>,
     next_row: u64,
     held: Parts,
@@ -257,6 +288,11 @@ impl Recorder {
             }),
             ticks,
         )?;
+        recorder.progress = Some(Progress {
+            outbox: Outbox::open(node, &RECORDER_PROGRESS)?,
+            newest: None,
+            sent: None,
+        });
         recorder.recording = recording
             .map(|file| {
                 Ok::<_, anyhow::Error>(Recording {
@@ -287,6 +323,7 @@ impl Recorder {
             actuators: recorded(node, &ACTUATOR_COMMAND)?,
             parts: BTreeMap::new(),
             writer,
+            progress: None,
             rows: Vec::new(),
             next_row: 0,
             held: Parts::default(),
@@ -320,6 +357,9 @@ impl Recorder {
     /// the other topics.
     pub fn drain(&mut self) -> Result<()> {
         while let Some((m, sent)) = self.truth.receive_sent()? {
+            if let Some(p) = &mut self.progress {
+                p.newest = p.newest.max(Some(m.stamp.tick));
+            }
             if let Some(r) = &mut self.recording {
                 r.file.true_state(&m, sent)?;
             }
@@ -400,7 +440,10 @@ impl Recorder {
             }
         }
         self.gaps.overflowed = self.lost().values().sum();
-        Ok(())
+        match &mut self.progress {
+            Some(p) => p.report(),
+            None => Ok(()),
+        }
     }
 
     /// Samples overwritten unread in the recorder's buffers, by topic.

@@ -14,14 +14,15 @@
 use crate::ServiceKind;
 use crate::outputs::TelemetryRow;
 use crate::services::{
-    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, HANDOVER, PARAMETERS, SENSOR, SETPOINT, TICK,
-    TRUE_STATE, Topic,
+    ACTUATOR_COMMAND, ATTITUDE_COMMAND, ESTIMATE, HANDOVER, PARAMETERS, RECORDER_PROGRESS, SENSOR,
+    SETPOINT, TICK, TRUE_STATE, Topic,
 };
 
 /// What makes a service compute.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Wake {
-    /// Its own clock: the launcher's go in lock-step, a timer in real time.
+    /// Its own clock: the launcher's go in lock-step, a timer in real time;
+    /// in lock-step also the recorder's progress while the clock waits for it.
     Clock,
     /// Every sample of its one input.
     EachSample,
@@ -98,7 +99,12 @@ pub const LOOP: [Node; 5] = [
     Node {
         service: ServiceKind::Plant,
         step: "vehicle, sensors, clock, fallback",
-        reads: &[ACTUATOR_COMMAND, ATTITUDE_COMMAND, HANDOVER],
+        reads: &[
+            ACTUATOR_COMMAND,
+            ATTITUDE_COMMAND,
+            HANDOVER,
+            RECORDER_PROGRESS,
+        ],
         context: &[],
         writes: &[TICK, SENSOR, TRUE_STATE],
         wake: Wake::Clock,

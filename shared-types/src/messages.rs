@@ -407,6 +407,20 @@ pub struct Handover {
     pub on_time_ticks: u32,
 }
 
+/// How far the launcher's recorder has got: it has drained every message
+/// of every tick up to `tick` from its buffers. A lock-step plant keeps
+/// its clock within a window of it (`services::RECORDER_WINDOW`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::RecorderProgress")
+)]
+pub struct RecorderProgress {
+    pub tick: u64,
+}
+
 /// Asks the launcher of a live flight to swap its MPC (from `quadmpc serve`'s
 /// `/api/swap`); the launcher treats it like a scenario `swap` event at the
 /// current sim time, or refuses it, and answers with a [`SwapReply`].

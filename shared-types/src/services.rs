@@ -24,6 +24,11 @@ pub const LOOP_BUFFER: usize = 16;
 /// Buffer of recording subscribers (launcher, server): they may fall behind
 /// the loop for a while without losing telemetry.
 pub const RECORDER_BUFFER: usize = 8192;
+/// Ticks a lock-step plant may run ahead of what the launcher's recorder
+/// has drained ([`RECORDER_PROGRESS`]) before it holds its clock. Half the
+/// recorder's buffer: during a swap two MPC instances publish on one topic,
+/// two samples a tick, and the window's worth must still fit unread.
+pub const RECORDER_WINDOW: u64 = RECORDER_BUFFER as u64 / 2;
 /// Processes of the loop, one per service: trajectory, position loop,
 /// attitude MPC, plant, estimator.
 pub const LOOP_SERVICES: usize = 5;
@@ -131,13 +136,18 @@ pub const CONTROL: Topic = topic(
 );
 /// Launcher → plant.
 pub const HANDOVER: Topic = topic("quadmpc/handover", side(0, 1, 0), side(1, 0, 0), 1);
+/// Launcher → plant: the newest tick its recorder has drained completely,
+/// sent after a drain that got further. History 1: a plant that opens late
+/// (a restart) still sees where the recorder stands.
+pub const RECORDER_PROGRESS: Topic =
+    topic("quadmpc/recorder-progress", side(0, 1, 0), side(1, 0, 0), 1);
 /// Live swap requests to the launcher (publisher: `quadmpc serve`). No
 /// history: a request is for now, not for a launcher that connects later.
 pub const SWAP_REQUEST: Topic = topic("quadmpc/swap-request", side(0, 0, 1), side(0, 1, 0), 0);
 /// The launcher's answers to swap requests (publisher: the launcher).
 pub const SWAP_REPLY: Topic = topic("quadmpc/swap-reply", side(0, 1, 0), side(0, 0, 1), 0);
 
-pub const ALL: [Topic; 13] = [
+pub const ALL: [Topic; 14] = [
     TICK,
     SETPOINT,
     SENSOR,
@@ -149,6 +159,7 @@ pub const ALL: [Topic; 13] = [
     STATUS,
     CONTROL,
     HANDOVER,
+    RECORDER_PROGRESS,
     SWAP_REQUEST,
     SWAP_REPLY,
 ];

@@ -21,7 +21,8 @@ fn short(t: &Topic) -> &'static str {
 
 /// One box per service, one arrow per topic from its writer to each reader
 /// (ending in a circle where the reader takes its latest value without
-/// waiting), dotted arrows to the launcher for what it records.
+/// waiting), dotted arrows to the launcher for what it records, and arrows
+/// from the launcher for what a service reads of it.
 fn mermaid() -> String {
     let mut out = String::from("```mermaid\nflowchart LR\n");
     for n in &LOOP {
@@ -43,6 +44,16 @@ fn mermaid() -> String {
                 let (w, t) = (id(writer), short(topic));
                 out.push_str(&format!("    {w} -. {t} .-> launcher\n"));
             }
+        }
+    }
+    for reader in &LOOP {
+        let from_launcher = reader
+            .reads
+            .iter()
+            .filter(|t| !LOOP.iter().any(|w| w.writes.contains(t)));
+        for topic in from_launcher {
+            let (t, r) = (short(topic), id(reader));
+            out.push_str(&format!("    launcher -- {t} --> {r}\n"));
         }
     }
     out.push_str("```\n");

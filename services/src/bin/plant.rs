@@ -4,7 +4,8 @@
 //! handover), applies it over one sample with zero-order hold, and
 //! publishes tick k+1. When the MPC does not answer in time the plant's own
 //! fallback flies, on its own sensor readings and the last attitude command
-//! from the position loop.
+//! from the position loop. In lock-step it keeps within a window of the
+//! launcher's recorder, whose progress it reads.
 //!
 //! The parts are in `quadmpc_services::plant`: the clock (lock-step or
 //! real-time, held ticks), the arbiter (whose answer counts), the fallback
@@ -20,11 +21,11 @@ use quadmpc_services::plant::physics::Physics;
 use quadmpc_services::topic::{Inbox, Outbox};
 use quadmpc_services::{GraphArgs, Service, new_controls};
 use shared_types::services::{
-    ACTUATOR_COMMAND, ATTITUDE_COMMAND, HANDOVER, SENSOR, TICK, TRUE_STATE,
+    ACTUATOR_COMMAND, ATTITUDE_COMMAND, HANDOVER, RECORDER_PROGRESS, SENSOR, TICK, TRUE_STATE,
 };
 use shared_types::{
-    ActuatorCommand, AttitudeCommand, ControlMessage, Handover, LoopControl, SensorReading,
-    ServiceKind, ServiceState, Stamp, Tick, TrueState,
+    ActuatorCommand, AttitudeCommand, ControlMessage, Handover, LoopControl, RecorderProgress,
+    SensorReading, ServiceKind, ServiceState, Stamp, Tick, TrueState,
 };
 use std::process::ExitCode;
 use std::time::Instant;
@@ -43,6 +44,7 @@ struct Inputs {
     commands: Inbox<ActuatorCommand>,
     attitude: Inbox<AttitudeCommand>,
     handovers: Inbox<Handover>,
+    recorder: Inbox<RecorderProgress>,
     control: Inbox<ControlMessage>,
 }
 
@@ -75,6 +77,7 @@ fn run(args: &GraphArgs) -> Result<()> {
         commands: svc.inbox(&ACTUATOR_COMMAND)?,
         attitude: svc.inbox(&ATTITUDE_COMMAND)?,
         handovers: svc.inbox(&HANDOVER)?,
+        recorder: svc.inbox(&RECORDER_PROGRESS)?,
         control: svc.control()?,
     };
     svc.report(ServiceState::Ready, 0, 0)?;
@@ -91,9 +94,11 @@ fn run(args: &GraphArgs) -> Result<()> {
         inputs.commands.listener(),
         inputs.attitude.listener(),
         inputs.handovers.listener(),
+        inputs.recorder.listener(),
         inputs.control.listener(),
     ];
     const ATTITUDE: usize = 1;
+    const RECORDER: usize = 3;
     event_loop::run_watching(&listeners, |watched| {
         lp.receive(&inputs)?;
         if let Some(done) = lp.obey(&inputs.control)? {
@@ -103,6 +108,9 @@ fn run(args: &GraphArgs) -> Result<()> {
         // An MPC's answer comes after the attitude command it answers, so
         // the command need wake the plant only while the fallback flies.
         watched[ATTITUDE] = lp.arbiter.active() == FALLBACK_ID;
+        // The recorder reports every supervision pass: a wake-up only
+        // while the clock waits for it.
+        watched[RECORDER] = lp.clock.is_behind_recorder();
         next
     })?;
     Ok(())
@@ -127,6 +135,10 @@ impl Loop {
                 self.svc.reject(&why)?;
             }
         }
+        while let Some(p) = inputs.recorder.receive()? {
+            self.clock.recorded(p.tick);
+        }
+        // Progress overwritten unread is not a loss: only the newest counts.
         let lost = inputs.commands.lost() + inputs.attitude.lost() + inputs.handovers.lost();
         self.svc
             .count_lost(lost, self.clock.collecting().unwrap_or(0))

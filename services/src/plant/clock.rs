@@ -4,14 +4,20 @@
 //! - Lock-step: the next tick follows as soon as tick k is concluded; its
 //!   answers are waited for at most `timeout` of wall time. The launcher may
 //!   hold the clock before a tick while it applies a scenario event, so
-//!   events land on the same tick on any machine.
+//!   events land on the same tick on any machine. Tick k is not published
+//!   before the launcher's recorder has drained tick k − [`RECORDER_WINDOW`]:
+//!   a starved launcher slows the loop down instead of losing messages. That
+//!   wait is the recording's cost and counts in the flight's wall time; no
+//!   deadline runs during it (one starts when a tick is published).
 //! - Real-time: tick k is due `k · ts` after the start; its answers are
-//!   waited for until tick k+1 is due. The wall clock cannot be held.
+//!   waited for until tick k+1 is due. The wall clock cannot be held, nor
+//!   wait for the recorder (what it loses is counted).
 //!
 //! Time comes in as an argument (`now`), so the state machine is tested
 //! without waiting.
 
 use shared_types::scenario::{FlightPlan, LoopMode};
+use shared_types::services::RECORDER_WINDOW;
 use std::time::{Duration, Instant};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -24,6 +30,9 @@ enum Phase {
     Pace { k: u64, at: Instant },
     /// Lock-step: tick k is held back until the launcher's Go.
     Held { k: u64 },
+    /// Lock-step: tick k waits until the recorder is within the window
+    /// (then it may still be held, unless the vehicle `diverged`).
+    Behind { k: u64, diverged: bool },
     /// The flight is over (last tick, divergence or Stop): wait for Stop.
     Finished,
 }
@@ -38,7 +47,8 @@ pub enum Action {
     /// Tick k's answers are in, or its time is up: decide what flies over
     /// its interval, then call [`Clock::concluded`].
     Conclude(u64),
-    /// Nothing to do before the next message, or before this instant.
+    /// Nothing to do before the next message (the launcher's, the
+    /// recorder's progress), or before this instant.
     Wait(Option<Instant>),
 }
 
@@ -51,6 +61,10 @@ pub struct Clock {
     timeout: Duration,
     /// Lock-step: hold the clock before this tick (the launcher applies an event).
     hold_at: Option<u64>,
+    /// Lock-step: ticks the clock may run ahead of the recorder.
+    window: Option<u64>,
+    /// Newest tick the recorder has drained completely (0 until it says).
+    recorded: u64,
     /// Wall time spent held is not part of the loop's throughput.
     held_since: Option<Instant>,
     held_for: Duration,
@@ -67,6 +81,8 @@ impl Clock {
             real_time,
             timeout,
             hold_at: None,
+            window: (!real_time).then_some(RECORDER_WINDOW),
+            recorded: 0,
             held_since: None,
             held_for: Duration::ZERO,
             started: None,
@@ -102,7 +118,10 @@ impl Clock {
     /// The tick the flight is at, between Go and its end.
     pub fn in_flight(&self) -> Option<u64> {
         match self.phase {
-            Phase::Collect { k, .. } | Phase::Pace { k, .. } | Phase::Held { k } => Some(k),
+            Phase::Collect { k, .. }
+            | Phase::Pace { k, .. }
+            | Phase::Held { k }
+            | Phase::Behind { k, .. } => Some(k),
             Phase::Idle | Phase::Finished => None,
         }
     }
@@ -112,9 +131,20 @@ impl Clock {
     pub fn first_unpublished(&self) -> u64 {
         match self.phase {
             Phase::Collect { k, .. } => k + 1,
-            Phase::Pace { k, .. } | Phase::Held { k } => k,
+            Phase::Pace { k, .. } | Phase::Held { k } | Phase::Behind { k, .. } => k,
             Phase::Idle | Phase::Finished => 0,
         }
+    }
+
+    /// Whether the next tick waits for the recorder: only then need its
+    /// progress wake the loop.
+    pub fn is_behind_recorder(&self) -> bool {
+        matches!(self.phase, Phase::Behind { .. })
+    }
+
+    /// The recorder has drained every tick up to `tick`.
+    pub fn recorded(&mut self, tick: u64) {
+        self.recorded = self.recorded.max(tick);
     }
 
     /// The launcher's Go: starts the flight, or releases a held tick. Any
@@ -131,7 +161,7 @@ impl Clock {
                 if let Some(since) = self.held_since.take() {
                     self.held_for += now.duration_since(since);
                 }
-                Some(Action::Publish(k))
+                Some(self.unless_behind(k, false))
             }
             _ => None,
         }
@@ -146,9 +176,17 @@ impl Clock {
 
     /// What is to be done at `now`; `complete(k)` says whether every answer
     /// tick k waits for has come.
-    pub fn poll(&self, now: Instant, complete: impl FnOnce(u64) -> bool) -> Action {
+    pub fn poll(&mut self, now: Instant, complete: impl FnOnce(u64) -> bool) -> Action {
         match self.phase {
             Phase::Idle | Phase::Finished | Phase::Held { .. } => Action::Wait(None),
+            Phase::Behind { k, diverged } => {
+                if self.recorder_allows(k) {
+                    // A hold may have come for this tick meanwhile.
+                    self.next_tick(k, diverged, now)
+                } else {
+                    Action::Wait(None)
+                }
+            }
             Phase::Collect { k, deadline } => {
                 if !complete(k) && now < deadline {
                     Action::Wait(Some(deadline))
@@ -167,8 +205,8 @@ impl Clock {
     }
 
     /// Tick k has been flown; `diverged` when the vehicle left the envelope
-    /// (the next tick is then the last, published at once). `None` when the
-    /// next tick is not due yet.
+    /// (the next tick is then the last, published as soon as the recorder
+    /// allows). `None` when the next tick is not due yet.
     pub fn concluded(&mut self, k: u64, diverged: bool, now: Instant) -> Option<Action> {
         if self.real_time && !diverged {
             self.phase = Phase::Pace {
@@ -213,7 +251,21 @@ impl Clock {
             self.held_since = Some(now);
             return Action::Held(k);
         }
-        Action::Publish(k)
+        self.unless_behind(k, diverged)
+    }
+
+    /// Publish tick k, unless the recorder is too far behind: then wait for
+    /// its progress. Even the last tick waits, so its messages fit too.
+    fn unless_behind(&mut self, k: u64, diverged: bool) -> Action {
+        if self.recorder_allows(k) {
+            return Action::Publish(k);
+        }
+        self.phase = Phase::Behind { k, diverged };
+        Action::Wait(None)
+    }
+
+    fn recorder_allows(&self, k: u64) -> bool {
+        self.window.is_none_or(|w| k <= self.recorded + w)
     }
 
     /// Wall-clock time tick k is due in real-time mode.
@@ -322,6 +374,91 @@ mod tests {
             Action::Wait(Some(t0 + ms(20)))
         );
         assert_eq!(c.concluded(1, true, t0 + ms(12)), Some(Action::Publish(2)));
+    }
+
+    /// Concludes tick k and publishes the next one, as the plant does.
+    fn step(c: &mut Clock, k: u64, now: Instant) {
+        assert_eq!(c.concluded(k, false, now), Some(Action::Publish(k + 1)));
+        c.published(k + 1, now);
+    }
+
+    #[test]
+    fn lock_step_waits_for_the_recorder_beyond_its_window_without_a_deadline() {
+        let t0 = Instant::now();
+        let w = RECORDER_WINDOW;
+        let mut c = started(false, 3 * w, t0);
+        for k in 0..w {
+            step(&mut c, k, t0);
+        }
+        assert_eq!(
+            c.collecting(),
+            Some(w),
+            "no progress yet: the first window runs free"
+        );
+        assert_eq!(c.concluded(w, false, t0), Some(Action::Wait(None)));
+        assert!(c.is_behind_recorder());
+        assert_eq!((c.in_flight(), c.first_unpublished()), (Some(w + 1), w + 1));
+        assert_eq!(
+            c.poll(t0 + 10 * TIMEOUT, |_| true),
+            Action::Wait(None),
+            "held for the recorder, no tick times out"
+        );
+        c.recorded(1);
+        assert_eq!(c.poll(t0 + 10 * TIMEOUT, |_| true), Action::Publish(w + 1));
+        c.published(w + 1, t0 + 10 * TIMEOUT);
+        assert!(!c.is_behind_recorder());
+        assert_eq!(
+            c.poll(t0 + 10 * TIMEOUT, |_| false),
+            Action::Wait(Some(t0 + 11 * TIMEOUT)),
+            "the deadline starts when the tick is published"
+        );
+        assert_eq!(c.concluded(w + 1, false, t0), Some(Action::Wait(None)));
+        c.recorded(0);
+        assert_eq!(
+            c.poll(t0, |_| true),
+            Action::Wait(None),
+            "older progress does not move the recorder back"
+        );
+    }
+
+    #[test]
+    fn a_released_hold_still_waits_for_the_recorder_and_a_hold_comes_while_waiting() {
+        let t0 = Instant::now();
+        let w = RECORDER_WINDOW;
+        let mut c = started(false, 3 * w, t0);
+        for k in 0..w {
+            step(&mut c, k, t0);
+        }
+        c.hold_before(w + 1);
+        assert_eq!(c.concluded(w, false, t0), Some(Action::Held(w + 1)));
+        assert_eq!(c.go(t0), Some(Action::Wait(None)));
+        c.recorded(1);
+        assert_eq!(c.poll(t0, |_| true), Action::Publish(w + 1));
+        c.published(w + 1, t0);
+        assert_eq!(c.concluded(w + 1, false, t0), Some(Action::Wait(None)));
+        c.hold_before(w + 2);
+        c.recorded(2);
+        assert_eq!(
+            c.poll(t0, |_| true),
+            Action::Held(w + 2),
+            "a hold that came while the clock waited for the recorder is served"
+        );
+        assert_eq!(c.go(t0), Some(Action::Publish(w + 2)));
+    }
+
+    #[test]
+    fn real_time_never_waits_for_the_recorder() {
+        let t0 = Instant::now();
+        let w = RECORDER_WINDOW;
+        let mut c = started(true, 3 * w, t0);
+        for k in 0..=w {
+            assert_eq!(c.concluded(k, false, t0), None);
+            let due = t0 + Duration::from_secs_f64(TS * (k + 1) as f64);
+            assert_eq!(c.poll(due, |_| true), Action::Publish(k + 1));
+            c.published(k + 1, due);
+        }
+        assert_eq!(c.collecting(), Some(w + 1));
+        assert!(!c.is_behind_recorder());
     }
 
     #[test]

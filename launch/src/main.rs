@@ -34,6 +34,11 @@ enum Command {
         /// Do not pin a flight's services to one CPU: the kernel places them.
         #[arg(long)]
         no_pin: bool,
+        /// Record every message of each flight (`mcap`: recordings/<flight>.mcap)
+        /// or not (`none`); the same as `--set graph.record=...`
+        /// (default: the scenario's, else mcap).
+        #[arg(long, value_name = "mcap|none", value_parser = ["mcap", "none"])]
+        record: Option<String>,
     },
     /// Fly a scenario in one process (same step functions, no IPC): fast checks and sweeps.
     Sim {
@@ -244,13 +249,18 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run {
             scenario,
-            set,
+            mut set,
             out,
             only,
             no_pin,
+            record,
         } => quadmpc::run::main(&quadmpc::run::RunArgs {
             scenario: scenario.as_deref(),
-            set: &set.set,
+            set: {
+                set.set
+                    .extend(record.map(|r| format!("graph.record=\"{r}\"")));
+                &set.set
+            },
             out: out.as_deref(),
             only: only.as_deref(),
             no_pin,

@@ -34,7 +34,11 @@ impl Recording {
         let not_mcap = || format!("{} is not an MCAP recording", path.display());
         let mut messages = Vec::new();
         let mut truncated = false;
-        for m in mcap::MessageStream::new(&bytes).with_context(not_mcap)? {
+        // A file cut short has no end magic: read what it holds.
+        let whole_or_not = mcap::read::Options::IgnoreEndMagic.into();
+        for m in
+            mcap::MessageStream::new_with_options(&bytes, whole_or_not).with_context(not_mcap)?
+        {
             match m {
                 Ok(m) => messages.push(Raw {
                     topic: m.channel.topic.clone(),

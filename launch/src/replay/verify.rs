@@ -20,7 +20,6 @@ use shared_types::{
 use std::path::{Path, PathBuf};
 
 pub fn main(flight: &Flight, out: Option<&Path>) -> Result<()> {
-    flight.recording.require_complete()?;
     if flight.plan.graph.mode != LoopMode::LockStep {
         bail!(
             "'{}' flew in {} mode: which answers came late depended on the machine, so it cannot be flown again message for message (only lock-step flights can be verified)",
@@ -41,6 +40,7 @@ pub fn main(flight: &Flight, out: Option<&Path>) -> Result<()> {
             crate::count(accepted_live_swaps, "accepted request")
         );
     }
+    flight.recording.require_complete()?;
     let scenario_file = flight.run.join("scenario.toml");
     let (scenario, src) = crate::scenario_file::load_with(Some(&scenario_file), &[])?;
     let plan = scenario

@@ -11,7 +11,7 @@ use indicatif::ProgressBar;
 use quadmpc_sweep::summary::sample_dir;
 use quadmpc_sweep::{Flown, Sample};
 use shared_types::outputs::rfc3339_utc;
-use shared_types::scenario::FlightPlan;
+use shared_types::scenario::{FlightPlan, Record};
 use shared_types::sweep::SweepRow;
 use std::path::Path;
 use std::sync::Mutex;
@@ -21,12 +21,15 @@ use std::time::SystemTime;
 /// Sweeps started by this process, for unique namespaces.
 static SWEEPS: AtomicU32 = AtomicU32::new(0);
 
-/// Flies the samples; each sample's rows go to `done` once all its flights landed.
+/// Flies the samples; each sample's rows go to `done` once all its flights
+/// landed. Their messages are recorded (MCAP) only if `record`: a sweep's
+/// thousands of flights would fill the disk.
 pub fn fly(
     plan: &Plan,
     indices: &[u32],
     jobs: usize,
     out: &Path,
+    record: bool,
     done: &(dyn Fn(Vec<SweepRow>) + Sync),
 ) -> Result<()> {
     let bins = Binaries::locate()?;
@@ -34,6 +37,7 @@ pub fn fly(
     let ctx = Shared {
         plan,
         out,
+        record,
         bins: &bins,
         run: SWEEPS.fetch_add(1, Ordering::Relaxed),
         started: rfc3339_utc(SystemTime::now()),
@@ -55,6 +59,7 @@ pub fn fly(
 struct Shared<'a> {
     plan: &'a Plan,
     out: &'a Path,
+    record: bool,
     bins: &'a Binaries,
     run: u32,
     started: String,
@@ -88,7 +93,10 @@ impl Shared<'_> {
     /// The rows of sample `i`; `None` when the sweep stopped mid-sample.
     fn sample(&self, i: u32) -> Result<Option<Vec<SweepRow>>> {
         let p = self.plan;
-        let sample = Sample::new(&p.scenario, &p.settings, p.seed, i)?;
+        let mut sample = Sample::new(&p.scenario, &p.settings, p.seed, i)?;
+        if !self.record {
+            sample.scenario.graph.record = Record::None;
+        }
         let dir = self.out.join(sample_dir("graph", i));
         for sub in ["telemetry", "logs"] {
             std::fs::create_dir_all(dir.join(sub))

@@ -33,7 +33,8 @@ pub use report_md::section as report_section;
 pub enum Telemetry {
     /// The worst and best sample of each controller and case.
     Extremes,
-    /// Every sample (large: one run directory per sample).
+    /// Every sample (large: one run directory per sample; through the
+    /// graph, with the recording of every message).
     All,
     /// None: rows.csv and summary.json only.
     None,
@@ -222,7 +223,8 @@ fn fly(
         bar.inc(1);
     };
     let flown = if o.graph {
-        graph::fly(plan, indices, jobs, o.out, &done)
+        let record = o.telemetry == Telemetry::All;
+        graph::fly(plan, indices, jobs, o.out, record, &done)
     } else {
         let keep = (o.telemetry == Telemetry::All).then_some(o.out);
         fly_in_process(plan, indices, jobs, keep, &done)

@@ -8,6 +8,9 @@ pub mod schema;
 mod wire;
 pub mod writer;
 
+#[cfg(test)]
+mod tests;
+
 pub use reader::Recording;
 pub use schema::{Proto, Recorded};
 pub use writer::FlightRecording;

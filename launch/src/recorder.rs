@@ -497,7 +497,8 @@ impl Recorder {
     }
 
     /// The recorder checks what it receives like every service: a message
-    /// with a non-finite number is dropped (and counted), never recorded.
+    /// with a non-finite number is dropped from the telemetry (and counted);
+    /// the recording keeps it, as it came.
     fn fit(&mut self, m: &impl Finite) -> bool {
         let ok = m.first_non_finite().is_none();
         self.gaps.rejected += u64::from(!ok);

@@ -2,7 +2,8 @@
 //! 64-bit little-endian numbers and length-delimited fields
 //! (<https://protobuf.dev/programming-guides/encoding/>). prost's own
 //! primitives are internal to its derive, so they are written here; the
-//! tests check them against a prost-derived message.
+//! tests check them against the descriptor, and a reader written elsewhere
+//! (Python's protobuf, tests/external) decodes them.
 
 use std::fmt;
 

@@ -15,6 +15,9 @@ use shared_types::{
 
 /// A message with its timing zeroed: what must be identical.
 pub trait Untimed: Recorded + Clone {
+    /// A service's answer to a tick of the plant: whether the answer to the
+    /// plant's last state comes before the launcher's Stop is a race.
+    const ANSWER: bool = false;
     fn untimed(&self) -> Self;
     /// Order of messages of this channel that is the same in every run
     /// (several senders interleave at random): by tick, then sender.
@@ -24,8 +27,9 @@ pub trait Untimed: Recorded + Clone {
 }
 
 macro_rules! stamped {
-    ($($ty:ty),*) => {$(
+    ($answer:literal: $($ty:ty),*) => {$(
         impl Untimed for $ty {
+            const ANSWER: bool = $answer;
             fn untimed(&self) -> Self {
                 let mut m = *self;
                 m.stamp.compute_ns = 0;
@@ -39,17 +43,11 @@ macro_rules! stamped {
     )*};
 }
 
-stamped!(
-    Tick,
-    Setpoint,
-    AttitudeCommand,
-    TrueState,
-    SensorReading,
-    StateEstimate,
-    ParameterEstimate
-);
+stamped!(false: Tick, TrueState, SensorReading);
+stamped!(true: Setpoint, AttitudeCommand, StateEstimate, ParameterEstimate);
 
 impl Untimed for ActuatorCommand {
+    const ANSWER: bool = true;
     fn untimed(&self) -> Self {
         let mut m = *self;
         m.stamp.compute_ns = 0;
@@ -70,9 +68,10 @@ impl Untimed for ServiceStatus {
         if last {
             m.detail = 0;
         }
-        // An MPC retired after a handover answers until the launcher has
-        // stopped it: how many ticks that is, the wall clock decides.
-        if last && m.service == ServiceKind::AttitudeMpc as u32 {
+        // A service reports the last tick it answered: whether it answered
+        // the plant's last state before the Stop is a race, and an MPC
+        // retired by a handover answers until the launcher has stopped it.
+        if last && m.service != ServiceKind::Plant as u32 {
             m.tick = 0;
         }
         m
@@ -119,9 +118,15 @@ pub struct Difference {
     pub got: Option<String>,
 }
 
-/// The messages of `M`'s channel in a stable order, untimed.
-pub fn channel<M: Untimed + std::fmt::Debug>(r: &Recording) -> Result<Vec<M>> {
-    let mut all: Vec<M> = r.all::<M>()?.iter().map(Untimed::untimed).collect();
+/// The messages of `M`'s channel in a stable order, untimed; of a flight of
+/// `ticks` ticks, the answers to ticks before the last ([`Untimed::ANSWER`]).
+pub fn channel<M: Untimed + std::fmt::Debug>(r: &Recording, ticks: u64) -> Result<Vec<M>> {
+    let mut all: Vec<M> = r
+        .all::<M>()?
+        .iter()
+        .filter(|m| !M::ANSWER || m.order().0 < ticks)
+        .map(Untimed::untimed)
+        .collect();
     all.sort_by_key(Untimed::order);
     Ok(all)
 }
@@ -139,7 +144,7 @@ pub fn flown_answers(r: &Recording) -> Result<(Vec<ActuatorCommand>, usize)> {
             *last = (*last).max(k);
         }
     }
-    let all = channel::<ActuatorCommand>(r)?;
+    let all = channel::<ActuatorCommand>(r, u64::MAX)?;
     let total = all.len();
     let kept: Vec<ActuatorCommand> = all
         .into_iter()

@@ -70,7 +70,7 @@ pub fn main(flight: &Flight, out: Option<&Path>) -> Result<()> {
     crate::run::fly_into(&scenario, vec![plan], &src, &dir, &Binaries::locate()?)?;
     let again = Recording::open(&dir.join(recording_file(&flight.name)))?;
     again.require_complete()?;
-    let channels = compare_all(&flight.recording, &again)?;
+    let channels = compare_all(&flight.recording, &again, flight.plan.ticks())?;
     let mut differing = Vec::new();
     for c in &channels {
         match &c.first {
@@ -127,8 +127,12 @@ pub struct ChannelComparison {
 fn side_by_side<M: Untimed + Recorded + std::fmt::Debug>(
     a: &Recording,
     b: &Recording,
+    ticks: u64,
 ) -> Result<ChannelComparison> {
-    let (expected, got) = (compare::channel::<M>(a)?, compare::channel::<M>(b)?);
+    let (expected, got) = (
+        compare::channel::<M>(a, ticks)?,
+        compare::channel::<M>(b, ticks)?,
+    );
     let (count, first) = compare::differences(&expected, &got);
     Ok(ChannelComparison {
         topic: M::TOPIC,
@@ -188,23 +192,23 @@ fn raw_side_by_side(topic: &'static str, a: &Recording, b: &Recording) -> Channe
     }
 }
 
-/// Every channel of `a` set against `b`.
-pub fn compare_all(a: &Recording, b: &Recording) -> Result<Vec<ChannelComparison>> {
+/// Every channel of `a` set against `b`, recordings of a flight of `ticks` ticks.
+pub fn compare_all(a: &Recording, b: &Recording, ticks: u64) -> Result<Vec<ChannelComparison>> {
     Ok(vec![
-        side_by_side::<Tick>(a, b)?,
-        side_by_side::<Setpoint>(a, b)?,
-        side_by_side::<AttitudeCommand>(a, b)?,
+        side_by_side::<Tick>(a, b, ticks)?,
+        side_by_side::<Setpoint>(a, b, ticks)?,
+        side_by_side::<AttitudeCommand>(a, b, ticks)?,
         flown_side_by_side(a, b)?,
-        side_by_side::<TrueState>(a, b)?,
-        side_by_side::<SensorReading>(a, b)?,
-        side_by_side::<StateEstimate>(a, b)?,
-        side_by_side::<ParameterEstimate>(a, b)?,
-        side_by_side::<ServiceStatus>(a, b)?,
-        side_by_side::<ControlMessage>(a, b)?,
-        side_by_side::<Handover>(a, b)?,
-        side_by_side::<SwapRequest>(a, b)?,
-        side_by_side::<SwapReply>(a, b)?,
-        side_by_side::<EventRecord>(a, b)?,
+        side_by_side::<TrueState>(a, b, ticks)?,
+        side_by_side::<SensorReading>(a, b, ticks)?,
+        side_by_side::<StateEstimate>(a, b, ticks)?,
+        side_by_side::<ParameterEstimate>(a, b, ticks)?,
+        side_by_side::<ServiceStatus>(a, b, ticks)?,
+        side_by_side::<ControlMessage>(a, b, ticks)?,
+        side_by_side::<Handover>(a, b, ticks)?,
+        side_by_side::<SwapRequest>(a, b, ticks)?,
+        side_by_side::<SwapReply>(a, b, ticks)?,
+        side_by_side::<EventRecord>(a, b, ticks)?,
         raw_side_by_side(writer::POSE, a, b),
         raw_side_by_side(writer::REFERENCE_PATH, a, b),
         raw_side_by_side(writer::FLOWN_PATH, a, b),

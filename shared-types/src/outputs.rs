@@ -196,9 +196,21 @@ pub struct TrackingMetrics {
     pub controller: String,
     pub disturbance_sigma_rad: f64,
     pub position_feedforward: bool,
+    /// Over the whole flight, take-off included.
     pub rmse_m: Xyz,
     pub iae_m_s: Xyz,
     pub max_err_m: Xyz,
+    /// Sim time the tracking window starts (`reference.tracking_window_start_s`).
+    #[serde(default)]
+    pub window_start_s: f64,
+    /// Over the tracking window, t ≥ `window_start_s`; `None` when the
+    /// flight ended before it.
+    #[serde(default)]
+    pub rmse_window_m: Option<Xyz>,
+    #[serde(default)]
+    pub iae_window_m_s: Option<Xyz>,
+    #[serde(default)]
+    pub max_err_window_m: Option<Xyz>,
     pub effort_abs: U1234,
     pub effort_sq: U1234,
     /// The thesis's signed |∫U dt|, for comparison with its Tables 5.4–5.5.

@@ -411,8 +411,10 @@ fn the_numbers_in_report_md_are_those_of_metrics_json() {
 
 /// Fields of metrics.json that measure the machine, not the flight: wall
 /// time, process ids, compute and solve times, throughput, where the
-/// services ran and how late their answers were.
-const WALL_CLOCK: [&str; 11] = [
+/// services ran and how late their answers were, and the size of the
+/// recording (whether the answers to the plant's last state come before
+/// the Stop is a race).
+const WALL_CLOCK: [&str; 12] = [
     "started",
     "wall_s",
     "pid",
@@ -424,6 +426,7 @@ const WALL_CLOCK: [&str; 11] = [
     "answer_latency_us",
     "late_ticks",
     "handover_ms",
+    "recording",
 ];
 
 fn without_wall_clock(v: &mut serde_json::Value) {

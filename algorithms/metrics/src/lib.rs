@@ -188,14 +188,25 @@ fn column(rows: &[TelemetryRow], f: impl Fn(&TelemetryRow) -> f64) -> Vec<f64> {
 /// `controller` when another controller than the plan's flew.
 pub fn tracking(plan: &FlightPlan, rows: &[TelemetryRow]) -> TrackingMetrics {
     let dt = plan.ts_s();
-    let ex = column(rows, |r| r.ref_x_m - r.x_m);
-    let ey = column(rows, |r| r.ref_y_m - r.y_m);
-    let ez = column(rows, |r| r.ref_z_m - r.z_m);
-    let xyz = |f: fn(&[f64]) -> f64| Xyz {
-        x: f(&ex),
-        y: f(&ey),
-        z: f(&ez),
+    let errors = |rows: &[TelemetryRow]| {
+        [
+            column(rows, |r| r.ref_x_m - r.x_m),
+            column(rows, |r| r.ref_y_m - r.y_m),
+            column(rows, |r| r.ref_z_m - r.z_m),
+        ]
     };
+    let xyz = |e: &[Vec<f64>; 3], f: &dyn Fn(&[f64]) -> f64| Xyz {
+        x: f(&e[0]),
+        y: f(&e[1]),
+        z: f(&e[2]),
+    };
+    let whole = errors(rows);
+    let window_start_s = plan.reference_timing.tracking_window_start_s;
+    // A row's time is a whole number of samples: the window starts at the
+    // first tick at or after its start (not one lost to rounding).
+    let first = rows.partition_point(|r| r.t_s < window_start_s - dt * 1e-6);
+    let window = (first < rows.len()).then(|| errors(&rows[first..]));
+    let iae_dt = |e: &[f64]| iae(e, dt);
     let u = [
         column(rows, |r| r.u1_n),
         column(rows, |r| r.u2_nm),
@@ -213,13 +224,13 @@ pub fn tracking(plan: &FlightPlan, rows: &[TelemetryRow]) -> TrackingMetrics {
         controller: plan.controller.name().to_string(),
         disturbance_sigma_rad: plan.disturbance_sigma_rad,
         position_feedforward: plan.position_feedforward,
-        rmse_m: xyz(rmse),
-        iae_m_s: Xyz {
-            x: iae(&ex, dt),
-            y: iae(&ey, dt),
-            z: iae(&ez, dt),
-        },
-        max_err_m: xyz(max_abs),
+        rmse_m: xyz(&whole, &rmse),
+        iae_m_s: xyz(&whole, &iae_dt),
+        max_err_m: xyz(&whole, &max_abs),
+        window_start_s,
+        rmse_window_m: window.as_ref().map(|e| xyz(e, &rmse)),
+        iae_window_m_s: window.as_ref().map(|e| xyz(e, &iae_dt)),
+        max_err_window_m: window.as_ref().map(|e| xyz(e, &max_abs)),
         effort_abs: U1234 {
             u1: e[0].abs,
             u2: e[1].abs,

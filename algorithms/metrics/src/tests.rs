@@ -196,6 +196,54 @@ fn tracking_metrics_from_telemetry() {
     assert_eq!((m.ticks, m.missed_ticks, m.complete), (200, 1, true));
     assert_eq!((m.np, m.nc, m.ts_s), (20, 6, 0.01));
     assert!(!tracking(&p, &rows[..150]).complete);
+    // The flight of 2 s ends before the window (t >= 5 s) starts.
+    assert_eq!(m.window_start_s, 5.0);
+    assert_eq!(
+        (m.rmse_window_m, m.iae_window_m_s, m.max_err_window_m),
+        (None, None, None)
+    );
+}
+
+#[test]
+fn the_tracking_window_leaves_out_the_take_off() {
+    let p = plan(
+        "name = \"t\"\n[reference]\ntracking_window_start_s = 1.5\n[[experiments]]\nname = \"e\"\nkind = \"tracking\"\ntrajectories = [\"circle\"]\ncontrollers = [\"lmpc\"]\nduration_s = 3.0\n",
+    );
+    // Take-off: 3 m below the reference until t = 1 s; then 0.1 m off in x
+    // from t = 1.5 s (tick 150) on.
+    let rows: Vec<TelemetryRow> = (0..300)
+        .map(|k| {
+            let t = k as f64 * 0.01;
+            TelemetryRow {
+                tick: k,
+                t_s: t,
+                ref_z_m: 3.0,
+                z_m: if t < 1.0 { 0.0 } else { 3.0 },
+                ref_x_m: if k >= 150 { 0.1 } else { 0.0 },
+                ..Default::default()
+            }
+        })
+        .collect();
+    let m = tracking(&p, &rows);
+    assert_eq!(m.window_start_s, 1.5);
+    assert!(
+        close(m.max_err_m.z, 3.0, 1e-12),
+        "the whole flight has the take-off"
+    );
+    let (rmse, iae, max) = (
+        m.rmse_window_m.unwrap(),
+        m.iae_window_m_s.unwrap(),
+        m.max_err_window_m.unwrap(),
+    );
+    assert_eq!(
+        (rmse.z, iae.z, max.z),
+        (0.0, 0.0, 0.0),
+        "the window has not"
+    );
+    // All 150 ticks of the window, each 0.1 m off: tick 150 is in it.
+    assert!(close(rmse.x, 0.1, 1e-12) && close(max.x, 0.1, 1e-12));
+    assert!(close(iae.x, 150.0 * 0.1 * 0.01, 1e-12), "{}", iae.x);
+    assert!(close(m.rmse_m.x, 0.1 / 2f64.sqrt(), 1e-12));
 }
 
 #[test]

@@ -20,16 +20,24 @@ pub(super) fn section(s: &mut String, rows: &[TrackingMetrics]) {
     }
     for (path, rows) in by_path {
         let _ = writeln!(s, "### {path}\n");
+        let from = format!("from {} s", num(rows[0].window_start_s));
+        let _ = writeln!(
+            s,
+            "Whole flight: from the ground, the take-off and the jump onto the path included; \
+             {from}: the tracking window (`reference.tracking_window_start_s`).\n"
+        );
         table_head(
             s,
             &[
                 "controller",
                 "σ (rad)",
                 "feed-fwd",
-                "RMSE x, y, z (m)",
+                "RMSE x, y, z (m), whole flight",
                 "thesis RMSE x, y, z (\"%\")",
-                "IAE x, y, z (m·s)",
-                "max error x, y, z (m)",
+                &format!("RMSE x, y, z (m), {from}"),
+                "IAE x, y, z (m·s), whole flight",
+                "max error x, y, z (m), whole flight",
+                &format!("max error x, y, z (m), {from}"),
                 "torque at limit U2, U3, U4",
                 "∫\\|U1\\|dt (N·s)",
                 "missed ticks",
@@ -42,7 +50,7 @@ pub(super) fn section(s: &mut String, rows: &[TrackingMetrics]) {
     }
 }
 
-fn cells(path: &str, r: &TrackingMetrics) -> [String; 10] {
+fn cells(path: &str, r: &TrackingMetrics) -> [String; 12] {
     let thesis = ControllerKind::from_name(&r.controller)
         .filter(|_| compares_with_thesis(r))
         .and_then(|k| thesis::tracking_rmse_pct(path, k));
@@ -53,10 +61,17 @@ fn cells(path: &str, r: &TrackingMetrics) -> [String; 10] {
         (if r.position_feedforward { "yes" } else { "no" }).into(),
         xyz(&r.rmse_m, ", "),
         thesis.map_or_else(|| MISSING.into(), |t| join(&[t.x, t.y, t.z], ", ")),
+        window(&r.rmse_window_m),
         xyz(&r.iae_m_s, ", "),
         xyz(&r.max_err_m, ", "),
+        window(&r.max_err_window_m),
         shares(&[sat.u2, sat.u3, sat.u4], ", "),
         num(r.effort_abs.u1),
         r.missed_ticks.to_string(),
     ]
+}
+
+/// A window's figures; none for a flight that ended before its start.
+fn window(m: &Option<shared_types::outputs::Xyz>) -> String {
+    m.as_ref().map_or_else(|| MISSING.into(), |m| xyz(m, ", "))
 }

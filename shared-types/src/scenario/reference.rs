@@ -24,6 +24,11 @@ pub struct ReferenceTiming {
     /// Duration of the smooth entry blend, s.
     pub smooth_entry_s: f64,
     pub yaw_rad: f64,
+    /// Tracking metrics are also reported from this time on (`*_window`
+    /// in metrics.json; none for a flight that ends before it), leaving out
+    /// the take-off and the jump onto the path, which dominate the whole
+    /// flight's maximum error, s.
+    pub tracking_window_start_s: f64,
 }
 
 impl Default for ReferenceTiming {
@@ -37,6 +42,7 @@ impl Default for ReferenceTiming {
             smooth_entry: false,
             smooth_entry_s: 2.0,
             yaw_rad: 0.0,
+            tracking_window_start_s: 5.0,
         }
     }
 }
@@ -51,6 +57,7 @@ impl ReferenceTiming {
             ("path_start_s", self.path_start_s),
             ("sample_s", self.sample_s),
             ("smooth_entry_s", self.smooth_entry_s),
+            ("tracking_window_start_s", self.tracking_window_start_s),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return invalid(name, format!("must be a finite time >= 0, got {v}"));

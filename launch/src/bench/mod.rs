@@ -3,8 +3,9 @@
 //! scaling — and the process graph: one IPC hop between two processes, and
 //! the circle flown in lock-step through the five service processes by the
 //! launcher's own flight code (ticks/s, IPC share, each service's compute
-//! and resident memory). Medians and p99, never single runs; the project's
-//! speed targets are printed beside the values, never asserted.
+//! and resident memory), and that flight with and without its recording.
+//! Medians and p99, never single runs; the project's speed targets are
+//! printed beside the values, never asserted.
 
 mod print;
 mod process_graph;
@@ -12,7 +13,7 @@ mod solves;
 mod sweeps;
 
 pub use print::print_table;
-pub use process_graph::{graph_flight, ipc_hop};
+pub use process_graph::{RecordingOverhead, graph_flight, ipc_hop, recording_overhead};
 pub use solves::{fbl_mapping, horizon_scaling, plant_step, solves};
 pub use sweeps::sweep_rate;
 
@@ -32,6 +33,8 @@ pub struct Effort {
     pub ipc_round_trips: usize,
     /// Samples of the sweep rate, LMPC and NMPC.
     pub sweep_samples: [u32; 2],
+    /// Flights of the circle with and without recording, each.
+    pub recording_pairs: usize,
 }
 
 impl Effort {
@@ -41,6 +44,7 @@ impl Effort {
         micro_iterations: 20_000,
         ipc_round_trips: 20_000,
         sweep_samples: [400, 100],
+        recording_pairs: 5,
     };
     pub const QUICK: Effort = Effort {
         solve_steps: 200,
@@ -48,6 +52,7 @@ impl Effort {
         micro_iterations: 2000,
         ipc_round_trips: 2000,
         sweep_samples: [40, 10],
+        recording_pairs: 1,
     };
 }
 
@@ -135,7 +140,31 @@ fn targets(r: &BenchReport) -> Vec<BenchTarget> {
     out
 }
 
-/// Every measurement; `graph` adds the IPC hop and the process-graph flight.
+/// What recording costs a lock-step flight (docs/performance.md,
+/// 'Recording'), every figure in the target's words.
+fn recording_target(o: &RecordingOverhead) -> BenchTarget {
+    let limit = 1.10;
+    BenchTarget {
+        what: "lock-step flight with recording, wall".into(),
+        target: format!("≤ {limit:.2} × without"),
+        measured: format!(
+            "{:.3}× (median {:.2} s vs {:.2} s, loop {:.2} s vs {:.2} s, {} of each; MCAP {:.1} MB a flight, {:.0} B a tick, {} lost)",
+            o.ratio(),
+            o.with_s,
+            o.without_s,
+            o.loop_with_s,
+            o.loop_without_s,
+            o.flights,
+            o.mcap_bytes as f64 / 1e6,
+            o.mcap_bytes as f64 / o.ticks as f64,
+            o.lost_messages
+        ),
+        met: o.ratio() <= limit,
+    }
+}
+
+/// Every measurement; `graph` adds the IPC hop and the process-graph
+/// flights.
 pub fn report(scenario: &Scenario, effort: Effort, graph: bool) -> Result<BenchReport> {
     let load_before = load_average();
     let solves = solves(scenario, effort)?;
@@ -152,21 +181,25 @@ pub fn report(scenario: &Scenario, effort: Effort, graph: bool) -> Result<BenchR
     for (controller, samples) in ["lmpc", "nmpc"].into_iter().zip(effort.sweep_samples) {
         r.sweeps.push(sweep_rate(controller, samples)?);
     }
+    let mut overhead = None;
     if graph {
         let measured = ipc_hop(effort.ipc_round_trips, false).and_then(|one| {
             let two = ipc_hop(effort.ipc_round_trips, true)?;
             r.ipc_hop_samples = one.as_ref().map_or(0, Vec::len);
             r.ipc_hop_us = one.as_deref().map(percentiles);
             r.ipc_hop_two_cpus_us = two.as_deref().map(percentiles);
-            graph_flight(&Binaries::locate()?)
+            let bins = Binaries::locate()?;
+            r.flight = Some(graph_flight(&bins)?);
+            recording_overhead(&bins, effort.recording_pairs)
         });
         match measured {
-            Ok(f) => r.flight = Some(f),
+            Ok(o) => overhead = Some(o),
             Err(e) => r.process_graph_error = Some(format!("{e:#}")),
         }
     }
     r.load_average = [load_before, load_average()];
     r.targets = targets(&r);
+    r.targets.extend(overhead.as_ref().map(recording_target));
     Ok(r)
 }
 

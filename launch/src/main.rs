@@ -123,6 +123,11 @@ enum Command {
         /// File holding the token that POST requests must carry (on any bind).
         #[arg(long, value_name = "FILE")]
         token_file: Option<PathBuf>,
+        /// Also serve the live run to Foxglove ("Open connection → Foxglove
+        /// WebSocket") on this port of 127.0.0.1 (0: any free port); only
+        /// with a loopback --bind, as that protocol has no authentication.
+        #[arg(long, value_name = "PORT")]
+        foxglove_port: Option<u16>,
     },
     /// Time each controller, the plant step, the IPC hop and a lock-step
     /// flight through the five processes; print a table beside the targets
@@ -304,7 +309,15 @@ fn main() -> ExitCode {
             bind,
             web,
             token_file,
-        } => quadmpc::serve::main(&dir, bind, port, web.as_deref(), token_file.as_deref()),
+            foxglove_port,
+        } => quadmpc::serve::main(
+            &dir,
+            bind,
+            port,
+            web.as_deref(),
+            token_file.as_deref(),
+            foxglove_port,
+        ),
         Command::Bench {
             scenario,
             json,

@@ -8,15 +8,16 @@
 //! runner does. A part that never came (a killed service) is held from the
 //! previous row and counted as a gap.
 //!
-//! With a [`FlightRecording`] it also records every message it receives,
-//! as received, and subscribes to the two loop topics the CSV leaves out
-//! (ticks, sensor readings).
+//! With a [`Sink`] it also hands it every message it receives, as
+//! received: a [`FlightRecording`], which also gets the two loop topics the
+//! CSV leaves out (ticks, sensor readings), or `quadmpc serve`'s live
+//! Foxglove view.
 //!
 //! A recorder that writes files tells the plant how far it has drained
 //! ([`RECORDER_PROGRESS`]): in lock-step the plant keeps within
 //! `RECORDER_WINDOW` ticks of it, so a starved launcher loses nothing.
 
-use crate::recording::{FlightRecording, Recorded};
+use crate::recording::{FlightRecording, Recorded, Sink};
 use anyhow::{Context, Result};
 use iceoryx2::prelude::Node;
 use quadmpc_services::topic::{Ipc, Message, Outbox, Subscription};
@@ -209,17 +210,23 @@ impl Progress {
     }
 }
 
-/// The recording of every message, and the subscriptions only it needs.
-struct Recording {
-    file: FlightRecording,
+/// Where every message goes, and the subscriptions only the file needs.
+struct Recording<S> {
+    sink: S,
+    loop_topics: Option<LoopTopics>,
+}
+
+/// The loop topics only a recording file reads (a reader that follows the
+/// flight has no ports for them).
+struct LoopTopics {
     ticks: Subscription<Tick>,
     sensor: Subscription<SensorReading>,
 }
 
-pub struct Recorder {
+pub struct Recorder<S = FlightRecording> {
     /// Control ticks of the flight.
     ticks: u64,
-    recording: Option<Recording>,
+    recording: Option<Recording<S>>,
     truth: Subscription<TrueState>,
     setpoints: Subscription<Setpoint>,
     attitude: Subscription<AttitudeCommand>,
@@ -294,21 +301,56 @@ impl Recorder {
             sent: None,
         });
         recorder.recording = recording
-            .map(|file| {
+            .map(|sink| {
                 Ok::<_, anyhow::Error>(Recording {
-                    file,
-                    ticks: recorded(node, &TICK)?,
-                    sensor: recorded(node, &SENSOR)?,
+                    sink,
+                    loop_topics: Some(LoopTopics {
+                        ticks: recorded(node, &TICK)?,
+                        sensor: recorded(node, &SENSOR)?,
+                    }),
                 })
             })
             .transpose()?;
         Ok(recorder)
     }
 
+    /// Records a message that has no tick of its own (a status report, a
+    /// command of the launcher), sent at `sent_ns`.
+    pub fn record_untimed<M: Recorded>(&mut self, m: &M, sent_ns: u64) -> Result<()> {
+        match &mut self.recording {
+            Some(r) => r.sink.untimed(m, sent_ns),
+            None => Ok(()),
+        }
+    }
+
+    /// Makes what is recorded so far readable in the file.
+    pub fn flush_recording(&mut self) -> Result<()> {
+        match &mut self.recording {
+            Some(r) => r.sink.flush(),
+            None => Ok(()),
+        }
+    }
+
+    /// Ends the recording with the flight's event records.
+    pub fn finish_recording(&mut self, events: &[EventRecord]) -> Result<Option<RecordingSummary>> {
+        let lost = self.lost();
+        self.recording
+            .take()
+            .map(|r| r.sink.finish(events, &lost))
+            .transpose()
+    }
+}
+
+impl<S: Sink> Recorder<S> {
     /// Assembles rows into [`Self::rows`] without writing a file, for a
-    /// flight of any length.
-    pub fn open_without_file(node: &Node<Ipc>) -> Result<Self> {
-        Self::with_writer(node, None, u64::MAX)
+    /// flight of any length, and hands every message to `sink`.
+    pub fn following(node: &Node<Ipc>, sink: Option<S>) -> Result<Self> {
+        let mut recorder = Self::with_writer(node, None, u64::MAX)?;
+        recorder.recording = sink.map(|sink| Recording {
+            sink,
+            loop_topics: None,
+        });
+        Ok(recorder)
     }
 
     fn with_writer(node: &Node<Ipc>, writer: Option<TelemetryFile>, ticks: u64) -> Result<Self> {
@@ -361,7 +403,7 @@ impl Recorder {
                 p.newest = p.newest.max(Some(m.stamp.tick));
             }
             if let Some(r) = &mut self.recording {
-                r.file.true_state(&m, sent)?;
+                r.sink.true_state(&m, sent)?;
             }
             if !self.fit(&m) {
                 continue;
@@ -377,17 +419,21 @@ impl Recorder {
             part.truth = Some(m);
             part.sent.truth = sent;
         }
-        if let Some(r) = &mut self.recording {
-            while let Some((m, sent)) = r.ticks.receive_sent()? {
-                r.file.ticked(&m, m.stamp.sim_time_s, sent)?;
+        if let Some(Recording {
+            sink,
+            loop_topics: Some(l),
+        }) = &mut self.recording
+        {
+            while let Some((m, sent)) = l.ticks.receive_sent()? {
+                sink.ticked(&m, m.stamp.sim_time_s, sent)?;
             }
-            while let Some((m, sent)) = r.sensor.receive_sent()? {
-                r.file.ticked(&m, m.stamp.sim_time_s, sent)?;
+            while let Some((m, sent)) = l.sensor.receive_sent()? {
+                sink.ticked(&m, m.stamp.sim_time_s, sent)?;
             }
         }
         while let Some((m, sent)) = self.setpoints.receive_sent()? {
             if let Some(r) = &mut self.recording {
-                r.file.setpoint(&m, sent)?;
+                r.sink.setpoint(&m, sent)?;
             }
             if self.fit(&m) {
                 self.count_answer(&m.stamp);
@@ -456,44 +502,18 @@ impl Recorder {
             (PARAMETERS.name.to_string(), self.parameters.lost()),
             (ACTUATOR_COMMAND.name.to_string(), self.actuators.lost()),
         ]);
-        if let Some(r) = &self.recording {
-            lost.insert(TICK.name.to_string(), r.ticks.lost());
-            lost.insert(SENSOR.name.to_string(), r.sensor.lost());
+        if let Some(l) = self.recording.as_ref().and_then(|r| r.loop_topics.as_ref()) {
+            lost.insert(TICK.name.to_string(), l.ticks.lost());
+            lost.insert(SENSOR.name.to_string(), l.sensor.lost());
         }
         lost
     }
 
     fn record<M: Recorded>(&mut self, m: &M, stamp: &Stamp, sent_ns: u64) -> Result<()> {
         match &mut self.recording {
-            Some(r) => r.file.ticked(m, stamp.sim_time_s, sent_ns),
+            Some(r) => r.sink.ticked(m, stamp.sim_time_s, sent_ns),
             None => Ok(()),
         }
-    }
-
-    /// Records a message that has no tick of its own (a status report, a
-    /// command of the launcher), sent at `sent_ns`.
-    pub fn record_untimed<M: Recorded>(&mut self, m: &M, sent_ns: u64) -> Result<()> {
-        match &mut self.recording {
-            Some(r) => r.file.untimed(m, sent_ns),
-            None => Ok(()),
-        }
-    }
-
-    /// Makes what is recorded so far readable in the file.
-    pub fn flush_recording(&mut self) -> Result<()> {
-        match &mut self.recording {
-            Some(r) => r.file.flush(),
-            None => Ok(()),
-        }
-    }
-
-    /// Ends the recording with the flight's event records.
-    pub fn finish_recording(&mut self, events: &[EventRecord]) -> Result<Option<RecordingSummary>> {
-        let lost = self.lost();
-        self.recording
-            .take()
-            .map(|r| r.file.finish(events, &lost))
-            .transpose()
     }
 
     /// The recorder checks what it receives like every service: a message

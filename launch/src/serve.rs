@@ -10,7 +10,9 @@
 //! - `GET /api/sweeps/{id}`: its summary and rows as one
 //!   [`SweepData`](quadmpc_dashboard::model::sweep::SweepData) object;
 //! - `GET /ws/live`: WebSocket of the live run ([`LiveMessage`] text frames);
-//! - `POST /api/swap` `{"controller": "nmpc"}`: ask the live run to swap its MPC.
+//! - `POST /api/swap` `{"controller": "nmpc"}`: ask the live run to swap its MPC;
+//! - with `--foxglove-port`, the live run for Foxglove on a port of its own
+//!   ([`foxglove`], loopback only).
 //!
 //! An unknown run, sweep or flight is 404, a malformed request 400. Paths of
 //! requests are only compared with directory entries that exist, never
@@ -19,6 +21,7 @@
 //! outside is served. What [`guard`] refuses (a foreign Origin, a non-loopback
 //! Host on a loopback bind, a POST without the token) is 403 or 401.
 
+pub mod foxglove;
 pub mod guard;
 mod live;
 pub mod runs;
@@ -142,11 +145,21 @@ pub fn main(
     port: u16,
     web_dir: Option<&Path>,
     token_file: Option<&Path>,
+    foxglove_port: Option<u16>,
 ) -> Result<()> {
     if !dir.is_dir() {
         anyhow::bail!(
             "{} is not a directory (give a directory of runs, or one run directory)",
             dir.display()
+        );
+    }
+    if let Some(p) = foxglove_port
+        && !bind.is_loopback()
+    {
+        let p = if p == 0 { "PORT".into() } else { p.to_string() };
+        anyhow::bail!(
+            "refusing --foxglove-port with --bind {bind}: the Foxglove WebSocket protocol has no authentication, so that endpoint is served on {host} only; to reach it from another machine, keep --bind on loopback and use an SSH tunnel (ssh -L {p}:{host}:{p} THIS-HOST, then connect Foxglove to ws://localhost:{p}), or leave out --foxglove-port",
+            host = foxglove::HOST,
         );
     }
     let token = Config::token_for(bind, token_file)?;
@@ -174,6 +187,10 @@ pub fn main(
             .await
             .with_context(|| format!("cannot listen on {addr}"))?;
         let local = listener.local_addr()?;
+        let foxglove = match foxglove_port {
+            Some(p) => Some(foxglove::Server::start(p).await?),
+            None => None,
+        };
         // Before the address line, which is what scripts wait for.
         match &token {
             Some((token, None)) => eprintln!(
@@ -186,10 +203,17 @@ pub fn main(
             ),
             None => {}
         }
+        if let Some(f) = &foxglove {
+            eprintln!(
+                "serve: the live run for Foxglove on ws://{}:{} (in Foxglove: Open connection → Foxglove WebSocket)",
+                foxglove::HOST,
+                f.port()
+            );
+        }
         eprintln!("serve: runs under {} on http://{local}/", dir.display());
         // Ctrl-C and SIGTERM end the server through the live reader: iceoryx2
         // owns those signals in a process that uses it.
-        serve(listener, config, std::future::pending()).await
+        serve_with(listener, config, foxglove, std::future::pending()).await
     })
 }
 
@@ -198,6 +222,16 @@ pub fn main(
 pub async fn serve(
     listener: TcpListener,
     config: Config,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> Result<()> {
+    serve_with(listener, config, None, shutdown).await
+}
+
+/// As [`serve`], and the live run to the `foxglove` server too (stopped at the end).
+pub async fn serve_with(
+    listener: TcpListener,
+    config: Config,
+    foxglove: Option<foxglove::Server>,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> Result<()> {
     let loopback = listener.local_addr()?.ip().is_loopback();
@@ -213,7 +247,11 @@ pub async fn serve(
     });
     let runs = RunsDir::new(config.runs_dir.clone());
     let reader_ended = Arc::new(Notify::new());
-    let reader = LiveReader::spawn(runs.clone(), reader_ended.clone());
+    let reader = LiveReader::spawn(
+        runs.clone(),
+        foxglove.as_ref().map(foxglove::Server::feed),
+        reader_ended.clone(),
+    );
     let state = AppState {
         runs: Arc::new(runs),
         web_dir: Arc::new(config.web_dir.canonicalize().unwrap_or(config.web_dir)),
@@ -233,6 +271,9 @@ pub async fn serve(
     tokio::task::spawn_blocking(move || drop(reader))
         .await
         .context("cannot stop the live reader")?;
+    if let Some(f) = foxglove {
+        f.stop().await;
+    }
     result
 }
 

@@ -13,4 +13,4 @@ mod tests;
 
 pub use reader::Recording;
 pub use schema::{Proto, Recorded};
-pub use writer::FlightRecording;
+pub use writer::{FlightRecording, Sink};

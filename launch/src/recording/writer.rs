@@ -59,6 +59,41 @@ fn pose(position: [f64; 3], attitude: [f64; 3]) -> Pose {
     }
 }
 
+/// The vehicle's pose from the plant's state, as the transform world → body
+/// at its sim time: what a recording and a live Foxglove view both show.
+pub fn body_transform(m: &TrueState) -> FrameTransform {
+    let p = pose(m.state.position, m.state.attitude);
+    FrameTransform {
+        timestamp: Some(stamp(nanos(m.stamp.sim_time_s))),
+        parent_frame_id: WORLD_FRAME.to_string(),
+        child_frame_id: BODY_FRAME.to_string(),
+        translation: p.position,
+        rotation: p.orientation,
+    }
+}
+
+/// A message of Foxglove's schemas, as protobuf.
+pub fn encode_foxglove(m: &impl foxglove::Encode) -> Result<Vec<u8>> {
+    let mut data = Vec::with_capacity(m.encoded_len().unwrap_or(128));
+    m.encode(&mut data)
+        .map_err(|e| anyhow::anyhow!("cannot encode a Foxglove message: {e}"))?;
+    Ok(data)
+}
+
+/// Where the recorder hands every message it drains, as it came off the
+/// bus: the flight's file, or the Foxglove clients of a live flight.
+pub trait Sink {
+    /// A message of one tick, at its sim time.
+    fn ticked<M: Recorded>(&mut self, m: &M, sim_time_s: f64, sent_ns: u64) -> Result<()>;
+
+    /// The plant's state, and the vehicle's pose from it ([`body_transform`]).
+    fn true_state(&mut self, m: &TrueState, sent_ns: u64) -> Result<()>;
+
+    fn setpoint(&mut self, m: &Setpoint, sent_ns: u64) -> Result<()> {
+        self.ticked(m, m.stamp.sim_time_s, sent_ns)
+    }
+}
+
 pub struct FlightRecording {
     out: mcap::Writer<BufWriter<File>>,
     path: PathBuf,
@@ -157,10 +192,7 @@ impl FlightRecording {
         log_ns: u64,
         m: &impl foxglove::Encode,
     ) -> Result<()> {
-        let mut data = Vec::with_capacity(m.encoded_len().unwrap_or(128));
-        m.encode(&mut data)
-            .map_err(|e| anyhow::anyhow!("cannot encode a Foxglove message: {e}"))?;
-        self.write_raw(topic, log_ns, log_ns, &data)
+        self.write_raw(topic, log_ns, log_ns, &encode_foxglove(m)?)
     }
 
     /// A message of one tick, at its sim time.
@@ -175,23 +207,15 @@ impl FlightRecording {
 
     /// The plant's state, and the vehicle's pose from it.
     pub fn true_state(&mut self, m: &TrueState, sent_ns: u64) -> Result<()> {
-        let t = m.stamp.sim_time_s;
-        self.ticked(m, t, sent_ns)?;
-        let ns = nanos(t);
+        let ns = nanos(m.stamp.sim_time_s);
+        self.ticked(m, m.stamp.sim_time_s, sent_ns)?;
         self.now_ns = self.now_ns.max(ns);
-        let p = pose(m.state.position, m.state.attitude);
-        self.write_foxglove(
-            POSE,
-            ns,
-            &FrameTransform {
-                timestamp: Some(stamp(ns)),
-                parent_frame_id: WORLD_FRAME.to_string(),
-                child_frame_id: BODY_FRAME.to_string(),
-                translation: p.position,
-                rotation: p.orientation,
-            },
-        )?;
-        self.flown.push(p);
+        let tf = body_transform(m);
+        self.write_foxglove(POSE, ns, &tf)?;
+        self.flown.push(Pose {
+            position: tf.translation,
+            orientation: tf.rotation,
+        });
         Ok(())
     }
 
@@ -250,5 +274,20 @@ impl FlightRecording {
             bytes,
             lost_messages,
         })
+    }
+}
+
+// Inherent methods too: callers of the file need not import the trait.
+impl Sink for FlightRecording {
+    fn ticked<M: Recorded>(&mut self, m: &M, sim_time_s: f64, sent_ns: u64) -> Result<()> {
+        FlightRecording::ticked(self, m, sim_time_s, sent_ns)
+    }
+
+    fn true_state(&mut self, m: &TrueState, sent_ns: u64) -> Result<()> {
+        FlightRecording::true_state(self, m, sent_ns)
+    }
+
+    fn setpoint(&mut self, m: &Setpoint, sent_ns: u64) -> Result<()> {
+        FlightRecording::setpoint(self, m, sent_ns)
     }
 }

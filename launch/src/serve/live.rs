@@ -3,10 +3,12 @@
 //! It reads the loop's topics with the launcher's own [`Recorder`] (buffers of
 //! `RECORDER_BUFFER` samples, safe overflow: if the server falls behind, its
 //! oldest samples are overwritten — the loop never waits for it) and
-//! broadcasts the rows to the WebSocket clients. It also carries swap
+//! broadcasts the rows to the WebSocket clients, and with `--foxglove-port`
+//! hands every message to the Foxglove server too. It also carries swap
 //! requests to the launcher (iceoryx2 ports cannot leave their thread).
 
 use super::ApiError;
+use super::foxglove::Feed;
 use super::runs::{RunDir, RunsDir};
 use crate::recorder::Recorder;
 use anyhow::Result;
@@ -111,7 +113,8 @@ pub struct LiveReader {
 }
 
 impl LiveReader {
-    pub fn spawn(runs: RunsDir, ended: Arc<Notify>) -> Self {
+    /// `foxglove`: where the flights' messages go too.
+    pub fn spawn(runs: RunsDir, foxglove: Option<Feed>, ended: Arc<Notify>) -> Self {
         let (events, _) = broadcast::channel(CLIENT_BACKLOG);
         let (swaps, jobs) = mpsc::channel();
         let hub = Arc::new(LiveHub {
@@ -125,7 +128,7 @@ impl LiveReader {
             std::thread::Builder::new()
                 .name("live-reader".into())
                 .spawn(move || {
-                    read_live_runs(&runs, &hub, &jobs, &stop);
+                    read_live_runs(&runs, foxglove.as_ref(), &hub, &jobs, &stop);
                     ended.notify_one();
                 })
                 .expect("can spawn a thread")
@@ -149,6 +152,7 @@ impl Drop for LiveReader {
 
 fn read_live_runs(
     runs: &RunsDir,
+    foxglove: Option<&Feed>,
     hub: &LiveHub,
     jobs: &mpsc::Receiver<SwapJob>,
     stop: &AtomicBool,
@@ -174,7 +178,7 @@ fn read_live_runs(
         let (Idle::Found, Some((run, record))) = (found, live) else {
             return;
         };
-        match follow(&run, &record, hub, jobs, stop) {
+        match follow(&run, &record, foxglove, hub, jobs, stop) {
             Ok(Followed::Terminated) => return,
             Ok(Followed::FlightOver) => finished = Some(record.clone()),
             Ok(Followed::Refused(reason)) => {
@@ -361,6 +365,7 @@ fn readers(namespace: &str) -> Result<usize> {
 fn follow(
     run: &RunDir,
     record: &LiveRun,
+    foxglove: Option<&Feed>,
     hub: &LiveHub,
     jobs: &mpsc::Receiver<SwapJob>,
     stop: &AtomicBool,
@@ -378,7 +383,7 @@ fn follow(
     }
     let node = namespace::node(&record.namespace, NODE_NAME)?;
     drop(seat);
-    let mut recorder = Recorder::open_without_file(&node)?;
+    let mut recorder = Recorder::following(&node, foxglove.map(Feed::flight))?;
     let ticks: Inbox<Tick> = Inbox::open(&node, &TICK, RECORDER_BUFFER)?;
     let swap_requests: Outbox<SwapRequest> = Outbox::open(&node, &SWAP_REQUEST)?;
     let swap_replies: Subscription<SwapReply> =

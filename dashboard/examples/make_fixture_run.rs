@@ -241,6 +241,11 @@ fn tracking_metrics(flight: &str, controller: &str, rows: &[TelemetryRow]) -> Tr
         rmse_m: xyz(sq.map(|s| (s / n).sqrt())),
         iae_m_s: xyz(abs.map(|s| s * dt)),
         max_err_m: xyz(max),
+        // The fixture's tables show the whole flight only.
+        window_start_s: 0.0,
+        rmse_window_m: None,
+        iae_window_m_s: None,
+        max_err_window_m: None,
         effort_abs: effort(f64::abs),
         effort_sq: effort(|v| v * v),
         effort_signed_abs: signed,

@@ -10,49 +10,31 @@ pub const MISSING: &str = "—";
 /// What a time that was never reached prints as (a step that never settled).
 pub const NEVER: &str = "never";
 
-/// Three significant decimals, readable for both 1e-3 and 1e3; a non-finite
-/// value (a ratio to a diverged flight) is [`MISSING`].
+/// Three significant digits, the one way report.md and the dashboard print
+/// a number: `-97.145` → `-97.1`, `0.19932` → `0.199`, `669.59` → `670`,
+/// `0.0100` → `0.01` (no trailing zeros), outside [1e-3, 1e5) `1.41e-9`.
+/// A non-finite value (a ratio to a diverged flight) is [`MISSING`].
 pub fn num(v: f64) -> String {
     if !v.is_finite() {
         return MISSING.into();
     }
     let a = v.abs();
     if a == 0.0 {
-        "0".into()
-    } else if !(1e-3..1e5).contains(&a) {
-        format!("{v:.3e}")
-    } else if a >= 100.0 {
-        format!("{v:.1}")
-    } else if a >= 1.0 {
-        format!("{v:.3}")
+        return "0".into();
+    }
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{v:.2e}");
+    }
+    let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
-        format!("{v:.4}")
+        s
     }
 }
 
-/// Three significant digits, for a cell with little room (the dashboard's
-/// tables and plot labels); a non-finite value is [`MISSING`].
-pub fn short(v: f64) -> String {
-    if !v.is_finite() {
-        return MISSING.into();
-    }
-    let a = v.abs();
-    if a == 0.0 {
-        "0".into()
-    } else if a >= 100.0 {
-        format!("{v:.0}")
-    } else if a >= 10.0 {
-        format!("{v:.1}")
-    } else if a >= 1.0 {
-        format!("{v:.2}")
-    } else if a >= 0.001 {
-        format!("{v:.3}")
-    } else {
-        format!("{v:.1e}")
-    }
-}
-
-/// Values in `digits` ([`num`] or [`short`]) joined by `sep`.
+/// Values in `digits` ([`num`], or a caller's own) joined by `sep`.
 pub fn join_in(values: &[f64], sep: &str, digits: fn(f64) -> String) -> String {
     values
         .iter()
@@ -121,37 +103,29 @@ mod tests {
     use super::*;
 
     #[test]
-    fn numbers_keep_three_decimals_of_their_magnitude() {
+    fn numbers_keep_three_significant_digits_and_no_trailing_zeros() {
         assert_eq!(num(0.0), "0");
-        assert_eq!(num(0.12345), "0.1235");
-        assert_eq!(num(1.2345), "1.234");
-        assert_eq!(num(12.345), "12.345");
-        assert_eq!(num(-123.45), "-123.5");
-        assert_eq!(num(54.9), "54.900");
-    }
-
-    #[test]
-    fn short_numbers_keep_three_significant_digits() {
-        assert_eq!(short(0.0), "0");
-        assert_eq!(short(0.12345), "0.123");
-        assert_eq!(short(1.2345), "1.23");
-        assert_eq!(short(12.345), "12.3");
-        assert_eq!(short(-123.45), "-123");
-        assert_eq!(short(1.827e-13), "1.8e-13");
-        assert_eq!(short(f64::NAN), MISSING);
-        assert_eq!(join_in(&[1.0, 0.5], " / ", short), "1.00 / 0.500");
-        assert_eq!(
-            join_or_never(&[None, Some(0.5)], " / ", short),
-            "never / 0.500"
-        );
+        assert_eq!(num(0.12345), "0.123");
+        assert_eq!(num(1.2345), "1.23");
+        assert_eq!(num(12.345), "12.3");
+        assert_eq!(num(-97.145), "-97.1");
+        assert_eq!(num(-123.45), "-123");
+        assert_eq!(num(669.59), "670");
+        assert_eq!(num(54.9), "54.9");
+        assert_eq!(num(0.0100), "0.01");
+        assert_eq!(num(1.0), "1");
+        // Rounding up into the next decade keeps its digits.
+        assert_eq!(num(99.96), "100");
+        assert_eq!(join_in(&[1.0, 0.5], " / ", num), "1 / 0.5");
+        assert_eq!(join_or_never(&[None, Some(0.5)], " / ", num), "never / 0.5");
     }
 
     #[test]
     fn very_small_and_very_large_numbers_are_in_exponent_form() {
-        assert_eq!(num(1.827e-13), "1.827e-13");
-        assert_eq!(num(0.000999), "9.990e-4");
-        assert_eq!(num(0.001), "0.0010");
-        assert_eq!(num(123_456.0), "1.235e5");
+        assert_eq!(num(1.827e-13), "1.83e-13");
+        assert_eq!(num(0.000999), "9.99e-4");
+        assert_eq!(num(0.001), "0.001");
+        assert_eq!(num(123_456.0), "1.23e5");
     }
 
     #[test]
@@ -160,7 +134,7 @@ mod tests {
         assert_eq!(num(f64::NAN), MISSING);
         assert_eq!(or_missing(None), MISSING);
         assert_eq!(or_never(None), NEVER);
-        assert_eq!(or_never(Some(0.25)), "0.2500");
+        assert_eq!(or_never(Some(0.25)), "0.25");
     }
 
     #[test]
@@ -178,18 +152,18 @@ mod tests {
             y: 0.5,
             z: 0.0,
         };
-        assert_eq!(xyz(&v, ", "), "1.000, 0.5000, 0");
+        assert_eq!(xyz(&v, ", "), "1, 0.5, 0");
         let times = Rpy {
             roll: Some(0.24),
             pitch: None,
             yaw: Some(2.0),
         };
-        assert_eq!(rpy_or_never(&times, " / "), "0.2400 / never / 2.000");
+        assert_eq!(rpy_or_never(&times, " / "), "0.24 / never / 2");
         let p = Percentiles {
             median: 2.0,
             p99: 150.0,
             max: 1e6,
         };
-        assert_eq!(percentiles(&p), "2.000 / 150.0 / 1.000e6");
+        assert_eq!(percentiles(&p), "2 / 150 / 1.00e6");
     }
 }

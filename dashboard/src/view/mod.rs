@@ -162,14 +162,14 @@ pub fn page_height(model: &DashboardModel, page: &Page) -> f32 {
     }
 }
 
-/// "sigma=0.02/ff" → ", σ = 0.02 rad, thrust feed-forward".
+/// "sigma=0.02/ff" → ", σ = 0.02 rad, path feed-forward".
 fn variant_label(variant: &str) -> String {
     variant
         .split('/')
         .filter(|p| !p.is_empty())
         .map(|p| match p.split_once('=') {
             Some(("sigma", v)) => format!(", σ = {v} rad"),
-            _ if p == "ff" => ", thrust feed-forward".to_string(),
+            _ if p == "ff" => ", path feed-forward".to_string(),
             _ => format!(", {p}"),
         })
         .collect()
@@ -177,8 +177,8 @@ fn variant_label(variant: &str) -> String {
 
 // ------------------------------------------------------------- formatting
 
-// A number in a cell: three significant digits, as everywhere in quadmpc.
-use quadmpc_metrics::format::short as sig;
+// A number in a cell: the one formatter of report.md and the dashboard.
+use quadmpc_metrics::format::num as sig;
 
 fn triple(v: [f64; 3]) -> String {
     format::join_in(&v, " / ", sig)

@@ -424,8 +424,8 @@ mod tests {
     fn a_deterministic_sweep_says_so_and_its_threshold() {
         assert_eq!(
             identity(&summary()),
-            "4 of 10 samples flown · seed 3 · graph · deterministic (practical threshold 2.00 %) \
-             · wall 12.0 s · INCOMPLETE"
+            "4 of 10 samples flown · seed 3 · graph · deterministic (practical threshold 2 %) \
+             · wall 12 s · INCOMPLETE"
         );
         let random = SweepSummary {
             random: true,

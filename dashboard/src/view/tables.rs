@@ -111,7 +111,7 @@ pub(super) fn tracking_table(
         ui,
         "Tracking",
         "ours in metres; thesis Tables 5.15–5.17 in its \"%\", which has no stated base (compare the ordering only; \
-         without disturbance). Triples are x / y / z; ff: thrust feed-forward.",
+         without disturbance). Triples are x / y / z; ff: the path's velocity and acceleration fed forward to the position loop.",
     );
     let subject = with_path.then_some("path");
     metric_table(ui, "tracking", subject, &TRACKING_COLUMNS, flights, |f| {
@@ -176,7 +176,7 @@ fn flight_rows(
 
 fn tracking_cells(m: &TrackingMetrics) -> Vec<Cell> {
     let thesis = ControllerKind::from_name(&m.controller)
-        .filter(|_| m.disturbance_sigma_rad == 0.0)
+        .filter(|_| quadmpc_metrics::findings::compares_with_thesis(m))
         .and_then(|c| thesis::tracking_rmse_pct(&m.trajectory, c));
     let s = m.torque_sat_frac;
     vec![

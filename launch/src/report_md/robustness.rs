@@ -8,7 +8,7 @@ use quadmpc_metrics::RECOVERY_BAND_M;
 use quadmpc_metrics::findings::robustness::{
     Measure, OffsetFree, PRACTICAL_THRESHOLD_PCT, Ranking, RobustnessFindings,
 };
-use quadmpc_metrics::format::{MISSING, NEVER, num, or_never, pct, short};
+use quadmpc_metrics::format::{MISSING, NEVER, num, or_never, pct};
 use quadmpc_metrics::robustness::OFFSET_WINDOW_S;
 use shared_types::VehicleParams;
 use shared_types::outputs::{RobustnessMetrics, TimedRecovery};
@@ -34,9 +34,9 @@ pub(super) fn section(
          {} m and stays there, and the mean z offset over the {} s after it. A single draw of a \
          deterministic disturbance has no spread to test, so controllers within {} % of each other \
          are called tied (docs/robustness.md).\n",
-        short(RECOVERY_BAND_M),
-        short(OFFSET_WINDOW_S),
-        short(PRACTICAL_THRESHOLD_PCT)
+        num(RECOVERY_BAND_M),
+        num(OFFSET_WINDOW_S),
+        num(PRACTICAL_THRESHOLD_PCT)
     );
     if let Some(sc) = scenario {
         vehicles(s, sc);
@@ -131,7 +131,7 @@ fn experiment(s: &mut String, name: &str, rows: &[&RobustnessMetrics]) {
         let _ = writeln!(s, "Conditions: {}.\n", first.conditions.join("; "));
     }
     for r in &first.recoveries {
-        let _ = writeln!(s, "- at {} s: {}", short(r.recovery.t0_s), r.what);
+        let _ = writeln!(s, "- at {} s: {}", num(r.recovery.t0_s), r.what);
     }
     if !first.recoveries.is_empty() {
         let _ = writeln!(s);
@@ -167,7 +167,7 @@ fn experiment(s: &mut String, name: &str, rows: &[&RobustnessMetrics]) {
                 } else {
                     recoveries.join("; ")
                 },
-                short(r.max_tilt_rad.to_degrees()),
+                num(r.max_tilt_rad.to_degrees()),
                 pct(r.rotor_sat_frac),
                 format!("{} / {}", num(r.solve_us.median), num(r.solve_us.p99)),
                 r.failure
@@ -183,9 +183,9 @@ fn recovery_cell(timed: &TimedRecovery) -> String {
     let r = &timed.recovery;
     format!(
         "{} / {} / {}",
-        short(r.peak_err_m),
-        r.back_within_s.map_or_else(|| NEVER.to_string(), short),
-        r.mean_err_z_m.map_or_else(|| MISSING.to_string(), short)
+        num(r.peak_err_m),
+        r.back_within_s.map_or_else(|| NEVER.to_string(), num),
+        r.mean_err_z_m.map_or_else(|| MISSING.to_string(), num)
     )
 }
 
@@ -208,12 +208,12 @@ fn ranking(s: &mut String, r: &Ranking) {
         (Some((best, _)), n) if n > 1 && r.decisive => format!(
             "**{}** is best; the worst is {} % above it",
             label(best),
-            short(r.spread_pct)
+            num(r.spread_pct)
         ),
         (Some(_), n) if n > 1 => format!(
             "a tie: the spread is {} %, below the {} % threshold",
-            short(r.spread_pct),
-            short(PRACTICAL_THRESHOLD_PCT)
+            num(r.spread_pct),
+            num(PRACTICAL_THRESHOLD_PCT)
         ),
         _ => "nothing to compare".to_string(),
     };
@@ -244,7 +244,7 @@ fn offset_free(s: &mut String, o: &OffsetFree) {
         o.without.what,
         num(a.peak_err_m),
         num(b.peak_err_m),
-        short(RECOVERY_BAND_M),
+        num(RECOVERY_BAND_M),
         or_never(a.back_within_s),
         or_never(b.back_within_s),
         a.mean_err_z_m.map_or_else(|| MISSING.to_string(), num),

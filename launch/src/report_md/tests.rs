@@ -45,14 +45,14 @@ fn report_numbers_are_those_of_the_metrics() {
         ..Default::default()
     }];
     let md = render(&m, None, &[]);
-    for v in ["0.3123", "0.2234", "0.1345", "0.0456", "12.340", "5.678"] {
+    for v in ["0.312", "0.223", "0.135", "0.0456", "12.3", "5.68"] {
         assert!(md.contains(v), "{v} missing from the report");
     }
     // Thesis figures are beside ours.
     let lmpc = ControllerKind::Lmpc;
     let overshoot = thesis::step_transient(lmpc).unwrap().overshoot_pct.roll;
     assert!(
-        md.contains(&format!("12.340 \\| {}", num(overshoot))),
+        md.contains(&format!("12.3 \\| {}", num(overshoot))),
         "thesis LMPC roll overshoot"
     );
     let circle = thesis::tracking_rmse_pct("circle", lmpc).unwrap();
@@ -121,7 +121,7 @@ fn the_load_conclusions_are_set_against_each_mpcs_compute() {
         "{line}"
     );
     assert!(
-        line.contains("NMPC's median is 10.000× FBL+LMPC's"),
+        line.contains("NMPC's median is 10× FBL+LMPC's"),
         "{line}"
     );
 }

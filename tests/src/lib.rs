@@ -251,3 +251,63 @@ pub fn max_error_from(rows: &[TelemetryRow], t0: f64) -> f64 {
         })
         .fold(0.0, f64::max)
 }
+
+/// A scenario of circles through the graph, for a test: `head` (tables
+/// such as `[estimator]` or `[mismatch]`), the reference's `duration_s`, a
+/// `[graph]` generous enough for a loaded machine (a slow answer is no
+/// missed tick) and its `graph` lines, and one circle experiment flown by
+/// `controllers` with `events` (the TOML lists' items).
+#[derive(Debug, Clone, Copy)]
+pub struct Circle<'a> {
+    pub name: &'a str,
+    pub head: &'a str,
+    pub duration_s: f64,
+    pub graph: &'a str,
+    pub controllers: &'a str,
+    pub events: &'a str,
+}
+
+impl Default for Circle<'_> {
+    fn default() -> Self {
+        Self {
+            name: "graph-test",
+            head: "",
+            duration_s: 5.0,
+            graph: "",
+            controllers: r#""lmpc""#,
+            events: "",
+        }
+    }
+}
+
+impl Circle<'_> {
+    pub fn toml(&self) -> String {
+        let Circle {
+            name,
+            head,
+            duration_s,
+            graph,
+            controllers,
+            events,
+        } = self;
+        format!(
+            r#"
+name = "{name}"
+{head}
+[reference]
+duration_s = {duration_s:?}
+[graph]
+tick_timeout_ms = 1000.0
+handover_on_time_ticks = 10
+{graph}
+
+[[experiments]]
+name = "circle"
+kind = "tracking"
+trajectories = ["circle"]
+controllers = [{controllers}]
+events = [{events}]
+"#
+        )
+    }
+}

@@ -5,7 +5,7 @@
 //! release binaries: `cargo build --release`, then
 //! `cargo test --release -p quadmpc-tests --test adaptive`.
 
-use quadmpc_tests::{Run, max_error_from};
+use quadmpc_tests::{Circle, Run, max_error_from};
 use shared_types::ServiceKind;
 use shared_types::outputs::TelemetryRow;
 use shared_types::scenario::Scenario;
@@ -17,30 +17,20 @@ const LIMIT: Duration = Duration::from_secs(600);
 /// A circle on a vehicle 30 % heavier than modelled, with inertias off and
 /// a 0.3 kg payload at 5 s; 8 s of sim time, truth estimator, lock-step.
 fn mismatched_circle(controllers: &str, events: &str) -> String {
-    format!(
-        r#"
-name = "adaptive-test"
-[estimator]
+    Circle {
+        name: "adaptive-test",
+        head: r#"[estimator]
 mode = "truth"
 [mismatch]
 mass_scale = 1.3
 inertia_scale = [1.25, 0.8, 1.4]
-payloads = [{{ at_s = 5.0, mass_kg = 0.3 }}]
-[reference]
-duration_s = 8.0
-[graph]
-tick_timeout_ms = 1000.0
-handover_on_time_ticks = 10
-parallel_flights = 2
-
-[[experiments]]
-name = "circle"
-kind = "tracking"
-trajectories = ["circle"]
-controllers = [{controllers}]
-events = [{events}]
-"#
-    )
+payloads = [{ at_s = 5.0, mass_kg = 0.3 }]"#,
+        duration_s: 8.0,
+        graph: "parallel_flights = 2",
+        controllers,
+        events,
+    }
+    .toml()
 }
 
 fn same(x: f64, y: f64) -> bool {

@@ -1,7 +1,7 @@
 //! The real process graph, launched by `quadmpc run`: five services over
 //! iceoryx2, lock-step, each test in its own temp directory and namespaces.
 
-use quadmpc_tests::{Run, leftovers_of, max_error_from};
+use quadmpc_tests::{Circle, Run, leftovers_of, max_error_from};
 use shared_types::ServiceKind;
 use shared_types::scenario::Scenario;
 use std::time::Duration;
@@ -11,26 +11,13 @@ const LIMIT: Duration = Duration::from_secs(600);
 
 /// Circle (take-off at 1 s, path from 2 s), 5 s of sim time, truth estimator.
 fn circle(controllers: &str, events: &str) -> String {
-    format!(
-        r#"
-name = "graph-test"
-[estimator]
-mode = "truth"
-[reference]
-duration_s = 5.0
-[graph]
-# Generous: a loaded machine must not turn a slow answer into a missed tick.
-tick_timeout_ms = 1000.0
-handover_on_time_ticks = 10
-
-[[experiments]]
-name = "circle"
-kind = "tracking"
-trajectories = ["circle"]
-controllers = [{controllers}]
-events = [{events}]
-"#
-    )
+    Circle {
+        head: "[estimator]\nmode = \"truth\"",
+        controllers,
+        events,
+        ..Circle::default()
+    }
+    .toml()
 }
 
 #[test]

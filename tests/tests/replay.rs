@@ -3,7 +3,7 @@
 //! and a kill flown again answers with the same messages; what cannot be
 //! verified is refused with the reason.
 
-use quadmpc_tests::{Run, bin_dir, read_telemetry};
+use quadmpc_tests::{Circle, Run, bin_dir, read_telemetry};
 use shared_types::outputs::{TelemetryRow, recording_file, telemetry_file};
 use std::path::Path;
 use std::process::{Command, Output};
@@ -15,25 +15,15 @@ const LIMIT: Duration = Duration::from_secs(600);
 /// A 3 s circle through the graph (take-off at 1 s, path from 2 s), the
 /// Kalman filter and the parameter estimator in the loop.
 fn circle(controllers: &str, events: &str, graph: &str) -> String {
-    format!(
-        r#"
-name = "replay-test"
-[reference]
-duration_s = 3.0
-[graph]
-# Generous: a loaded machine must not turn a slow answer into a missed tick.
-tick_timeout_ms = 1000.0
-handover_on_time_ticks = 10
-{graph}
-
-[[experiments]]
-name = "circle"
-kind = "tracking"
-trajectories = ["circle"]
-controllers = [{controllers}]
-events = [{events}]
-"#
-    )
+    Circle {
+        name: "replay-test",
+        duration_s: 3.0,
+        graph,
+        controllers,
+        events,
+        ..Circle::default()
+    }
+    .toml()
 }
 
 fn replay(run: &Path, args: &[&str]) -> Output {
@@ -52,6 +42,23 @@ fn text(o: &Output) -> String {
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     )
+}
+
+/// Every line of `what` (the estimator has two: its state and its
+/// parameter estimate) says it answered every tick of the 3 s flight as
+/// recorded: 300 at Ts = 0.01 s, and the plant's last state, tick 300, if
+/// it was answered before the Stop.
+fn assert_answered(out: &str, what: &str) {
+    let lines: Vec<&str> = out.lines().filter(|l| l.starts_with(what)).collect();
+    assert!(!lines.is_empty(), "{what}: {out}");
+    for line in lines {
+        assert!(
+            ["300", "301"].iter().any(|n| line.contains(&format!(
+                ": {n} answers replayed, identical to the recording"
+            ))),
+            "{what}: {out}"
+        );
+    }
 }
 
 fn succeeds(run: &Path, args: &[&str]) -> String {
@@ -83,18 +90,10 @@ fn every_attitude_controller_position_loop_and_estimator_replay_as_recorded() {
     for controller in ["lmpc", "fbl-lmpc", "nmpc", "adaptive-fbl-lmpc"] {
         let flight = format!("circle/circle/{controller}");
         let out = succeeds(&run, &[&flight, "--service", "attitude-mpc"]);
-        assert!(
-            out.contains(&format!(
-                "attitude-mpc ({controller} #1): 301 answers replayed, identical"
-            )),
-            "{out}"
-        );
+        assert_answered(&out, &format!("attitude-mpc ({controller} #1)"));
         for service in ["position-pid", "estimator"] {
             let out = succeeds(&run, &[&flight, "--service", service]);
-            assert!(
-                out.contains("301 answers replayed, identical"),
-                "{service}: {out}"
-            );
+            assert_answered(&out, service);
         }
     }
     // Another controller on the same inputs: how it differs, not a failure.

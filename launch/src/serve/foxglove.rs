@@ -19,7 +19,8 @@ use std::collections::btree_map::Entry;
 use std::net::{IpAddr, Ipv4Addr};
 use std::sync::Arc;
 
-/// Where the Foxglove server listens, whatever `--bind` says.
+/// Where the Foxglove server listens, on any loopback `--bind` (beyond
+/// loopback `serve` refuses it).
 pub const HOST: IpAddr = IpAddr::V4(Ipv4Addr::LOCALHOST);
 
 /// The running Foxglove WebSocket server.

@@ -101,6 +101,8 @@ pub struct FlightRecording {
     sequence: u32,
     /// Sim time of the newest true state, ns.
     now_ns: u64,
+    /// Control ticks of the flight.
+    ticks: u64,
     reference: Vec<Pose>,
     flown: Vec<Pose>,
     messages: u64,
@@ -165,6 +167,7 @@ impl FlightRecording {
             channels,
             sequence: 0,
             now_ns: 0,
+            ticks: plan.ticks(),
             reference: Vec::new(),
             flown: Vec::new(),
             messages: 0,
@@ -221,7 +224,11 @@ impl FlightRecording {
 
     pub fn setpoint(&mut self, m: &Setpoint, sent_ns: u64) -> Result<()> {
         self.ticked(m, m.stamp.sim_time_s, sent_ns)?;
-        self.reference.push(pose(m.position, [0.0, 0.0, m.yaw]));
+        // The path of the flight's ticks: whether the trajectory answered
+        // the plant's last state before the Stop is a race.
+        if m.stamp.tick < self.ticks {
+            self.reference.push(pose(m.position, [0.0, 0.0, m.yaw]));
+        }
         Ok(())
     }
 

@@ -80,6 +80,24 @@ fn by_tick<M: Recorded + Untimed>(
     Ok(out)
 }
 
+/// The recorded answers to replay: all of them, or of a recording cut short,
+/// those up to the first tick whose inputs it lost.
+fn replayable<M>(
+    flight: &Flight,
+    mut recorded: BTreeMap<u64, M>,
+    has_inputs: impl Fn(u64) -> bool,
+) -> BTreeMap<u64, M> {
+    if flight.recording.truncated
+        && let Some(&cut) = recorded.keys().find(|&&k| !has_inputs(k))
+    {
+        recorded.split_off(&cut);
+        eprintln!(
+            "warning: replaying ticks before {cut} only: the recording lost the inputs of the later ones"
+        );
+    }
+    recorded
+}
+
 fn input<'a, M>(inputs: &'a BTreeMap<u64, M>, tick: u64, topic: &Topic) -> Result<&'a M> {
     inputs
         .get(&tick)
@@ -123,10 +141,14 @@ fn attitude_mpc(
             flight.plan.ts_s()
         );
     }
-    let recorded = by_tick::<ActuatorCommand>(flight, |a| a.controller_id == id)?;
     let commands = by_tick::<AttitudeCommand>(flight, |_| true)?;
     let estimates = by_tick::<StateEstimate>(flight, |_| true)?;
     let parameters = by_tick::<ParameterEstimate>(flight, |_| true)?;
+    let recorded = replayable(
+        flight,
+        by_tick::<ActuatorCommand>(flight, |a| a.controller_id == id)?,
+        |k| commands.contains_key(&k) && estimates.contains_key(&k),
+    );
     let mut h = Harness::start(flight, ServiceKind::AttitudeMpc, Some((kind, id)))?;
     let to_commands = h.outbox::<AttitudeCommand>(&ATTITUDE_COMMAND)?;
     let to_estimates = h.outbox::<StateEstimate>(&ESTIMATE)?;
@@ -158,10 +180,12 @@ fn attitude_mpc(
 }
 
 fn position_pid(flight: &Flight) -> Result<()> {
-    let recorded = by_tick::<AttitudeCommand>(flight, |_| true)?;
     let setpoints = by_tick::<Setpoint>(flight, |_| true)?;
     let estimates = by_tick::<StateEstimate>(flight, |_| true)?;
     let parameters = by_tick::<ParameterEstimate>(flight, |_| true)?;
+    let recorded = replayable(flight, by_tick::<AttitudeCommand>(flight, |_| true)?, |k| {
+        setpoints.contains_key(&k) && estimates.contains_key(&k)
+    });
     let mut h = Harness::start(flight, ServiceKind::PositionPid, None)?;
     let to_setpoints = h.outbox::<Setpoint>(&SETPOINT)?;
     let to_estimates = h.outbox::<StateEstimate>(&ESTIMATE)?;
@@ -186,9 +210,13 @@ fn position_pid(flight: &Flight) -> Result<()> {
 }
 
 fn estimator(flight: &Flight) -> Result<()> {
-    let recorded = by_tick::<StateEstimate>(flight, |_| true)?;
-    let recorded_parameters = by_tick::<ParameterEstimate>(flight, |_| true)?;
     let readings = by_tick::<SensorReading>(flight, |_| true)?;
+    let mut recorded_parameters = by_tick::<ParameterEstimate>(flight, |_| true)?;
+    let recorded = replayable(flight, by_tick::<StateEstimate>(flight, |_| true)?, |k| {
+        readings.contains_key(&k) && recorded_parameters.contains_key(&k)
+    });
+    // The parameter estimates of the ticks replayed.
+    recorded_parameters.retain(|k, _| recorded.contains_key(k));
     let mut h = Harness::start(flight, ServiceKind::Estimator, None)?;
     let to_readings = h.outbox::<SensorReading>(&SENSOR)?;
     let estimates = h.inbox::<StateEstimate>(&ESTIMATE)?;

@@ -8,7 +8,7 @@
 //! `scenarios/thesis.toml`, so a flight dropped from the file fails here.
 
 use quadmpc_tests::{Finished, Run, read_telemetry};
-use shared_types::outputs::{AttitudeMetrics, RunMetrics, TrackingMetrics, telemetry_file};
+use shared_types::outputs::{AttitudeMetrics, RunMetrics, TrackingMetrics, Xyz, telemetry_file};
 use std::collections::BTreeMap;
 use std::time::Duration;
 
@@ -222,10 +222,17 @@ impl Shown {
             Some((m, e)) => (m, e.parse::<i32>().expect("exponent")),
             None => (text, 0),
         };
-        // Without a decimal point it is exact: a count, or the report's "0".
-        let half_ulp = mantissa
-            .split_once('.')
-            .map_or(0.0, |(_, d)| 0.5 * 10f64.powi(exponent - d.len() as i32));
+        // Three significant digits, trailing zeros dropped: "670" is to the
+        // nearest 10, "2" to the nearest 0.01 (2.00), "0.2" at most 0.05
+        // off; "0" is exactly 0, and a count is whole, so within half of it.
+        let half_ulp = match mantissa.split_once('.') {
+            Some((_, d)) => 0.5 * 10f64.powi(exponent - d.len() as i32),
+            None if value == 0.0 => 0.0,
+            None => {
+                let digits = mantissa.trim_start_matches('-').len() as i32;
+                0.5 * 10f64.powi(exponent + digits - 3)
+            }
+        };
         Self { value, half_ulp }
     }
 
@@ -293,12 +300,16 @@ fn the_numbers_in_report_md_are_those_of_metrics_json() {
             .collect();
         assert_eq!(found.len(), 1, "{}: rows {found:?}", t.flight);
         let r = found[0];
+        let xyz = |v: &Xyz| vec![v.x, v.y, v.z];
+        let window = |v: &Option<Xyz>| xyz(v.as_ref().expect("a 43 s flight has a window"));
         let expect = [
-            (3, vec![t.rmse_m.x, t.rmse_m.y, t.rmse_m.z]),
-            (5, vec![t.iae_m_s.x, t.iae_m_s.y, t.iae_m_s.z]),
-            (6, vec![t.max_err_m.x, t.max_err_m.y, t.max_err_m.z]),
-            (8, vec![t.effort_abs.u1]),
-            (9, vec![t.missed_ticks as f64]),
+            (3, xyz(&t.rmse_m)),
+            (5, window(&t.rmse_window_m)),
+            (6, xyz(&t.iae_m_s)),
+            (7, xyz(&t.max_err_m)),
+            (8, window(&t.max_err_window_m)),
+            (10, vec![t.effort_abs.u1]),
+            (11, vec![t.missed_ticks as f64]),
         ];
         for (col, values) in expect {
             let shown = numbers(&r[col]);
@@ -311,13 +322,13 @@ fn the_numbers_in_report_md_are_those_of_metrics_json() {
                 );
             }
         }
-        let sat = numbers(&r[7]);
+        let sat = numbers(&r[9]);
         let fracs = [
             t.torque_sat_frac.u2,
             t.torque_sat_frac.u3,
             t.torque_sat_frac.u4,
         ];
-        assert_eq!(sat.len(), 3, "{}: {:?}", t.flight, r[7]);
+        assert_eq!(sat.len(), 3, "{}: {:?}", t.flight, r[9]);
         for (s, f) in sat.iter().zip(fracs) {
             assert!(s.shows(100.0 * f), "{}: {s:?} % vs {f}", t.flight);
         }

@@ -148,9 +148,9 @@ fn offset_free_control_removes_most_of_a_payloads_altitude_offset() {
         // Measured: 0.55 m without (the z loop has no integrator), 0.07 m with.
         assert!(offset(true) < 0.3 * offset(false), "{c}");
     }
-    // Both parameter sets are printed.
-    assert!(report.contains("| controllers, estimator, position loop | 1.587 |"));
-    assert!(report.contains("| plant | 1.825 |"));
+    // Both parameter sets are printed (1.587 and 1.825 kg, to three digits).
+    assert!(report.contains("| controllers, estimator, position loop | 1.59 |"));
+    assert!(report.contains("| plant | 1.83 |"));
 }
 
 #[test]

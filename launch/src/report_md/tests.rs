@@ -120,8 +120,5 @@ fn the_load_conclusions_are_set_against_each_mpcs_compute() {
         line.contains("its worst tick **misses** its deadline"),
         "{line}"
     );
-    assert!(
-        line.contains("NMPC's median is 10× FBL+LMPC's"),
-        "{line}"
-    );
+    assert!(line.contains("NMPC's median is 10× FBL+LMPC's"), "{line}");
 }

@@ -541,7 +541,7 @@ impl<S: Sink> Recorder<S> {
             match (parts.truth, self.parts.get(&(k + 1)).and_then(|p| p.truth)) {
                 (Some(truth), Some(after)) => {
                     self.time_tick(k, &truth, &parts, &after);
-                    let row = self.row(k, &truth, &parts, &after, names);
+                    let row = self.row(&truth, &parts, &after, names);
                     self.rows.push(row);
                 }
                 _ => self.gaps.lost_ticks += 1,
@@ -592,7 +592,6 @@ impl<S: Sink> Recorder<S> {
 
     fn row(
         &mut self,
-        k: u64,
         truth: &TrueState,
         parts: &Parts,
         after: &TrueState,
@@ -615,28 +614,59 @@ impl<S: Sink> Recorder<S> {
             .copied()
             .or_else(|| answer.and_then(|a| ControllerKind::from_u32(a.controller_kind)))
             .unwrap_or(ControllerKind::FallbackPd);
+        TickMessages {
+            truth,
+            after,
+            setpoint: &sp,
+            attitude: &cmd,
+            estimate: &est,
+            parameters: &parameters,
+            answer,
+        }
+        .row(controller)
+    }
+}
+
+/// The messages row k of the telemetry is made of.
+pub struct TickMessages<'a> {
+    /// The plant's state at tick k.
+    pub truth: &'a TrueState,
+    /// Its state at tick k + 1: who flew over tick k, and what it applied.
+    pub after: &'a TrueState,
+    pub setpoint: &'a Setpoint,
+    pub attitude: &'a AttitudeCommand,
+    pub estimate: &'a StateEstimate,
+    pub parameters: &'a ParameterEstimate,
+    /// The answer of the MPC that flew (none when the fallback did).
+    pub answer: Option<&'a ActuatorCommand>,
+}
+
+impl TickMessages<'_> {
+    /// The row, `controller` having flown.
+    pub fn row(&self, controller: ControllerKind) -> TelemetryRow {
+        let (truth, after, answer) = (self.truth, self.after, self.answer);
         TelemetryRow {
-            tick: k,
+            tick: truth.stamp.tick,
             t_s: truth.stamp.sim_time_s,
             controller: controller.name().to_string(),
-            controller_id: flew,
+            controller_id: after.active_controller,
             missed_ticks: after.missed_ticks,
             solver_iterations: answer.map_or(0, |a| a.iterations),
             solve_status: answer.map_or(0, |a| a.status),
-            trajectory_us: us(sp.stamp.compute_ns),
-            position_pid_us: us(cmd.stamp.compute_ns),
+            trajectory_us: us(self.setpoint.stamp.compute_ns),
+            position_pid_us: us(self.attitude.stamp.compute_ns),
             attitude_mpc_us: answer.map_or(0.0, |a| us(a.stamp.compute_ns)),
             plant_us: us(after.stamp.compute_ns),
-            estimator_us: us(est.stamp.compute_ns),
+            estimator_us: us(self.estimate.stamp.compute_ns),
             ..TelemetryRow::signals(
-                &sp,
-                &cmd,
+                self.setpoint,
+                self.attitude,
                 &truth.state,
-                &est,
+                self.estimate,
                 after.applied,
                 after.state.rotor_rpm,
             )
-            .with_parameters(&parameters)
+            .with_parameters(self.parameters)
         }
     }
 }

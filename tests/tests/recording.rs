@@ -3,6 +3,7 @@
 //! it, one per tick on each loop channel, read by quadmpc and by readers
 //! written elsewhere (PyPI's `mcap`, Rerun's CLI).
 
+use quadmpc::recorder::TickMessages;
 use quadmpc::recording::{Recorded, Recording};
 use quadmpc_tests::{Finished, Run};
 use shared_types::outputs::{EventRecord, RecordingSummary, TelemetryRow, recording_file};
@@ -72,10 +73,6 @@ fn csv_line(row: &TelemetryRow) -> String {
         .to_string()
 }
 
-fn us(ns: u64) -> f64 {
-    ns as f64 / 1000.0
-}
-
 #[test]
 fn a_flight_is_recorded_message_for_message_as_its_telemetry_has_it() {
     let (plan, done) = fly(SWAP_AND_KILL);
@@ -125,34 +122,19 @@ fn a_flight_is_recorded_message_for_message_as_its_telemetry_has_it() {
         let answer = actuators
             .iter()
             .find(|a| a.stamp.tick == k as u64 && a.controller_id == flew && flew != 0);
-        let (sp, cmd, est) = (&setpoint[k], &attitude[k], &estimate[k]);
-        let expected = TelemetryRow {
-            tick: k as u64,
-            t_s: now.stamp.sim_time_s,
-            controller: answer
-                .and_then(|a| ControllerKind::from_u32(a.controller_kind))
-                .unwrap_or(ControllerKind::FallbackPd)
-                .name()
-                .to_string(),
-            controller_id: flew,
-            missed_ticks: after.missed_ticks,
-            solver_iterations: answer.map_or(0, |a| a.iterations),
-            solve_status: answer.map_or(0, |a| a.status),
-            trajectory_us: us(sp.stamp.compute_ns),
-            position_pid_us: us(cmd.stamp.compute_ns),
-            attitude_mpc_us: answer.map_or(0.0, |a| us(a.stamp.compute_ns)),
-            plant_us: us(after.stamp.compute_ns),
-            estimator_us: us(est.stamp.compute_ns),
-            ..TelemetryRow::signals(
-                sp,
-                cmd,
-                &now.state,
-                est,
-                after.applied,
-                after.state.rotor_rpm,
-            )
-            .with_parameters(&parameters[k])
-        };
+        let controller = answer
+            .and_then(|a| ControllerKind::from_u32(a.controller_kind))
+            .unwrap_or(ControllerKind::FallbackPd);
+        let expected = TickMessages {
+            truth: now,
+            after,
+            setpoint: &setpoint[k],
+            attitude: &attitude[k],
+            estimate: &estimate[k],
+            parameters: &parameters[k],
+            answer,
+        }
+        .row(controller);
         assert_eq!(csv_line(&expected), *line, "row {k}");
         // The sensor carries the applied command too.
         assert_eq!(

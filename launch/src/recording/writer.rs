@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 pub const POSE: &str = "tf";
 pub const REFERENCE_PATH: &str = "reference-path";
 pub const FLOWN_PATH: &str = "flown-path";
-/// Frames of the transform: the world (SPEC's z-up frame) and the body.
+/// Frames of the transform: the world (z up, docs/conventions.md) and the body.
 pub const WORLD_FRAME: &str = "world";
 pub const BODY_FRAME: &str = "body";
 /// Metadata records: the flight at the start, what was lost at the end.

@@ -137,6 +137,9 @@ fn circle_with_lag(controller: &str, lag_s: f64, mpc_us: f64) -> Vec<TelemetryRo
                 inertia_estimate_xx_kg_m2: v.inertia_kg_m2[0],
                 inertia_estimate_yy_kg_m2: v.inertia_kg_m2[1],
                 inertia_estimate_zz_kg_m2: v.inertia_kg_m2[2],
+                // No MPC commanded these: the columns stay 0, as in a run
+                // recorded before they existed.
+                ..Default::default()
             }
         })
         .collect()
@@ -254,6 +257,7 @@ fn tracking_metrics(flight: &str, controller: &str, rows: &[TelemetryRow]) -> Tr
         diverged: false,
         diagnosis: None,
         torque_sat_frac: U234::default(),
+        torque_sat_frac_commanded: U234::default(),
         ts_s: 0.01,
         np: if controller == "nmpc" { 20 } else { 30 },
         nc: 6,

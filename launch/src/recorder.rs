@@ -667,6 +667,7 @@ impl TickMessages<'_> {
                 after.state.rotor_rpm,
             )
             .with_parameters(self.parameters)
+            .with_command(answer.map_or(after.applied, |a| a.u))
         }
     }
 }

@@ -74,6 +74,18 @@ pub struct TelemetryRow {
     pub inertia_estimate_yy_kg_m2: f64,
     #[serde(default)]
     pub inertia_estimate_zz_kg_m2: f64,
+    // What the flying MPC commanded for the interval after this tick,
+    // before the plant's rotors bound it (`u*` is what they delivered); on
+    // a tick the fallback flew, what it applied. 0 in a run recorded before
+    // they existed.
+    #[serde(default)]
+    pub mpc_u1_n: f64,
+    #[serde(default)]
+    pub mpc_u2_nm: f64,
+    #[serde(default)]
+    pub mpc_u3_nm: f64,
+    #[serde(default)]
+    pub mpc_u4_nm: f64,
 }
 
 impl TelemetryRow {
@@ -126,6 +138,18 @@ impl TelemetryRow {
             rotor3_rpm: rotor_rpm[2],
             rotor4_rpm: rotor_rpm[3],
             ..Self::default()
+        }
+    }
+
+    /// The row with the command of the controller that flew (`mpc_u*`).
+    pub fn with_command(self, u: [f64; 4]) -> Self {
+        let [mpc_u1_n, mpc_u2_nm, mpc_u3_nm, mpc_u4_nm] = u;
+        Self {
+            mpc_u1_n,
+            mpc_u2_nm,
+            mpc_u3_nm,
+            mpc_u4_nm,
+            ..self
         }
     }
 
@@ -220,8 +244,12 @@ pub struct TrackingMetrics {
     pub diverged: bool,
     /// Why the flight diverged or ended early (which service, tick, quantity).
     pub diagnosis: Option<String>,
-    /// Share of ticks at which each torque sat at its limit.
+    /// Share of ticks at which each delivered torque sat at its limit.
     pub torque_sat_frac: U234,
+    /// The same of the torques the MPC commanded (`mpc_u*`): where it asked
+    /// for its limit, which the rotors may still deliver less of.
+    #[serde(default)]
+    pub torque_sat_frac_commanded: U234,
     pub ts_s: f64,
     pub np: u32,
     pub nc: u32,

@@ -308,8 +308,8 @@ fn the_numbers_in_report_md_are_those_of_metrics_json() {
             (6, xyz(&t.iae_m_s)),
             (7, xyz(&t.max_err_m)),
             (8, window(&t.max_err_window_m)),
-            (10, vec![t.effort_abs.u1]),
-            (11, vec![t.missed_ticks as f64]),
+            (11, vec![t.effort_abs.u1]),
+            (12, vec![t.missed_ticks as f64]),
         ];
         for (col, values) in expect {
             let shown = numbers(&r[col]);
@@ -322,15 +322,16 @@ fn the_numbers_in_report_md_are_those_of_metrics_json() {
                 );
             }
         }
-        let sat = numbers(&r[9]);
-        let fracs = [
-            t.torque_sat_frac.u2,
-            t.torque_sat_frac.u3,
-            t.torque_sat_frac.u4,
-        ];
-        assert_eq!(sat.len(), 3, "{}: {:?}", t.flight, r[9]);
-        for (s, f) in sat.iter().zip(fracs) {
-            assert!(s.shows(100.0 * f), "{}: {s:?} % vs {f}", t.flight);
+        for (col, sat) in [(9, t.torque_sat_frac), (10, t.torque_sat_frac_commanded)] {
+            let shown = numbers(&r[col]);
+            assert_eq!(shown.len(), 3, "{}: {:?}", t.flight, r[col]);
+            for (s, f) in shown.iter().zip([sat.u2, sat.u3, sat.u4]) {
+                assert!(
+                    s.shows(100.0 * f),
+                    "{} column {col}: {s:?} % vs {f}",
+                    t.flight
+                );
+            }
         }
     }
 

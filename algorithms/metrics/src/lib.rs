@@ -254,6 +254,7 @@ pub fn tracking(plan: &FlightPlan, rows: &[TelemetryRow]) -> TrackingMetrics {
         diverged: false,
         diagnosis: None,
         torque_sat_frac: torque_saturation(plan, rows),
+        torque_sat_frac_commanded: commanded_torque_saturation(plan, rows),
         ts_s: plan.ts_s(),
         np: plan.flying().np,
         nc: plan.flying().nc,
@@ -265,13 +266,26 @@ pub fn tracking(plan: &FlightPlan, rows: &[TelemetryRow]) -> TrackingMetrics {
 /// Share of ticks with each delivered torque at its limit (the plan's
 /// vehicle's).
 pub fn torque_saturation(plan: &FlightPlan, rows: &[TelemetryRow]) -> U234 {
+    saturation_of(plan, rows, [|r| r.u2_nm, |r| r.u3_nm, |r| r.u4_nm])
+}
+
+/// Share of ticks with each torque the MPC commanded at its limit.
+pub fn commanded_torque_saturation(plan: &FlightPlan, rows: &[TelemetryRow]) -> U234 {
+    saturation_of(
+        plan,
+        rows,
+        [|r| r.mpc_u2_nm, |r| r.mpc_u3_nm, |r| r.mpc_u4_nm],
+    )
+}
+
+fn saturation_of(
+    plan: &FlightPlan,
+    rows: &[TelemetryRow],
+    torques: [fn(&TelemetryRow) -> f64; 3],
+) -> U234 {
     let limits = plan.vehicle.torque_limits_nm();
-    let share = |f: fn(&TelemetryRow) -> f64, limit| saturation_share(&column(rows, f), limit);
-    U234 {
-        u2: share(|r| r.u2_nm, limits[0]),
-        u3: share(|r| r.u3_nm, limits[1]),
-        u4: share(|r| r.u4_nm, limits[2]),
-    }
+    let [u2, u3, u4] = [0, 1, 2].map(|i| saturation_share(&column(rows, torques[i]), limits[i]));
+    U234 { u2, u3, u4 }
 }
 
 /// Attitude-test metrics from telemetry. The reference is the attitude the

@@ -177,6 +177,10 @@ fn tracking_metrics_from_telemetry() {
             u1_n: 15.0,
             u2_nm: if k < 50 { limits[0] } else { 0.0 },
             u4_nm: -limits[2],
+            // The MPC asked for U2's limit on every tick, the rotors gave
+            // it on a quarter of them; U4 the other way round.
+            mpc_u2_nm: limits[0],
+            mpc_u4_nm: if k < 50 { -limits[2] } else { 0.0 },
             missed_ticks: k / 100,
             ..Default::default()
         })
@@ -193,6 +197,8 @@ fn tracking_metrics_from_telemetry() {
             && m.torque_sat_frac.u3 == 0.0
             && m.torque_sat_frac.u4 == 1.0
     );
+    let commanded = m.torque_sat_frac_commanded;
+    assert!(commanded.u2 == 1.0 && commanded.u3 == 0.0 && close(commanded.u4, 0.25, 1e-12));
     assert_eq!((m.ticks, m.missed_ticks, m.complete), (200, 1, true));
     assert_eq!((m.np, m.nc, m.ts_s), (20, 6, 0.01));
     assert!(!tracking(&p, &rows[..150]).complete);

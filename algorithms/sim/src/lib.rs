@@ -243,7 +243,9 @@ impl<'a> Loop<'a> {
             attitude_mpc_us,
             plant_us,
             estimator_us,
-            ..TelemetryRow::signals(&sp, &cmd, &truth, &est, applied, rotors).with_parameters(&p)
+            ..TelemetryRow::signals(&sp, &cmd, &truth, &est, applied, rotors)
+                .with_parameters(&p)
+                .with_command(out.u)
         })
     }
 }

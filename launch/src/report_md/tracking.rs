@@ -38,7 +38,8 @@ pub(super) fn section(s: &mut String, rows: &[TrackingMetrics]) {
                 "IAE x, y, z (m·s), whole flight",
                 "max error x, y, z (m), whole flight",
                 &format!("max error x, y, z (m), {from}"),
-                "torque at limit U2, U3, U4",
+                "torque at limit U2, U3, U4, delivered",
+                "torque at limit U2, U3, U4, commanded",
                 "∫\\|U1\\|dt (N·s)",
                 "missed ticks",
             ],
@@ -50,11 +51,11 @@ pub(super) fn section(s: &mut String, rows: &[TrackingMetrics]) {
     }
 }
 
-fn cells(path: &str, r: &TrackingMetrics) -> [String; 12] {
+fn cells(path: &str, r: &TrackingMetrics) -> [String; 13] {
     let thesis = ControllerKind::from_name(&r.controller)
         .filter(|_| compares_with_thesis(r))
         .and_then(|k| thesis::tracking_rmse_pct(path, k));
-    let sat = r.torque_sat_frac;
+    let (sat, commanded) = (r.torque_sat_frac, r.torque_sat_frac_commanded);
     [
         format!("{}{}", label(&r.controller), diverged_mark(r.diverged)),
         num(r.disturbance_sigma_rad),
@@ -66,6 +67,7 @@ fn cells(path: &str, r: &TrackingMetrics) -> [String; 12] {
         xyz(&r.max_err_m, ", "),
         window(&r.max_err_window_m),
         shares(&[sat.u2, sat.u3, sat.u4], ", "),
+        shares(&[commanded.u2, commanded.u3, commanded.u4], ", "),
         num(r.effort_abs.u1),
         r.missed_ticks.to_string(),
     ]

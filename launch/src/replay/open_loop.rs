@@ -149,22 +149,16 @@ fn attitude_mpc(
         by_tick::<ActuatorCommand>(flight, |a| a.controller_id == id)?,
         |k| commands.contains_key(&k) && estimates.contains_key(&k),
     );
-    let mut h = Harness::start(flight, ServiceKind::AttitudeMpc, Some((kind, id)))?;
-    let to_commands = h.outbox::<AttitudeCommand>(&ATTITUDE_COMMAND)?;
-    let to_estimates = h.outbox::<StateEstimate>(&ESTIMATE)?;
-    let to_parameters = h.outbox::<ParameterEstimate>(&PARAMETERS)?;
-    let answers = h.inbox::<ActuatorCommand>(&ACTUATOR_COMMAND)?;
-    h.wait_ready()?;
-    let mut replayed = Vec::with_capacity(recorded.len());
-    for &tick in recorded.keys() {
-        if let Some(p) = parameters.get(&tick) {
-            to_parameters.send(*p)?;
-        }
-        to_estimates.send(*input(&estimates, tick, &ESTIMATE)?)?;
-        to_commands.send(*input(&commands, tick, &ATTITUDE_COMMAND)?)?;
-        replayed.push(h.answer(&answers, tick)?);
-    }
-    h.stop()?;
+    let h = Harness::start(flight, ServiceKind::AttitudeMpc, Some((kind, id)))?;
+    // The position loop's command for tick k is computed from estimate k:
+    // the estimate goes first.
+    let replayed = h.replay_pair(
+        recorded.keys().copied(),
+        &parameters,
+        (&estimates, &ESTIMATE),
+        (&commands, &ATTITUDE_COMMAND),
+        &ACTUATOR_COMMAND,
+    )?;
     let recorded: Vec<ActuatorCommand> = recorded.into_values().collect();
     let what = format!("attitude-mpc ({} #{id})", kind.name());
     if kind == flew {
@@ -186,22 +180,14 @@ fn position_pid(flight: &Flight) -> Result<()> {
     let recorded = replayable(flight, by_tick::<AttitudeCommand>(flight, |_| true)?, |k| {
         setpoints.contains_key(&k) && estimates.contains_key(&k)
     });
-    let mut h = Harness::start(flight, ServiceKind::PositionPid, None)?;
-    let to_setpoints = h.outbox::<Setpoint>(&SETPOINT)?;
-    let to_estimates = h.outbox::<StateEstimate>(&ESTIMATE)?;
-    let to_parameters = h.outbox::<ParameterEstimate>(&PARAMETERS)?;
-    let answers = h.inbox::<AttitudeCommand>(&ATTITUDE_COMMAND)?;
-    h.wait_ready()?;
-    let mut replayed = Vec::with_capacity(recorded.len());
-    for &tick in recorded.keys() {
-        if let Some(p) = parameters.get(&tick) {
-            to_parameters.send(*p)?;
-        }
-        to_setpoints.send(*input(&setpoints, tick, &SETPOINT)?)?;
-        to_estimates.send(*input(&estimates, tick, &ESTIMATE)?)?;
-        replayed.push(h.answer(&answers, tick)?);
-    }
-    h.stop()?;
+    let h = Harness::start(flight, ServiceKind::PositionPid, None)?;
+    let replayed = h.replay_pair(
+        recorded.keys().copied(),
+        &parameters,
+        (&setpoints, &SETPOINT),
+        (&estimates, &ESTIMATE),
+        &ATTITUDE_COMMAND,
+    )?;
     same(
         "position-pid",
         &recorded.into_values().collect::<Vec<_>>(),
@@ -366,6 +352,35 @@ impl Harness {
             graph,
             grace: Duration::from_millis(flight.plan.graph.stop_grace_ms),
         })
+    }
+
+    /// Feeds a service that answers pairs (position loop, attitude MPC)
+    /// each of `ticks`: the tick's parameter estimate if there is one, then
+    /// its two inputs in this order; returns its answers on `answers`.
+    fn replay_pair<A: Message, B: Message, T: Message + Untimed>(
+        mut self,
+        ticks: impl Iterator<Item = u64>,
+        parameters: &BTreeMap<u64, ParameterEstimate>,
+        (first, first_topic): (&BTreeMap<u64, A>, &Topic),
+        (second, second_topic): (&BTreeMap<u64, B>, &Topic),
+        answers: &Topic,
+    ) -> Result<Vec<T>> {
+        let to_parameters = self.outbox::<ParameterEstimate>(&PARAMETERS)?;
+        let to_first = self.outbox::<A>(first_topic)?;
+        let to_second = self.outbox::<B>(second_topic)?;
+        let answers = self.inbox::<T>(answers)?;
+        self.wait_ready()?;
+        let mut replayed = Vec::new();
+        for tick in ticks {
+            if let Some(p) = parameters.get(&tick) {
+                to_parameters.send(*p)?;
+            }
+            to_first.send(*input(first, tick, first_topic)?)?;
+            to_second.send(*input(second, tick, second_topic)?)?;
+            replayed.push(self.answer(&answers, tick)?);
+        }
+        self.stop()?;
+        Ok(replayed)
     }
 
     fn outbox<T: Message>(&self, topic: &Topic) -> Result<Outbox<T>> {

@@ -79,8 +79,8 @@ pub struct Process {
     pub log: PathBuf,
     pub started: Instant,
     pub ready: bool,
-    /// When it reported Ready.
-    pub ready_at: Option<Instant>,
+    /// When it reported Ready, and the newest tick then.
+    pub ready_at: Option<(Instant, u64)>,
     /// Asked to stop by the launcher: its exit is expected.
     pub retiring: bool,
     /// Killed on purpose (a scenario event, or declared dead): the event

@@ -275,11 +275,17 @@ fn a_frozen_mpc_is_declared_dead_restarted_and_its_fallback_episode_recorded() {
     assert!(t.complete && !t.diverged, "{:?}", t.diagnosis);
     assert_eq!(t.ticks, 500);
     let kinds: Vec<&str> = m.events.iter().map(|e| e.kind.as_str()).collect();
+    // Short lines: a CI log keeps the end of a long failure message only.
+    let said: Vec<String> = m
+        .events
+        .iter()
+        .map(|e| format!("{} {} -> {}: {}", e.kind, e.from, e.to, e.detail))
+        .collect();
     assert_eq!(
         kinds,
         ["freeze", "unresponsive", "fallback"],
-        "{:?}",
-        m.events
+        "\n{}",
+        said.join("\n")
     );
     let (dead, episode) = (&m.events[1], &m.events[2]);
     assert_eq!(

@@ -38,12 +38,13 @@ impl Flight<'_> {
 
     fn on_status(&mut self, s: &ServiceStatus, state: ServiceState) {
         let proc = self.graph.by_pid(s.pid);
+        let tick = self.tick();
         let plant = s.service == ServiceKind::Plant as u32;
         match state {
             ServiceState::Ready => {
                 if let Some(i) = proc {
                     self.graph.procs[i].ready = true;
-                    self.graph.procs[i].ready_at = Some(Instant::now());
+                    self.graph.procs[i].ready_at = Some((Instant::now(), tick));
                 }
             }
             ServiceState::Rejected => raise(&mut self.tally.rejected, s.pid, s.detail),

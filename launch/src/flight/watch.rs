@@ -42,6 +42,9 @@ impl Watch {
     }
 }
 
+/// Ticks a silent service must have been offered before it is declared dead.
+const SILENT_TICKS: u64 = 3;
+
 /// A loop service that has not answered for too long.
 struct Silent {
     process: usize,
@@ -66,8 +69,12 @@ impl Flight<'_> {
         }
     }
 
-    /// The first loop service of the chain silent for too long. Upstream
-    /// services go first: a silent estimator silences the controllers too.
+    /// The first loop service of the chain silent for too long: for
+    /// `graph.dead_after_s` of wall time and over at least
+    /// [`SILENT_TICKS`] ticks it could have answered. On a starved machine
+    /// wall time alone would blame a replacement that has not yet been
+    /// offered a tick. Upstream services go first: a silent estimator
+    /// silences the controllers too.
     fn silent_service(&self) -> Option<Silent> {
         let dead_after = Duration::from_secs_f64(self.ctx.plan.graph.dead_after_s);
         let a = &self.recorder.answers;
@@ -85,11 +92,13 @@ impl Flight<'_> {
                 continue;
             };
             let p = &self.graph.procs[i];
-            let Some(ready_at) = p.ready_at.filter(|_| p.kill_record.is_none()) else {
+            let Some(ready) = p.ready_at.filter(|_| p.kill_record.is_none()) else {
                 continue;
             };
-            let last = answer.map_or(ready_at, |(_, at)| at.max(ready_at));
-            if last.elapsed() >= dead_after {
+            let (last, since_tick) =
+                answer.map_or(ready, |(tick, at)| (at.max(ready.0), tick.max(ready.1)));
+            let offered = self.tick().saturating_sub(since_tick);
+            if last.elapsed() >= dead_after && offered >= SILENT_TICKS {
                 return Some(Silent {
                     process: i,
                     answer,

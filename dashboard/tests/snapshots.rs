@@ -6,6 +6,9 @@ use quadmpc_dashboard::{DashboardModel, OffscreenRenderer, Page, PageSize, RgbaI
 use std::path::{Path, PathBuf};
 
 const FIXTURE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/small-run");
+/// A live swap, a kill with a fallback episode, a chattering input, a
+/// compute spike and a yaw of numerical noise (see its README.md).
+const SWAP_FIXTURE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/swap-run");
 const GOLDENS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/snapshots");
 /// Smaller than the report, to keep goldens and test time small.
 const SIZE: PageSize = PageSize {
@@ -155,4 +158,21 @@ fn the_3d_view_shows_the_flown_paths() {
     for c in [[240, 120, 0], [0, 160, 190], [30, 30, 30]] {
         assert!(share_of(&left, c, 12) > 0.001, "3D view lacks colour {c:?}");
     }
+}
+
+/// The time plots' rules on a flight that changed controllers: the line
+/// takes each controller's colour in turn (LMPC, the fallback PD, NMPC).
+#[test]
+fn a_swapped_flight_is_drawn_by_the_controllers_that_flew_it() {
+    let model = DashboardModel::load(Path::new(SWAP_FIXTURE)).unwrap();
+    let page = Page::Overview {
+        group: "swap/circle".into(),
+    };
+    let img = renderer()
+        .render_page(&model, &page, SIZE.fit(&model, &page))
+        .unwrap();
+    for c in [[240, 120, 0], [0, 160, 190], [120, 120, 120]] {
+        assert!(share_of(&img, c, 12) > 0.0005, "colour {c:?} missing");
+    }
+    check(&img, &page.file_stem());
 }

@@ -12,10 +12,12 @@
 mod bars;
 mod comparison;
 mod overview;
+mod plot_rules;
 mod plots;
 mod scene_view;
 mod sweep;
 mod tables;
+mod timeline;
 mod title;
 
 use crate::model::{DashboardModel, Flight, FlightKind, Page, SweepModel};
@@ -149,7 +151,8 @@ pub fn page_height(model: &DashboardModel, page: &Page) -> f32 {
     let margins = 2.0 * 10.0 + 20.0;
     match page {
         Page::Overview { group } => {
-            TITLE_H + 480.0 + 2.0 * table_height(model.group(group).len()) + margins
+            let tables = overview::OVERVIEW_TABLES as f32;
+            TITLE_H + 480.0 + tables * table_height(model.group(group).len()) + margins
         }
         Page::Comparison { experiment } => {
             let flights = model.experiment(experiment);

@@ -3,10 +3,10 @@
 
 use super::plots::time_plots;
 use super::scene_view::trajectory_view;
-use super::tables::{attitude_table, service_table, table_height, tracking_table};
+use super::tables::{attitude_table, flown_table, service_table, table_height, tracking_table};
 use super::title::title;
 use super::{ViewState, first_or_say, sig, triple, triple_opt, variant_label, xyz};
-use crate::model::quantities::max3;
+use crate::model::quantities::{controller_shares, max3};
 use crate::model::{DashboardModel, Flight, FlightKind};
 use egui::{Align, Layout, Ui, vec2};
 
@@ -32,8 +32,8 @@ pub(super) fn page(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut
         kind == FlightKind::Tracking,
     );
 
-    // Two tables below (metrics, compute), one row per flight each.
-    let table_h = 2.0 * table_height(flights.len()) + 24.0;
+    // Three tables below (metrics, who flew, compute), one row per flight each.
+    let table_h = OVERVIEW_TABLES as f32 * table_height(flights.len()) + 28.0;
     let avail = ui.available_size();
     let top_h = avail.y - table_h - 8.0;
     ui.horizontal_top(|ui| {
@@ -47,7 +47,7 @@ pub(super) fn page(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut
         }
         ui.allocate_ui_with_layout(vec2(plots_w, top_h), Layout::top_down(Align::Min), |ui| {
             let size = vec2(plots_w, top_h);
-            time_plots(ui, &flights, kind, size, state.interactive, group);
+            time_plots(ui, model, &flights, kind, size, state.interactive, group);
         });
     });
     ui.add_space(6.0);
@@ -56,10 +56,16 @@ pub(super) fn page(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut
         FlightKind::Attitude => attitude_table(ui, model, &flights, false),
     }
     ui.add_space(4.0);
+    flown_table(ui, &flights, false);
+    ui.add_space(4.0);
     service_table(ui, model, &flights, false);
 }
 
-/// Per controller, the numbers that sum its flight up; a live flight's tick count.
+/// The tables under an overview page's plots.
+pub(super) const OVERVIEW_TABLES: usize = 3;
+
+/// Per controller, the numbers that sum its flight up (a live flight's tick
+/// count); then every other controller that flew a flight and its share.
 fn key_numbers(
     model: &DashboardModel,
     flights: &[&Flight],
@@ -67,7 +73,7 @@ fn key_numbers(
 ) -> Vec<(String, String)> {
     flights
         .iter()
-        .map(|f| {
+        .flat_map(|f| {
             let text = match kind {
                 FlightKind::Tracking => match model.tracking(&f.name) {
                     Some(m) => format!(
@@ -90,7 +96,11 @@ fn key_numbers(
                     None => format!("{} ticks (live)", f.rows.len()),
                 },
             };
-            (f.key.controller.clone(), text)
+            let others = controller_shares(&f.rows)
+                .into_iter()
+                .filter(|(c, _)| *c != f.key.controller)
+                .map(|(c, share)| (c, format!("flew {} % of the ticks", sig(100.0 * share))));
+            std::iter::once((f.key.controller.clone(), text)).chain(others)
         })
         .collect()
 }

@@ -1,30 +1,46 @@
 //! Time plots of an overview page (egui_plot), and the axis steps and labels
 //! the bar charts share with them.
 
-use super::{controller_color, sig};
-use crate::model::quantities::{Series, attitude_error, tracking_error};
-use crate::model::{Flight, FlightKind};
+use super::plot_rules::{
+    Envelope, MinSpan, Percentiles, envelope, label_rows, percentile_bins, y_bounds,
+};
+use super::timeline::{TimeMark, Timeline, timeline};
+use super::{controller_color, controller_label, sig};
+use crate::model::quantities::{
+    Series, attitude_error, chatter, controller_segments, tracking_error,
+};
+use crate::model::{DashboardModel, Flight, FlightKind};
 use crate::render::{REFERENCE_COLOR, nested_width, nice_step};
-use egui::{Color32, RichText, Ui, Vec2, vec2};
-use egui_plot::{HLine, Line, LineStyle, Plot, PlotPoints, PlotUi};
+use egui::{Align2, Color32, RichText, Ui, Vec2, vec2};
+use egui_plot::{
+    AxisHints, FilledArea, HLine, Line, LineStyle, MarkerShape, Plot, PlotPoint, PlotUi, Points,
+    Span, Text, VLine,
+};
 use shared_types::VehicleParams;
+use std::ops::{Range, RangeInclusive};
 
-/// A time plot: a title, per-flight series (solid) and optional reference
-/// series (dashed; shared = drawn once in black), limits as horizontal lines.
+/// A time plot: a title, per-flight series (solid, coloured by the
+/// controller flying each tick) and optional reference series (dashed;
+/// shared = drawn once in black), limits as horizontal lines.
 struct TimePlot {
     title: String,
     value: Series,
     reference: Option<(Series, bool)>,
     limits: Vec<f64>,
+    min_span: MinSpan,
+    /// Compute time: per-second percentile bands instead of every sample.
+    compute: bool,
 }
 
 impl TimePlot {
-    fn new(title: impl Into<String>, value: Series) -> Self {
+    fn new(title: impl Into<String>, value: Series, min_span: MinSpan) -> Self {
         Self {
             title: title.into(),
             value,
             reference: None,
             limits: Vec::new(),
+            min_span,
+            compute: false,
         }
     }
     fn shared_ref(mut self, r: Series) -> Self {
@@ -35,32 +51,81 @@ impl TimePlot {
         self.reference = Some((r, false));
         self
     }
-    fn limits(mut self, l: &[f64]) -> Self {
-        self.limits = l.to_vec();
-        self
-    }
 
-    /// A plot of one input with its actuator limits `lo` and `hi` stated in the title.
+    /// A plot of one input with its actuator limits `lo` and `hi` stated in
+    /// the title; it spans at least [`INPUT_MIN_SPAN`] of their range.
     fn input(title: &str, s: Series, hi: f64, lo: f64) -> Self {
         let range = if lo == -hi {
             format!("limit ±{}", sig(hi))
         } else {
             format!("limits {} to {}", sig(lo), sig(hi))
         };
-        Self::new(format!("{title}, {range}"), s).limits(&[lo, hi])
+        let mut p = Self::new(
+            format!("{title}, {range}"),
+            s,
+            centred(INPUT_MIN_SPAN * (hi - lo)),
+        );
+        p.limits = vec![lo, hi];
+        p
+    }
+
+    fn compute(title: &str, s: Series) -> Self {
+        let mut p = Self::new(title, s, from_zero(COMPUTE_MIN_SPAN_US));
+        p.compute = true;
+        p
+    }
+
+    /// The span a switch must jump against (see [`chatter`]): an input's
+    /// limit range, else the data's own range.
+    fn physical_span(&self, samples: &[[f64; 2]]) -> f64 {
+        match self.limits[..] {
+            [lo, hi] => hi - lo,
+            _ => {
+                let (lo, hi) = value_range(samples.iter().map(|p| p[1]));
+                hi - lo
+            }
+        }
+    }
+}
+
+/// Smallest y spans: inputs a share of their limit range, angles and
+/// positions a floor (the reference is in the data range, so an angle spans
+/// at least its command's range), errors and times from 0 up.
+const INPUT_MIN_SPAN: f64 = 0.1;
+const ANGLE_MIN_SPAN_RAD: f64 = 0.05;
+const POSITION_MIN_SPAN_M: f64 = 0.5;
+const COMPUTE_MIN_SPAN_US: f64 = 50.0;
+const ITERATIONS_MIN_SPAN: f64 = 5.0;
+/// A series is drawn as a min/max band when more than this share of its
+/// ticks switch (and it has more samples than the plot has pixel columns).
+const CHATTER_SHARE: f64 = 0.2;
+/// Compute time is summed up per bin of this length, s.
+const COMPUTE_BIN_S: f64 = 1.0;
+
+fn centred(span: f64) -> MinSpan {
+    MinSpan {
+        span,
+        from_zero: false,
+    }
+}
+
+fn from_zero(span: f64) -> MinSpan {
+    MinSpan {
+        span,
+        from_zero: true,
     }
 }
 
 /// The actuator limits of the thesis vehicle.
-struct InputLimits {
-    u1: f64,
-    u2: f64,
-    u3: f64,
-    u4: f64,
+pub(super) struct InputLimits {
+    pub(super) u1: f64,
+    pub(super) u2: f64,
+    pub(super) u3: f64,
+    pub(super) u4: f64,
 }
 
 impl InputLimits {
-    fn of_vehicle() -> Self {
+    pub(super) fn of_vehicle() -> Self {
         let v = VehicleParams::default();
         let [u2, u3, u4] = v.torque_limits_nm();
         Self {
@@ -82,27 +147,38 @@ impl InputLimits {
 
 /// Roll, pitch and yaw, each against its own commanded value.
 fn attitude_angles() -> Vec<TimePlot> {
+    let angle = |title: &str, s: Series, cmd: Series| {
+        TimePlot::new(title, s, centred(ANGLE_MIN_SPAN_RAD)).own_ref(cmd)
+    };
     vec![
-        TimePlot::new("roll φ [rad]", |r| r.roll_rad).own_ref(|r| r.cmd_roll_rad),
-        TimePlot::new("pitch θ [rad]", |r| r.pitch_rad).own_ref(|r| r.cmd_pitch_rad),
-        TimePlot::new("yaw ψ [rad]", |r| r.yaw_rad).own_ref(|r| r.cmd_yaw_rad),
+        angle("roll φ [rad]", |r| r.roll_rad, |r| r.cmd_roll_rad),
+        angle("pitch θ [rad]", |r| r.pitch_rad, |r| r.cmd_pitch_rad),
+        angle("yaw ψ [rad]", |r| r.yaw_rad, |r| r.cmd_yaw_rad),
     ]
+}
+
+fn position(title: &str, s: Series, reference: Series) -> TimePlot {
+    TimePlot::new(title, s, centred(POSITION_MIN_SPAN_M)).shared_ref(reference)
 }
 
 /// Rows of plots: position, attitude and compute, inputs.
 fn tracking_plots(lim: &InputLimits) -> Vec<Vec<TimePlot>> {
     let mut attitude = attitude_angles();
-    attitude.push(TimePlot::new("attitude-mpc compute [µs]", |r| {
+    attitude.push(TimePlot::compute("attitude-mpc compute [µs]", |r| {
         r.attitude_mpc_us
     }));
     let mut inputs = vec![TimePlot::input("U1 thrust [N]", |r| r.u1_n, lim.u1, 0.0)];
     inputs.extend(lim.torques());
     vec![
         vec![
-            TimePlot::new("x [m]", |r| r.x_m).shared_ref(|r| r.ref_x_m),
-            TimePlot::new("y [m]", |r| r.y_m).shared_ref(|r| r.ref_y_m),
-            TimePlot::new("z [m]", |r| r.z_m).shared_ref(|r| r.ref_z_m),
-            TimePlot::new("tracking error |p_ref − p| [m]", tracking_error),
+            position("x [m]", |r| r.x_m, |r| r.ref_x_m),
+            position("y [m]", |r| r.y_m, |r| r.ref_y_m),
+            position("z [m]", |r| r.z_m, |r| r.ref_z_m),
+            TimePlot::new(
+                "tracking error |p_ref − p| [m]",
+                tracking_error,
+                from_zero(POSITION_MIN_SPAN_M),
+            ),
         ],
         attitude,
         inputs,
@@ -115,9 +191,17 @@ fn attitude_plots(lim: &InputLimits) -> Vec<Vec<TimePlot>> {
         attitude_angles(),
         lim.torques(),
         vec![
-            TimePlot::new("attitude error |η_ref − η| [rad]", attitude_error),
-            TimePlot::new("solver iterations", |r| f64::from(r.solver_iterations)),
-            TimePlot::new("attitude-mpc compute [µs]", |r| r.attitude_mpc_us),
+            TimePlot::new(
+                "attitude error |η_ref − η| [rad]",
+                attitude_error,
+                from_zero(ANGLE_MIN_SPAN_RAD),
+            ),
+            TimePlot::new(
+                "solver iterations",
+                |r| f64::from(r.solver_iterations),
+                from_zero(ITERATIONS_MIN_SPAN),
+            ),
+            TimePlot::compute("attitude-mpc compute [µs]", |r| r.attitude_mpc_us),
         ],
     ]
 }
@@ -126,6 +210,7 @@ fn attitude_plots(lim: &InputLimits) -> Vec<Vec<TimePlot>> {
 /// bottom row labels its time axis.
 pub(super) fn time_plots(
     ui: &mut Ui,
+    model: &DashboardModel,
     flights: &[&Flight],
     kind: FlightKind,
     size: Vec2,
@@ -137,6 +222,10 @@ pub(super) fn time_plots(
         FlightKind::Tracking => tracking_plots(&lim),
         FlightKind::Attitude => attitude_plots(&lim),
     };
+    let timelines: Vec<Timeline> = flights
+        .iter()
+        .map(|f| timeline(&model.metrics.events, f))
+        .collect();
     let n_rows = rows.len();
     let title_h = 17.0;
     let axis_h = 16.0;
@@ -156,8 +245,12 @@ pub(super) fn time_plots(
                                 .truncate(),
                         );
                         let h = if last { cell_h + axis_h } else { cell_h };
-                        let size = vec2(cell_w, h);
-                        time_plot(ui, (id, ri, ci), &p, flights, size, last, interactive);
+                        let cell = Cell {
+                            size: vec2(cell_w, h),
+                            t_label: last,
+                            interactive,
+                        };
+                        time_plot(ui, (id, ri, ci), &p, flights, &timelines, cell);
                     });
                 }
                 ui.end_row();
@@ -165,8 +258,17 @@ pub(super) fn time_plots(
         });
 }
 
+/// Where one time plot goes and how it behaves.
+#[derive(Clone, Copy)]
+struct Cell {
+    size: Vec2,
+    t_label: bool,
+    interactive: bool,
+}
+
 /// The settings every plot of the dashboard shares: no hover read-out, pan
-/// and zoom only when interactive, y steps of 1, 2 or 5.
+/// and zoom only when interactive, y steps of 1, 2 or 5 with a label on
+/// each major step only (no faded labels of the minor steps).
 pub(super) fn plot_frame(
     id: impl std::hash::Hash + std::fmt::Debug,
     size: Vec2,
@@ -181,9 +283,10 @@ pub(super) fn plot_frame(
         .allow_zoom(interactive)
         .allow_scroll(interactive)
         .allow_boxed_zoom(interactive)
+        .custom_y_axes(vec![AxisHints::new_y().label_spacing(12.0..=13.0)])
         .y_axis_min_width(44.0)
         .y_grid_spacer(egui_plot::uniform_grid_spacer(steps_125))
-        .y_axis_formatter(|mark, _| mark_label(mark))
+        .y_axis_formatter(|mark, range| major_label(mark, range, Y_LABELS))
 }
 
 /// Grid lines at 0, 1, … n − 1 only: the places of named categories.
@@ -210,12 +313,27 @@ pub(super) fn category_label(names: &[String], mark: egui_plot::GridMark) -> Str
     }
 }
 
-fn series(f: &Flight, s: Series) -> PlotPoints<'static> {
-    f.rows
+/// `(t, value)` of rows `range` of a flight, and of the row after it, so that
+/// a segment joins the next one; non-finite values left out.
+fn samples(f: &Flight, range: Range<usize>, s: Series) -> Vec<[f64; 2]> {
+    let end = (range.end + 1).min(f.rows.len());
+    f.rows[range.start..end]
         .iter()
         .map(|r| [r.t_s, s(r)])
         .filter(|q| q[1].is_finite())
         .collect()
+}
+
+fn all_samples(f: &Flight, s: Series) -> Vec<[f64; 2]> {
+    samples(f, 0..f.rows.len(), s)
+}
+
+fn value_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        })
 }
 
 fn time_plot(
@@ -223,30 +341,252 @@ fn time_plot(
     id: impl std::hash::Hash + std::fmt::Debug,
     p: &TimePlot,
     flights: &[&Flight],
-    size: Vec2,
-    t_label: bool,
-    interactive: bool,
+    timelines: &[Timeline],
+    cell: Cell,
 ) {
-    let mut plot = plot_frame(id, size, interactive)
-        .allow_double_click_reset(interactive)
-        .x_grid_spacer(egui_plot::uniform_grid_spacer(time_steps))
-        .x_axis_formatter(|mark, _| mark_label(mark));
-    if t_label {
-        plot = plot.x_axis_label("t [s]");
+    let (t0, t1) = value_range(flights.iter().flat_map(|f| f.rows.iter().map(|r| r.t_s)));
+    let limits = shown_limits(flights, p);
+    let bands: Vec<Vec<Band>> = flights.iter().map(|f| bands(f, p, cell.size.x)).collect();
+    let data = bands.iter().flatten().flat_map(Band::extent);
+    let reference = p
+        .reference
+        .iter()
+        .flat_map(|&(r, _)| flights.iter().flat_map(move |f| f.rows.iter().map(r)));
+    let (lo, hi) = y_bounds(
+        value_range(data.chain(reference).chain(limits.iter().copied())),
+        p.min_span,
+    );
+    let labels = mark_labels(timelines, (t0, t1), cell.size.x);
+    let label_rows = labels.iter().map(|l| l.row + 1).max().unwrap_or(0);
+    // Room above the data for the event labels' rows, and a 5 % margin.
+    let plot_h = (cell.size.y - if cell.t_label { 32.0 } else { 14.0 }).max(20.0);
+    let labels_h = (label_rows as f32 * MARK_LINE_PX).min(0.5 * plot_h);
+    let pad = 0.05 * (hi - lo);
+    let top = hi + pad;
+    let bottom = lo
+        - if p.min_span.from_zero && lo == 0.0 {
+            0.0
+        } else {
+            pad
+        };
+    let top_with_labels = top + (top - bottom) * f64::from(labels_h / (plot_h - labels_h));
+    let mut x_axis = AxisHints::new_x()
+        .label_spacing(24.0..=25.0)
+        .formatter(|mark, range| major_label(mark, range, T_LABELS));
+    if cell.t_label {
+        x_axis = x_axis.label("t [s]");
     }
+    let plot = plot_frame(id, cell.size, cell.interactive)
+        .allow_double_click_reset(cell.interactive)
+        .custom_x_axes(vec![x_axis])
+        .x_grid_spacer(egui_plot::uniform_grid_spacer(time_steps))
+        .default_y_bounds(bottom, top_with_labels);
     plot.show(ui, |pui: &mut PlotUi| {
+        for tl in timelines {
+            for &(from, until) in &tl.fallback_s {
+                pui.span(
+                    Span::new("", from..=until)
+                        .fill(FALLBACK_FILL)
+                        .border_width(0.0),
+                );
+            }
+        }
         if let Some((r, shared)) = p.reference {
             reference_lines(pui, flights, r, shared);
         }
-        for (i, f) in flights.iter().enumerate() {
-            pui.line(
-                Line::new(f.key.controller.clone(), series(f, p.value))
-                    .color(controller_color(&f.key.controller))
-                    .width(nested_width(i, flights.len(), 1.2, 0.9)),
+        for (i, flight_bands) in bands.into_iter().enumerate() {
+            let width = nested_width(i, flights.len(), 1.2, 0.9);
+            for band in flight_bands {
+                band.draw(pui, width, top);
+            }
+        }
+        for &l in &limits {
+            pui.hline(
+                HLine::new("limit", l)
+                    .color(Color32::from_rgb(200, 30, 30))
+                    .style(LineStyle::dashed_loose()),
             );
         }
-        limit_lines(pui, flights, p);
+        let row_h = (top_with_labels - bottom) * f64::from(MARK_LINE_PX / plot_h);
+        for l in labels {
+            pui.vline(VLine::new("", l.t_s).color(l.color).width(1.0));
+            let y = top_with_labels - row_h * l.row as f64;
+            pui.text(
+                Text::new(
+                    "",
+                    PlotPoint::new(l.t_s, y),
+                    RichText::new(l.text).size(MARK_FONT).color(l.color),
+                )
+                .anchor(Align2::LEFT_TOP),
+            );
+        }
     });
+}
+
+const FALLBACK_FILL: Color32 = Color32::from_rgba_premultiplied(70, 70, 70, 70);
+const MARK_FONT: f32 = 9.5;
+const MARK_LINE_PX: f32 = 11.0;
+/// Width of a marker label per character, points (an estimate at [`MARK_FONT`]).
+const MARK_CHAR_PX: f32 = 5.4;
+
+/// A marker on the time axis with its label's row.
+struct MarkLabel {
+    t_s: f64,
+    text: String,
+    color: Color32,
+    row: usize,
+}
+
+/// The markers of the plot's flights, each label in the first row (from
+/// the top) where it does not overlap the one before.
+fn mark_labels(timelines: &[Timeline], (t0, t1): (f64, f64), width_px: f32) -> Vec<MarkLabel> {
+    let mut marks: Vec<&TimeMark> = timelines.iter().flat_map(|t| &t.marks).collect();
+    marks.sort_by(|a, b| a.t_s().total_cmp(&b.t_s()));
+    let px_per_s = width_px as f64 / (t1 - t0).max(1e-9);
+    let texts: Vec<(String, Color32)> = marks.iter().map(|m| mark_text(m)).collect();
+    let spans: Vec<(f32, f32)> = marks
+        .iter()
+        .zip(&texts)
+        .map(|(m, (t, _))| {
+            let x = ((m.t_s() - t0) * px_per_s) as f32;
+            (x, MARK_CHAR_PX * t.chars().count() as f32 + 4.0)
+        })
+        .collect();
+    marks
+        .iter()
+        .zip(texts)
+        .zip(label_rows(&spans))
+        .map(|((m, (text, color)), row)| MarkLabel {
+            t_s: m.t_s(),
+            text,
+            color,
+            row,
+        })
+        .collect()
+}
+
+/// A marker's short label and colour: events in dark grey, a handover in
+/// the colour of the controller taking over.
+fn mark_text(m: &TimeMark) -> (String, Color32) {
+    match m {
+        TimeMark::Event { kind, .. } => {
+            let text = match kind.as_str() {
+                "unresponsive" => "dead",
+                k => k,
+            };
+            (text.to_string(), Color32::from_gray(70))
+        }
+        TimeMark::Handover { controller, .. } => (
+            format!("to {}", controller_label(controller)),
+            controller_color(controller),
+        ),
+    }
+}
+
+/// What one controller segment of a flight draws: its samples as a line, a
+/// chattering signal's per-column envelope, or compute time's percentiles.
+enum Band {
+    Line {
+        color: Color32,
+        points: Vec<[f64; 2]>,
+    },
+    Envelope {
+        color: Color32,
+        bins: Vec<Envelope>,
+    },
+    Percentiles {
+        color: Color32,
+        bins: Vec<Percentiles>,
+        above: Vec<[f64; 2]>,
+    },
+}
+
+/// A flight's segments, one per run of ticks by one controller, in its colour.
+fn bands(f: &Flight, p: &TimePlot, columns: f32) -> Vec<Band> {
+    let whole = all_samples(f, p.value);
+    let chatters = whole.len() as f32 > columns
+        && chatter(&whole, p.physical_span(&whole)).share > CHATTER_SHARE;
+    let duration = whole.last().map(|l| l[0] - whole[0][0]).unwrap_or(0.0);
+    controller_segments(&f.rows)
+        .into_iter()
+        .map(|(controller, range)| {
+            let color = controller_color(controller);
+            let points = samples(f, range, p.value);
+            let seg_s = points.last().map(|l| l[0] - points[0][0]).unwrap_or(0.0);
+            let seg_columns = (f64::from(columns) * seg_s / duration.max(1e-9)).ceil() as usize;
+            if p.compute {
+                let (bins, above) = percentile_bins(&points, COMPUTE_BIN_S);
+                Band::Percentiles { color, bins, above }
+            } else if chatters && points.len() > seg_columns.max(1) {
+                let bins = envelope(&points, seg_columns.max(1));
+                Band::Envelope { color, bins }
+            } else {
+                Band::Line { color, points }
+            }
+        })
+        .collect()
+}
+
+impl Band {
+    /// The values the plot's y range must hold (compute time: its bands,
+    /// not the samples above them, which are drawn at the top when higher).
+    fn extent(&self) -> Vec<f64> {
+        match self {
+            Band::Line { points, .. } => points.iter().map(|p| p[1]).collect(),
+            Band::Envelope { bins, .. } => bins.iter().flat_map(|b| [b.min, b.max]).collect(),
+            Band::Percentiles { bins, .. } => bins.iter().flat_map(|b| [b.p50, b.p99]).collect(),
+        }
+    }
+
+    /// Draws it; samples of compute time above `top` are marked at `top`
+    /// with the largest one's value.
+    fn draw(self, pui: &mut PlotUi, width: f32, top: f64) {
+        match self {
+            Band::Line { color, points } => {
+                pui.line(Line::new("", points).color(color).width(width));
+            }
+            Band::Envelope { color, bins } => {
+                let t: Vec<f64> = bins.iter().map(|b| b.t_s).collect();
+                let min: Vec<f64> = bins.iter().map(|b| b.min).collect();
+                let max: Vec<f64> = bins.iter().map(|b| b.max).collect();
+                pui.add(FilledArea::new("", &t, &min, &max).fill_color(color.gamma_multiply(0.3)));
+                let mean: Vec<[f64; 2]> = bins.iter().map(|b| [b.t_s, b.mean]).collect();
+                pui.line(Line::new("", mean).color(color).width(width));
+            }
+            Band::Percentiles { color, bins, above } => {
+                // Steps: each bin's values hold from its first to its last sample.
+                let t: Vec<f64> = bins.iter().flat_map(|b| [b.from_s, b.to_s]).collect();
+                let p50: Vec<f64> = bins.iter().flat_map(|b| [b.p50; 2]).collect();
+                let p99: Vec<f64> = bins.iter().flat_map(|b| [b.p99; 2]).collect();
+                pui.add(FilledArea::new("", &t, &p50, &p99).fill_color(color.gamma_multiply(0.3)));
+                let median: Vec<[f64; 2]> = t.iter().zip(&p50).map(|(t, v)| [*t, *v]).collect();
+                pui.line(Line::new("", median).color(color).width(width));
+                let (inside, outside): (Vec<[f64; 2]>, Vec<[f64; 2]>) =
+                    above.into_iter().partition(|s| s[1] <= top);
+                pui.points(Points::new("", inside).color(color).radius(1.8));
+                if let Some(peak) = outside.iter().max_by(|a, b| a[1].total_cmp(&b[1])) {
+                    pui.text(
+                        Text::new(
+                            "",
+                            PlotPoint::new(peak[0], top),
+                            RichText::new(format!("{} µs", sig(peak[1])))
+                                .size(MARK_FONT)
+                                .color(color),
+                        )
+                        .anchor(Align2::LEFT_TOP),
+                    );
+                    let at_top: Vec<[f64; 2]> = outside.iter().map(|s| [s[0], top]).collect();
+                    pui.points(
+                        Points::new("", at_top)
+                            .color(color)
+                            .shape(MarkerShape::Up)
+                            .filled(true)
+                            .radius(3.0),
+                    );
+                }
+            }
+        }
+    }
 }
 
 /// Dashed references: one in black when the flights share it, else one per
@@ -255,7 +595,7 @@ fn reference_lines(pui: &mut PlotUi, flights: &[&Flight], r: Series, shared: boo
     if shared {
         if let Some(longest) = flights.iter().max_by_key(|f| f.rows.len()) {
             pui.line(
-                Line::new("reference", series(longest, r))
+                Line::new("reference", all_samples(longest, r))
                     .color(REFERENCE_COLOR)
                     .width(1.5)
                     .style(LineStyle::dashed_dense()),
@@ -265,7 +605,7 @@ fn reference_lines(pui: &mut PlotUi, flights: &[&Flight], r: Series, shared: boo
         for f in flights {
             let c = controller_color(&f.key.controller);
             pui.line(
-                Line::new(format!("{} reference", f.key.controller), series(f, r))
+                Line::new(format!("{} reference", f.key.controller), all_samples(f, r))
                     .color(c.gamma_multiply(0.8))
                     .width(1.2)
                     .style(LineStyle::dashed_dense()),
@@ -276,38 +616,49 @@ fn reference_lines(pui: &mut PlotUi, flights: &[&Flight], r: Series, shared: boo
 
 /// Limits far outside the data would flatten it: show them only when the
 /// data comes within a quarter of them (the title always states them).
-fn limit_lines(pui: &mut PlotUi, flights: &[&Flight], p: &TimePlot) {
+fn shown_limits(flights: &[&Flight], p: &TimePlot) -> Vec<f64> {
     let peak = flights
         .iter()
         .flat_map(|f| f.rows.iter().map(|r| (p.value)(r).abs()))
         .filter(|v| v.is_finite())
         .fold(0.0, f64::max);
-    for &l in &p.limits {
-        if l != 0.0 && peak >= 0.25 * l.abs() {
-            pui.hline(
-                HLine::new("limit", l)
-                    .color(Color32::from_rgb(200, 30, 30))
-                    .style(LineStyle::dashed_loose()),
-            );
-        }
-    }
+    p.limits
+        .iter()
+        .copied()
+        .filter(|&l| l != 0.0 && peak >= 0.25 * l.abs())
+        .collect()
 }
+
+/// About this many labelled steps along y, and fewer along time: its labels
+/// are wider.
+const Y_LABELS: f64 = 5.0;
+const T_LABELS: f64 = 4.0;
 
 /// Grid steps of 1, 2 or 5 × 10ⁿ with about five labelled lines (egui_plot's
 /// default steps by 10 and can leave a small signal with a single label).
 pub(super) fn steps_125(input: egui_plot::GridInput) -> [f64; 3] {
-    grid_steps(input, 5.0)
+    grid_steps(input.bounds, Y_LABELS)
 }
 
-/// Fewer labelled steps along time: its labels are wider.
 fn time_steps(input: egui_plot::GridInput) -> [f64; 3] {
-    grid_steps(input, 3.0)
+    grid_steps(input.bounds, T_LABELS)
 }
 
-fn grid_steps(input: egui_plot::GridInput, labels: f64) -> [f64; 3] {
-    let range = (input.bounds.1 - input.bounds.0).abs().max(1e-12);
+fn grid_steps(bounds: (f64, f64), labels: f64) -> [f64; 3] {
+    let range = (bounds.1 - bounds.0).abs().max(1e-12);
     let large = nice_step(range / labels);
     [large / 10.0, large / 2.0, large]
+}
+
+/// The label of a major grid line (the largest of [`grid_steps`] for the
+/// shown `range`); minor lines stay unlabelled.
+fn major_label(mark: egui_plot::GridMark, range: &RangeInclusive<f64>, labels: f64) -> String {
+    let [.., large] = grid_steps((*range.start(), *range.end()), labels);
+    if mark.step_size < 0.99 * large {
+        String::new()
+    } else {
+        mark_label(mark)
+    }
 }
 
 /// A grid label with as many decimals as its step needs (0.025 → 3).
@@ -325,5 +676,60 @@ pub(super) fn mark_label(mark: egui_plot::GridMark) -> String {
         Some(d) => format!("{v:.0$}", d as usize),
         None if v == 0.0 => "0".into(),
         None => format!("{v:.1e}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use egui_plot::GridMark;
+
+    /// The labelled marks egui_plot would get for bounds `lo..hi`.
+    fn labels(lo: f64, hi: f64) -> Vec<String> {
+        let steps = grid_steps((lo, hi), Y_LABELS);
+        let mut marks: Vec<GridMark> = Vec::new();
+        for step_size in steps {
+            let first = (lo / step_size).ceil() as i64;
+            let last = (hi / step_size).floor() as i64;
+            for i in first..=last {
+                let value = i as f64 * step_size;
+                // A value on a larger step is that step's mark (as egui_plot keeps it).
+                marks.retain(|m| (m.value - value).abs() > 0.1 * steps[0]);
+                marks.push(GridMark { value, step_size });
+            }
+        }
+        marks
+            .into_iter()
+            .map(|m| major_label(m, &(lo..=hi), Y_LABELS))
+            .filter(|l| !l.is_empty())
+            .collect()
+    }
+
+    #[test]
+    fn minor_grid_lines_have_no_labels() {
+        // 0..1: major steps of 0.2; 0.1 and 0.5 are minor marks.
+        let range = 0.0..=1.0;
+        let minor = GridMark {
+            value: 0.1,
+            step_size: 0.02,
+        };
+        let half = GridMark {
+            value: 0.5,
+            step_size: 0.1,
+        };
+        let major = GridMark {
+            value: 0.4,
+            step_size: 0.2,
+        };
+        assert_eq!(major_label(minor, &range, Y_LABELS), "");
+        assert_eq!(major_label(half, &range, Y_LABELS), "");
+        assert_eq!(major_label(major, &range, Y_LABELS), "0.4");
+    }
+
+    #[test]
+    fn a_yaw_of_numerical_noise_gets_a_scale_not_a_lone_zero() {
+        let (lo, hi) = y_bounds((0.0, 8e-7), centred(ANGLE_MIN_SPAN_RAD));
+        // ±0.025 about the noise: steps of 0.01, one label each.
+        assert_eq!(labels(lo, hi), ["-0.02", "-0.01", "0.00", "0.01", "0.02"]);
     }
 }

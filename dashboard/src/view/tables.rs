@@ -1,10 +1,12 @@
 //! The metric tables under each page (egui_extras): tracking or attitude
 //! metrics beside the thesis's figures, and compute time per service.
 
+use super::plots::InputLimits;
 use super::{
     ITEM_SPACING, controller_color, controller_label, services, sig, triple, triple_opt,
     variant_label, xyz,
 };
+use crate::model::quantities::{chatter, controller_shares, increment_rms};
 use crate::model::{DashboardModel, Flight};
 use egui::{Align, Color32, Layout, RichText, Ui};
 use egui_extras::{Column, TableBuilder};
@@ -354,4 +356,67 @@ fn service_row(model: &DashboardModel, f: &Flight, with_subject: bool) -> Vec<Ce
             .into(),
     );
     cells
+}
+
+/// Who flew each flight (share of its ticks by the controller flying them)
+/// and how its torques chattered: sign changes of the tick-to-tick
+/// increment by more than a tenth of the limit range per second, and the RMS
+/// of that increment.
+pub(super) fn flown_table(ui: &mut Ui, flights: &[&Flight], with_subject: bool) {
+    caption(
+        ui,
+        "Who flew, input chatter",
+        "share of ticks by the controller flying them; chatter: sign changes of a torque's tick-to-tick \
+         increment with a jump over 10 % of its limit range, per second; RMS of that increment",
+    );
+    let mut headers = vec![];
+    if with_subject {
+        headers.push("path / test");
+    }
+    headers.extend([
+        "controller",
+        "flown by [% of ticks]",
+        "chatter U2/U3/U4 [switches/s]",
+        "RMS ΔU per tick U1 [N] / U2..U4 [N·m]",
+    ]);
+    let lim = InputLimits::of_vehicle();
+    let rows = flights
+        .iter()
+        .map(|f| {
+            let mut cells: Vec<Cell> = Vec::new();
+            if with_subject {
+                cells.push(f.key.subject.clone().into());
+            }
+            cells.push(controller_cell(&f.key.controller));
+            let shares = controller_shares(&f.rows)
+                .into_iter()
+                .map(|(c, share)| format!("{} {}", controller_label(&c), sig(100.0 * share)))
+                .collect::<Vec<_>>()
+                .join(", ");
+            cells.push(shares.into());
+            let samples = |s: fn(&shared_types::outputs::TelemetryRow) -> f64| {
+                f.rows.iter().map(|r| [r.t_s, s(r)]).collect::<Vec<_>>()
+            };
+            let switches = |s, limit: f64| chatter(&samples(s), 2.0 * limit).per_s;
+            cells.push(
+                triple([
+                    switches(|r| r.u2_nm, lim.u2),
+                    switches(|r| r.u3_nm, lim.u3),
+                    switches(|r| r.u4_nm, lim.u4),
+                ])
+                .into(),
+            );
+            let rms = |s| increment_rms(&samples(s).iter().map(|p| p[1]).collect::<Vec<_>>());
+            cells.push(
+                format!(
+                    "{} / {}",
+                    sig(rms(|r| r.u1_n)),
+                    triple([rms(|r| r.u2_nm), rms(|r| r.u3_nm), rms(|r| r.u4_nm)])
+                )
+                .into(),
+            );
+            cells
+        })
+        .collect();
+    table(ui, "flown", &headers, rows);
 }

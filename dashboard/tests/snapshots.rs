@@ -165,14 +165,23 @@ fn the_3d_view_shows_the_flown_paths() {
 #[test]
 fn a_swapped_flight_is_drawn_by_the_controllers_that_flew_it() {
     let model = DashboardModel::load(Path::new(SWAP_FIXTURE)).unwrap();
+    let mut r = renderer();
     let page = Page::Overview {
         group: "swap/circle".into(),
     };
-    let img = renderer()
+    let img = r
         .render_page(&model, &page, SIZE.fit(&model, &page))
         .unwrap();
     for c in [[240, 120, 0], [0, 160, 190], [120, 120, 120]] {
         assert!(share_of(&img, c, 12) > 0.0005, "colour {c:?} missing");
     }
+    check(&img, &page.file_stem());
+    // The comparison's colour key names the controllers that took over too.
+    let page = Page::Comparison {
+        experiment: "swap".into(),
+    };
+    let img = r
+        .render_page(&model, &page, SIZE.fit(&model, &page))
+        .unwrap();
     check(&img, &page.file_stem());
 }

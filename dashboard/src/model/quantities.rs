@@ -106,14 +106,18 @@ pub fn controller_segments(rows: &[TelemetryRow]) -> Vec<(&str, std::ops::Range<
 
 /// Each controller that flew and its share of the rows (ticks), in the
 /// order they first flew.
-pub fn controller_shares(rows: &[TelemetryRow]) -> Vec<(String, f64)> {
-    unique(rows.iter().map(|r| r.controller.clone()))
+pub fn controller_shares<'a>(rows: impl Iterator<Item = &'a TelemetryRow>) -> Vec<(String, f64)> {
+    let mut ticks: Vec<(String, usize)> = Vec::new();
+    for r in rows {
+        match ticks.iter_mut().find(|(c, _)| *c == r.controller) {
+            Some((_, n)) => *n += 1,
+            None => ticks.push((r.controller.clone(), 1)),
+        }
+    }
+    let total: usize = ticks.iter().map(|(_, n)| n).sum();
+    ticks
         .into_iter()
-        .map(|c| {
-            let n = rows.iter().filter(|r| r.controller == c).count();
-            let share = n as f64 / rows.len() as f64;
-            (c, share)
-        })
+        .map(|(c, n)| (c, n as f64 / total as f64))
         .collect()
 }
 
@@ -179,7 +183,7 @@ mod tests {
             ]
         );
         assert_eq!(
-            controller_shares(&rows),
+            controller_shares(rows.iter()),
             vec![
                 ("lmpc".to_string(), 0.4),
                 ("nmpc".to_string(), 0.4),

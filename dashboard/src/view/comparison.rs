@@ -7,7 +7,7 @@ use super::tables::{attitude_table, service_table, tracking_table};
 use super::title::title;
 use super::{CHART_H, COMPARISON_SCENE_H, ViewState, first_or_say};
 use super::{controller_color, controller_label, sig, variant_label};
-use crate::model::quantities::{mean, norm, unique};
+use crate::model::quantities::{controller_shares, mean, norm, unique};
 use crate::model::{DashboardModel, Flight, FlightKind};
 use egui::{RichText, Ui, Vec2, vec2};
 use shared_types::outputs::{AttitudeMetrics, Rpy};
@@ -53,9 +53,17 @@ pub(super) fn page(ui: &mut Ui, model: &DashboardModel, experiment: &str, state:
 }
 
 impl Family<'_> {
-    /// Per controller: the mean RMSE norm of its flights, or its worst p99 solve time.
+    /// Per controller: the mean RMSE norm of its flights, or its worst p99
+    /// solve time; then each controller that only flew after a swap or as
+    /// the fallback, and its share of all the family's ticks.
     fn key_numbers(&self, kind: FlightKind) -> Vec<(String, String)> {
         let model = self.model;
+        let rows = self.flights.iter().flat_map(|f| &f.rows);
+        let others: Vec<(String, String)> = controller_shares(rows)
+            .into_iter()
+            .filter(|(c, _)| !self.controllers.contains(c))
+            .map(|(c, share)| (c, format!("flew {} % of the ticks", sig(100.0 * share))))
+            .collect();
         self.controllers
             .iter()
             .map(|c| {
@@ -85,6 +93,7 @@ impl Family<'_> {
                 };
                 (c.clone(), text)
             })
+            .chain(others)
             .collect()
     }
 

@@ -96,7 +96,7 @@ fn key_numbers(
                     None => format!("{} ticks (live)", f.rows.len()),
                 },
             };
-            let others = controller_shares(&f.rows)
+            let others = controller_shares(f.rows.iter())
                 .into_iter()
                 .filter(|(c, _)| *c != f.key.controller)
                 .map(|(c, share)| (c, format!("flew {} % of the ticks", sig(100.0 * share))));

@@ -14,7 +14,7 @@ use crate::render::{REFERENCE_COLOR, nested_width, nice_step};
 use egui::{Align2, Color32, RichText, Ui, Vec2, vec2};
 use egui_plot::{
     AxisHints, FilledArea, HLine, Line, LineStyle, MarkerShape, Plot, PlotPoint, PlotUi, Points,
-    Span, Text, VLine,
+    Text, VLine,
 };
 use shared_types::VehicleParams;
 use std::ops::{Range, RangeInclusive};
@@ -313,11 +313,9 @@ pub(super) fn category_label(names: &[String], mark: egui_plot::GridMark) -> Str
     }
 }
 
-/// `(t, value)` of rows `range` of a flight, and of the row after it, so that
-/// a segment joins the next one; non-finite values left out.
+/// `(t, value)` of rows `range` of a flight, non-finite values left out.
 fn samples(f: &Flight, range: Range<usize>, s: Series) -> Vec<[f64; 2]> {
-    let end = (range.end + 1).min(f.rows.len());
-    f.rows[range.start..end]
+    f.rows[range]
         .iter()
         .map(|r| [r.t_s, s(r)])
         .filter(|q| q[1].is_finite())
@@ -382,14 +380,12 @@ fn time_plot(
         .x_grid_spacer(egui_plot::uniform_grid_spacer(time_steps))
         .default_y_bounds(bottom, top_with_labels);
     plot.show(ui, |pui: &mut PlotUi| {
-        for tl in timelines {
-            for &(from, until) in &tl.fallback_s {
-                pui.span(
-                    Span::new("", from..=until)
-                        .fill(FALLBACK_FILL)
-                        .border_width(0.0),
-                );
-            }
+        for &(from, until) in timelines.iter().flat_map(|tl| &tl.fallback_s) {
+            let y = [bottom, top_with_labels];
+            pui.add(
+                FilledArea::new("", &[from, until], &[y[0]; 2], &[y[1]; 2])
+                    .fill_color(FALLBACK_FILL),
+            );
         }
         if let Some((r, shared)) = p.reference {
             reference_lines(pui, flights, r, shared);
@@ -423,7 +419,8 @@ fn time_plot(
     });
 }
 
-const FALLBACK_FILL: Color32 = Color32::from_rgba_premultiplied(70, 70, 70, 70);
+/// Grey at 27 % opacity (premultiplied).
+const FALLBACK_FILL: Color32 = Color32::from_rgba_premultiplied(25, 25, 25, 70);
 const MARK_FONT: f32 = 9.5;
 const MARK_LINE_PX: f32 = 11.0;
 /// Width of a marker label per character, points (an estimate at [`MARK_FONT`]).
@@ -511,7 +508,10 @@ fn bands(f: &Flight, p: &TimePlot, columns: f32) -> Vec<Band> {
         .into_iter()
         .map(|(controller, range)| {
             let color = controller_color(controller);
-            let points = samples(f, range, p.value);
+            // A line joins the next segment's first sample; compute time
+            // keeps to the ticks this controller flew.
+            let joined = range.start..(range.end + 1).min(f.rows.len());
+            let points = samples(f, if p.compute { range } else { joined }, p.value);
             let seg_s = points.last().map(|l| l[0] - points[0][0]).unwrap_or(0.0);
             let seg_columns = (f64::from(columns) * seg_s / duration.max(1e-9)).ceil() as usize;
             if p.compute {
@@ -644,9 +644,19 @@ fn time_steps(input: egui_plot::GridInput) -> [f64; 3] {
     grid_steps(input.bounds, T_LABELS)
 }
 
+/// Steps of 1, 2 or 5 × 10ⁿ giving about `labels` labelled lines: the next
+/// smaller step when rounding up would leave fewer than 60 % of them.
 fn grid_steps(bounds: (f64, f64), labels: f64) -> [f64; 3] {
     let range = (bounds.1 - bounds.0).abs().max(1e-12);
-    let large = nice_step(range / labels);
+    let mut large = nice_step(range / labels);
+    if range / large < 0.6 * labels {
+        let mantissa = large / 10f64.powf(large.log10().floor());
+        large *= if (mantissa - 5.0).abs() < 1e-6 {
+            0.4
+        } else {
+            0.5
+        };
+    }
     [large / 10.0, large / 2.0, large]
 }
 
@@ -724,6 +734,15 @@ mod tests {
         assert_eq!(major_label(minor, &range, Y_LABELS), "");
         assert_eq!(major_label(half, &range, Y_LABELS), "");
         assert_eq!(major_label(major, &range, Y_LABELS), "0.4");
+    }
+
+    #[test]
+    fn grid_steps_give_about_the_labels_asked_for() {
+        // 1.02 / 5 rounds up to 0.5, two labels: 0.2 gives five.
+        assert_eq!(grid_steps((0.0, 1.02), Y_LABELS)[2], 0.2);
+        assert_eq!(grid_steps((0.0, 6.3), T_LABELS)[2], 2.0);
+        // 2.5 / 5 = 0.5 exactly.
+        assert_eq!(grid_steps((0.0, 2.5), Y_LABELS)[2], 0.5);
     }
 
     #[test]

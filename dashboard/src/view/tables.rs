@@ -388,7 +388,7 @@ pub(super) fn flown_table(ui: &mut Ui, flights: &[&Flight], with_subject: bool) 
                 cells.push(f.key.subject.clone().into());
             }
             cells.push(controller_cell(&f.key.controller));
-            let shares = controller_shares(&f.rows)
+            let shares = controller_shares(f.rows.iter())
                 .into_iter()
                 .map(|(c, share)| format!("{} {}", controller_label(&c), sig(100.0 * share)))
                 .collect::<Vec<_>>()

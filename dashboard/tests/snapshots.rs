@@ -185,3 +185,31 @@ fn a_swapped_flight_is_drawn_by_the_controllers_that_flew_it() {
         .unwrap();
     check(&img, &page.file_stem());
 }
+
+/// A live run has no events yet: the telemetry alone must name the
+/// controllers that took over in the colour key at the top of the page.
+#[test]
+fn a_live_swap_is_named_in_the_colour_key() {
+    let run = DashboardModel::load(Path::new(SWAP_FIXTURE)).unwrap();
+    let flight = &run.flights[0];
+    let mut live = DashboardModel::live(&run.metrics.scenario, &run.metrics.mode);
+    live.begin_flight(&flight.name, flight.kind).unwrap();
+    for row in &flight.rows {
+        live.push_row(&flight.name, row.clone()).unwrap();
+    }
+    let page = Page::Overview {
+        group: "swap/circle".into(),
+    };
+    let img = renderer()
+        .render_page(&live, &page, SIZE.fit(&live, &page))
+        .unwrap();
+    let key = RgbaImage {
+        width: img.width,
+        height: 56,
+        pixels: img.pixels[..(img.width * 56 * 4) as usize].to_vec(),
+    };
+    // NMPC's and the fallback PD's swatches and names.
+    for c in [[0, 160, 190], [120, 120, 120]] {
+        assert!(share_of(&key, c, 12) > 0.0002, "colour key lacks {c:?}");
+    }
+}

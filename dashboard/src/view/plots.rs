@@ -715,6 +715,45 @@ mod tests {
             .collect()
     }
 
+    fn flight(u4_nm: impl Fn(usize) -> f64) -> Flight {
+        let name = "swap/circle/lmpc";
+        Flight {
+            name: name.into(),
+            key: crate::model::FlightKey::parse(name).unwrap(),
+            kind: FlightKind::Tracking,
+            rows: (0..1000)
+                .map(|i| shared_types::outputs::TelemetryRow {
+                    t_s: 0.01 * i as f64,
+                    u4_nm: u4_nm(i),
+                    controller: "lmpc".into(),
+                    ..Default::default()
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn a_chattering_input_is_a_band_when_it_outnumbers_the_pixel_columns() {
+        let lim = InputLimits::of_vehicle();
+        let u4 = &lim.torques()[2];
+        let bang = flight(|i| if i % 2 == 0 { lim.u4 } else { -lim.u4 });
+        match &bands(&bang, u4, 200.0)[..] {
+            [Band::Envelope { bins, .. }] => {
+                assert!(bins.len() <= 200 && bins.len() > 150, "{}", bins.len());
+                assert!(bins.iter().all(|b| b.min == -lim.u4 && b.max == lim.u4));
+            }
+            _ => panic!("not an envelope"),
+        }
+        // Every sample has its own column: a line.
+        assert!(matches!(&bands(&bang, u4, 2000.0)[..], [Band::Line { .. }]));
+        // A smooth input is a line however many samples it has.
+        let smooth = flight(|i| 0.1 * (0.01 * i as f64).sin());
+        assert!(matches!(
+            &bands(&smooth, u4, 200.0)[..],
+            [Band::Line { .. }]
+        ));
+    }
+
     #[test]
     fn minor_grid_lines_have_no_labels() {
         // 0..1: major steps of 0.2; 0.1 and 0.5 are minor marks.

@@ -1,7 +1,7 @@
 //! A page's heading: what it shows, the run it comes from, and a colour key
 //! with each controller's key numbers.
 
-use super::{controller_color, controller_label, display_time};
+use super::{ITEM_SPACING, controller_color, controller_label, display_time};
 use crate::model::DashboardModel;
 use crate::render::{BODY_AXIS_COLORS, REFERENCE_COLOR};
 use egui::{Color32, RichText, Sense, Stroke, Ui, pos2, vec2};
@@ -29,11 +29,16 @@ pub(super) fn title(
         }
         ui.label(RichText::new(run).color(Color32::DARK_GRAY));
     });
-    ui.horizontal_wrapped(|ui| {
+    // One line: the key numbers give way to the controllers' names when
+    // they would not fit, so that the key never wraps into the plots.
+    let fits = key_width(ui, key_numbers, with_3d) <= ui.available_width();
+    ui.horizontal(|ui| {
         for (controller, text) in key_numbers {
             swatch(ui, controller_color(controller), 3.0);
             ui.label(RichText::new(controller_label(controller)).strong());
-            ui.label(text);
+            if fits {
+                ui.label(text);
+            }
             ui.add_space(12.0);
         }
         swatch_dashed(ui, REFERENCE_COLOR);
@@ -47,6 +52,29 @@ pub(super) fn title(
         }
     });
     ui.add_space(4.0);
+}
+
+/// Width (points) of the colour key with every controller's numbers.
+fn key_width(ui: &Ui, key_numbers: &[(String, String)], with_3d: bool) -> f32 {
+    let font = egui::TextStyle::Body.resolve(ui.style());
+    let width = |text: &str| {
+        ui.painter()
+            .layout_no_wrap(text.to_string(), font.clone(), Color32::BLACK)
+            .size()
+            .x
+    };
+    let gap = ITEM_SPACING.x;
+    let controllers: f32 = key_numbers
+        .iter()
+        .map(|(c, text)| 18.0 + width(&controller_label(c)) + width(text) + 12.0 + 4.0 * gap)
+        .sum();
+    let reference = 18.0 + width("reference (dashed)") + 2.0 * gap;
+    let axes = if with_3d {
+        12.0 + 3.0 * (18.0 + width("body x") + 2.0 * gap)
+    } else {
+        0.0
+    };
+    controllers + reference + axes
 }
 
 fn swatch(ui: &mut Ui, color: Color32, width: f32) {

@@ -29,15 +29,18 @@ pub(super) fn title(
         }
         ui.label(RichText::new(run).color(Color32::DARK_GRAY));
     });
-    // One line: the key numbers give way to the controllers' names when
-    // they would not fit, so that the key never wraps into the plots.
-    let fits = key_width(ui, key_numbers, with_3d) <= ui.available_width();
+    // One line, so that the key never wraps into the plots: the key numbers
+    // in smaller type when they would not fit, or left out.
+    let body = egui::TextStyle::Body.resolve(ui.style()).size;
+    let numbers_size = [body, 11.5, 10.5]
+        .into_iter()
+        .find(|&size| key_width(ui, key_numbers, with_3d, size) <= ui.available_width());
     ui.horizontal(|ui| {
         for (controller, text) in key_numbers {
             swatch(ui, controller_color(controller), 3.0);
             ui.label(RichText::new(controller_label(controller)).strong());
-            if fits {
-                ui.label(text);
+            if let Some(size) = numbers_size {
+                ui.label(RichText::new(text).size(size));
             }
             ui.add_space(12.0);
         }
@@ -54,19 +57,22 @@ pub(super) fn title(
     ui.add_space(4.0);
 }
 
-/// Width (points) of the colour key with every controller's numbers.
-fn key_width(ui: &Ui, key_numbers: &[(String, String)], with_3d: bool) -> f32 {
-    let font = egui::TextStyle::Body.resolve(ui.style());
-    let width = |text: &str| {
+/// Width (points) of the colour key with every controller's numbers at
+/// `numbers_size`.
+fn key_width(ui: &Ui, key_numbers: &[(String, String)], with_3d: bool, numbers_size: f32) -> f32 {
+    let body = egui::TextStyle::Body.resolve(ui.style());
+    let width_at = |text: &str, font: egui::FontId| {
         ui.painter()
-            .layout_no_wrap(text.to_string(), font.clone(), Color32::BLACK)
+            .layout_no_wrap(text.to_string(), font, Color32::BLACK)
             .size()
             .x
     };
+    let width = |text: &str| width_at(text, body.clone());
+    let numbers = |text: &str| width_at(text, egui::FontId::new(numbers_size, body.family.clone()));
     let gap = ITEM_SPACING.x;
     let controllers: f32 = key_numbers
         .iter()
-        .map(|(c, text)| 18.0 + width(&controller_label(c)) + width(text) + 12.0 + 4.0 * gap)
+        .map(|(c, text)| 18.0 + width(&controller_label(c)) + numbers(text) + 12.0 + 4.0 * gap)
         .sum();
     let reference = 18.0 + width("reference (dashed)") + 2.0 * gap;
     let axes = if with_3d {

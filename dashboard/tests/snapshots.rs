@@ -83,6 +83,25 @@ fn check(actual: &RgbaImage, name: &str) {
     }
 }
 
+/// The part of `img` from `at` (shares of its width and height) of `size`
+/// (shares too).
+fn region(img: &RgbaImage, at: [f64; 2], size: [f64; 2]) -> RgbaImage {
+    let px = |share: f64, of: u32| (share * f64::from(of)) as u32;
+    let (x0, y0) = (px(at[0], img.width), px(at[1], img.height));
+    let (width, height) = (px(size[0], img.width), px(size[1], img.height));
+    let pixels = (y0..y0 + height)
+        .flat_map(|y| {
+            let start = ((y * img.width + x0) * 4) as usize;
+            img.pixels[start..start + (width * 4) as usize].to_vec()
+        })
+        .collect();
+    RgbaImage {
+        width,
+        height,
+        pixels,
+    }
+}
+
 /// Share of pixels within `tol` of `color`.
 fn share_of(img: &RgbaImage, color: [u8; 3], tol: u8) -> f64 {
     let n = img
@@ -143,16 +162,7 @@ fn the_3d_view_shows_the_flown_paths() {
             SIZE,
         )
         .unwrap();
-    let left = RgbaImage {
-        width: img.width / 3,
-        height: img.height / 2,
-        pixels: (img.height / 5..img.height / 5 + img.height / 2)
-            .flat_map(|y| {
-                let start = (y * img.width * 4) as usize;
-                img.pixels[start..start + (img.width / 3 * 4) as usize].to_vec()
-            })
-            .collect(),
-    };
+    let left = region(&img, [0.0, 0.2], [1.0 / 3.0, 0.5]);
     // Flown paths (2.5 pt) and the thinner reference (1.5 pt) each cover a
     // few tenths of a percent of the region when drawn (≈0.4 % and 0.18 % now).
     for c in [[240, 120, 0], [0, 160, 190], [30, 30, 30]] {
@@ -175,6 +185,13 @@ fn a_swapped_flight_is_drawn_by_the_controllers_that_flew_it() {
     for c in [[240, 120, 0], [0, 160, 190], [120, 120, 120]] {
         assert!(share_of(&img, c, 12) > 0.0005, "colour {c:?} missing");
     }
+    // U4 chatters between its limits on ticks 230..=390: a light band in
+    // NMPC's colour fills part of its plot (bottom right).
+    let u4 = region(&img, [0.86, 0.5], [0.14, 0.1]);
+    assert!(
+        share_of(&u4, [179, 227, 236], 6) > 0.02,
+        "no chatter band in the U4 plot"
+    );
     check(&img, &page.file_stem());
     // The comparison's colour key names the controllers that took over too.
     let page = Page::Comparison {

@@ -668,6 +668,7 @@ impl TickMessages<'_> {
             )
             .with_parameters(self.parameters)
             .with_command(answer.map_or(after.applied, |a| a.u))
+            .with_trace(&truth.attitude_trace)
         }
     }
 }

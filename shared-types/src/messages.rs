@@ -148,6 +148,49 @@ pub struct VehicleState {
     pub rotor_rpm: [f64; 4],
 }
 
+/// The attitude over the plant's fine steps of one tick's interval (the
+/// step samples after each step, the tick's own state last): what the
+/// controller's samples miss between ticks (a peak, an excursion), for
+/// step metrics that do not depend on the sample time.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("quadmpc::AttitudeTrace")
+)]
+pub struct AttitudeTrace {
+    /// `[roll, pitch, yaw]` smallest over the interval, rad.
+    pub min: [f64; 3],
+    /// `[roll, pitch, yaw]` largest over the interval, rad.
+    pub max: [f64; 3],
+    /// `[roll, pitch, yaw]` mean over the interval, rad.
+    pub mean: [f64; 3],
+    /// `[roll, pitch, yaw]` mean of the square over the interval, rad².
+    pub mean_sq: [f64; 3],
+    /// Fine steps sampled (0: no interval behind this state).
+    pub samples: u64,
+    /// The fine step, s.
+    pub step_s: f64,
+}
+
+impl AttitudeTrace {
+    /// Adds the attitude after one fine step of `h`.
+    pub fn sample(&mut self, attitude: [f64; 3], h: f64) {
+        if self.samples == 0 {
+            (self.min, self.max, self.step_s) = (attitude, attitude, h);
+        }
+        self.samples += 1;
+        let n = self.samples as f64;
+        for (i, a) in attitude.into_iter().enumerate() {
+            self.min[i] = self.min[i].min(a);
+            self.max[i] = self.max[i].max(a);
+            self.mean[i] += (a - self.mean[i]) / n;
+            self.mean_sq[i] += (a * a - self.mean_sq[i]) / n;
+        }
+    }
+}
+
 /// Ground truth from the plant at a tick, for recording and the dashboard.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -164,6 +207,8 @@ pub struct TrueState {
     pub fallback: u32,
     /// Ticks so far whose active command missed its deadline.
     pub missed_ticks: u64,
+    /// The attitude over the interval that ended at this tick.
+    pub attitude_trace: AttitudeTrace,
 }
 
 /// Noisy measurements from the plant's sensors.
@@ -580,12 +625,23 @@ impl Finite for VehicleState {
     }
 }
 
+impl Finite for AttitudeTrace {
+    fn first_non_finite(&self) -> Option<&'static str> {
+        bad("attitude_trace.min", &self.min)
+            .or_else(|| bad("attitude_trace.max", &self.max))
+            .or_else(|| bad("attitude_trace.mean", &self.mean))
+            .or_else(|| bad("attitude_trace.mean_sq", &self.mean_sq))
+            .or_else(|| bad("attitude_trace.step_s", &[self.step_s]))
+    }
+}
+
 impl Finite for TrueState {
     fn first_non_finite(&self) -> Option<&'static str> {
         self.stamp
             .first_non_finite()
             .or_else(|| self.state.first_non_finite())
             .or_else(|| bad("applied", &self.applied))
+            .or_else(|| self.attitude_trace.first_non_finite())
     }
 }
 

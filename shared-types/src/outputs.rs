@@ -86,6 +86,35 @@ pub struct TelemetryRow {
     pub mpc_u3_nm: f64,
     #[serde(default)]
     pub mpc_u4_nm: f64,
+    // The attitude over the plant's fine steps of the interval that ended at
+    // this tick ([`crate::AttitudeTrace`]); `trace_step_s` 0: none (the first
+    // tick, or a run recorded before they existed).
+    #[serde(default)]
+    pub trace_step_s: f64,
+    #[serde(default)]
+    pub roll_min_rad: f64,
+    #[serde(default)]
+    pub roll_max_rad: f64,
+    #[serde(default)]
+    pub roll_mean_rad: f64,
+    #[serde(default)]
+    pub roll_mean_sq_rad2: f64,
+    #[serde(default)]
+    pub pitch_min_rad: f64,
+    #[serde(default)]
+    pub pitch_max_rad: f64,
+    #[serde(default)]
+    pub pitch_mean_rad: f64,
+    #[serde(default)]
+    pub pitch_mean_sq_rad2: f64,
+    #[serde(default)]
+    pub yaw_min_rad: f64,
+    #[serde(default)]
+    pub yaw_max_rad: f64,
+    #[serde(default)]
+    pub yaw_mean_rad: f64,
+    #[serde(default)]
+    pub yaw_mean_sq_rad2: f64,
 }
 
 impl TelemetryRow {
@@ -149,6 +178,33 @@ impl TelemetryRow {
             mpc_u2_nm,
             mpc_u3_nm,
             mpc_u4_nm,
+            ..self
+        }
+    }
+
+    /// The row with the plant's fine trace of the interval before it.
+    pub fn with_trace(self, t: &crate::AttitudeTrace) -> Self {
+        if t.samples == 0 {
+            return self;
+        }
+        let [rmin, pmin, ymin] = t.min;
+        let [rmax, pmax, ymax] = t.max;
+        let [rmean, pmean, ymean] = t.mean;
+        let [rsq, psq, ysq] = t.mean_sq;
+        Self {
+            trace_step_s: t.step_s,
+            roll_min_rad: rmin,
+            roll_max_rad: rmax,
+            roll_mean_rad: rmean,
+            roll_mean_sq_rad2: rsq,
+            pitch_min_rad: pmin,
+            pitch_max_rad: pmax,
+            pitch_mean_rad: pmean,
+            pitch_mean_sq_rad2: psq,
+            yaw_min_rad: ymin,
+            yaw_max_rad: ymax,
+            yaw_mean_rad: ymean,
+            yaw_mean_sq_rad2: ysq,
             ..self
         }
     }
@@ -264,8 +320,17 @@ pub struct AttitudeMetrics {
     pub flight: String,
     pub test: String,
     pub controller: String,
+    /// Overshoot, settling and RMSE come from the plant's fine trace at this
+    /// step (s) when there is one, else (`None`) from the controller's samples.
+    #[serde(default)]
+    pub trace_step_s: Option<f64>,
     pub overshoot_pct: Rpy<f64>,
+    /// The overshoot seen at the controller's samples only: what a peak
+    /// between two samples hides from them.
+    #[serde(default)]
+    pub overshoot_sampled_pct: Rpy<f64>,
     pub settling_s: Rpy<Option<f64>>,
+    /// From the controller's samples (10 % and 90 % crossings interpolated).
     pub rise_s: Rpy<Option<f64>>,
     pub rmse_rad: Rpy<f64>,
     pub effort_abs: U234,

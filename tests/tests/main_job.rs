@@ -345,9 +345,9 @@ fn the_numbers_in_report_md_are_those_of_metrics_json() {
                     (1, a.overshoot_pct.roll),
                     (2, a.overshoot_pct.pitch),
                     (3, a.overshoot_pct.yaw),
-                    (4, a.settling_s.roll.unwrap_or(f64::NAN)),
-                    (5, a.settling_s.pitch.unwrap_or(f64::NAN)),
-                    (6, a.settling_s.yaw.unwrap_or(f64::NAN)),
+                    (5, a.settling_s.roll.unwrap_or(f64::NAN)),
+                    (6, a.settling_s.pitch.unwrap_or(f64::NAN)),
+                    (7, a.settling_s.yaw.unwrap_or(f64::NAN)),
                 ],
             )
         } else {
@@ -365,6 +365,20 @@ fn the_numbers_in_report_md_are_those_of_metrics_json() {
             .iter()
             .find(|r| r[0] == label(&a.controller))
             .unwrap_or_else(|| panic!("{}: no row in {heading} {caption}", a.flight));
+        if a.test == "step" {
+            // The overshoot at the controller's samples: φ, θ, ψ in one cell.
+            let o = a.overshoot_sampled_pct;
+            let shown = numbers(&r[4]);
+            assert!(
+                shown.len() == 3
+                    && [o.roll, o.pitch, o.yaw]
+                        .iter()
+                        .zip(&shown)
+                        .all(|(v, s)| s.shows(*v)),
+                "{} at samples: report {shown:?} vs metrics {o:?}",
+                a.flight
+            );
+        }
         for (col, v) in ours {
             // Ours first; the thesis's figure, where it has one, after `|`.
             let shown = numbers(&r[col])[0];

@@ -16,6 +16,7 @@ pub mod format;
 pub mod recovery;
 pub mod robustness;
 pub mod stats;
+pub mod trace;
 
 pub use recovery::{RECOVERY_BAND_M, recovery};
 pub use robustness::{outcome, robustness};
@@ -178,6 +179,30 @@ fn crossing(t: &[f64], p: &[f64], i: usize, level: f64) -> f64 {
     t[i] + (level - a) / (b - a) * (t[i + 1] - t[i])
 }
 
+/// Angle `i`'s (roll, pitch, yaw) fine trace in a row: min, max, mean, mean square.
+fn angle_trace(r: &TelemetryRow, i: usize) -> [f64; 4] {
+    match i {
+        0 => [
+            r.roll_min_rad,
+            r.roll_max_rad,
+            r.roll_mean_rad,
+            r.roll_mean_sq_rad2,
+        ],
+        1 => [
+            r.pitch_min_rad,
+            r.pitch_max_rad,
+            r.pitch_mean_rad,
+            r.pitch_mean_sq_rad2,
+        ],
+        _ => [
+            r.yaw_min_rad,
+            r.yaw_max_rad,
+            r.yaw_mean_rad,
+            r.yaw_mean_sq_rad2,
+        ],
+    }
+}
+
 fn column(rows: &[TelemetryRow], f: impl Fn(&TelemetryRow) -> f64) -> Vec<f64> {
     rows.iter().map(f).collect()
 }
@@ -321,6 +346,39 @@ pub fn attitude(plan: &FlightPlan, rows: &[TelemetryRow]) -> AttitudeMetrics {
     let s = [step(0), step(1), step(2)];
     let err =
         |i: usize| -> Vec<f64> { refs[i].iter().zip(&angles[i]).map(|(r, y)| r - y).collect() };
+    // The fine trace, where every tick after the first has one.
+    let traced = rows.len() > 1 && rows[1..].iter().all(|r| r.trace_step_s > 0.0);
+    let intervals = |i: usize| -> Vec<trace::Interval> {
+        rows[1..]
+            .iter()
+            .map(|r| {
+                let [min, max, mean, mean_sq] = angle_trace(r, i);
+                trace::Interval {
+                    t_end_s: r.t_s,
+                    min,
+                    max,
+                    mean,
+                    mean_sq,
+                }
+            })
+            .collect()
+    };
+    let fine = traced.then(|| {
+        [0, 1, 2].map(|i| {
+            let iv = intervals(i);
+            let (overshoot_pct, settling_s) = match test {
+                AttitudeTest::Step => trace::step(
+                    &iv,
+                    angles[i].first().copied().unwrap_or(0.0),
+                    settings.step_rad,
+                    settings.step_at_s,
+                ),
+                AttitudeTest::Sine => (0.0, None),
+            };
+            // Interval k flies the command of tick k − 1.
+            (overshoot_pct, settling_s, trace::rmse(&iv, &refs[i]))
+        })
+    });
     let rpy = |f: &dyn Fn(usize) -> f64| Rpy {
         roll: f(0),
         pitch: f(1),
@@ -341,10 +399,12 @@ pub fn attitude(plan: &FlightPlan, rows: &[TelemetryRow]) -> AttitudeMetrics {
         flight: plan.name.clone(),
         test: test.name().to_string(),
         controller: plan.controller.name().to_string(),
-        overshoot_pct: rpy(&|i| s[i].overshoot_pct),
-        settling_s: rpy_opt(&|i| s[i].settling_s),
+        trace_step_s: traced.then(|| rows[1].trace_step_s),
+        overshoot_pct: rpy(&|i| fine.map_or(s[i].overshoot_pct, |f| f[i].0)),
+        overshoot_sampled_pct: rpy(&|i| s[i].overshoot_pct),
+        settling_s: rpy_opt(&|i| fine.map_or(s[i].settling_s, |f| f[i].1)),
         rise_s: rpy_opt(&|i| s[i].rise_s),
-        rmse_rad: rpy(&|i| rmse(&err(i))),
+        rmse_rad: rpy(&|i| fine.map_or_else(|| rmse(&err(i)), |f| f[i].2)),
         effort_abs: U234 {
             u2: e[0].abs,
             u3: e[1].abs,

@@ -22,7 +22,7 @@ use disturbances::{Disturbances, Forcing};
 use nalgebra::{SVector, Vector3};
 use rhs::{full_rhs, ground_contact, thesis_rhs};
 use shared_types::scenario::{FlightPlan, PlantModel, StartState};
-use shared_types::{VehicleParams, VehicleState};
+use shared_types::{AttitudeTrace, VehicleParams, VehicleState};
 
 /// Thesis state, eq. 3.30: `[φ, φ̇, θ, θ̇, ψ, ψ̇, x, ẋ, y, ẏ, z, ż]`.
 type ThesisState = SVector<f64, 12>;
@@ -57,6 +57,8 @@ pub struct Plant {
     step_s: f64,
     attitude_only: bool,
     time_s: f64,
+    /// The attitude over the last [`Plant::advance`].
+    trace: AttitudeTrace,
 }
 
 impl Plant {
@@ -106,6 +108,7 @@ impl Plant {
             step_s,
             attitude_only,
             time_s: 0.0,
+            trace: AttitudeTrace::default(),
         }
     }
 
@@ -157,6 +160,7 @@ impl Plant {
         self.rotor_cmd_rpm = self.command_mixer.rotor_speeds(u_cmd);
         let steps = ((duration_s / self.step_s).round() as usize).max(1);
         let h = self.step_s;
+        self.trace = AttitudeTrace::default();
         for _ in 0..steps {
             match self.disturbances.take() {
                 None => self.integrate(h, None),
@@ -172,8 +176,22 @@ impl Plant {
                 }
             }
             self.time_s += h;
+            self.trace.sample(self.attitude(), h);
         }
         self.applied()
+    }
+
+    /// The attitude over the fine steps of the last [`Plant::advance`].
+    pub fn trace(&self) -> AttitudeTrace {
+        self.trace
+    }
+
+    /// `[roll, pitch, yaw]` now, rad.
+    fn attitude(&self) -> [f64; 3] {
+        match &self.dynamics {
+            Dynamics::Thesis(x) => [x[0], x[2], x[4]],
+            Dynamics::Full(x) => [x[6], x[7], x[8]],
+        }
     }
 
     /// Flies the vehicle with the payloads of `n` boarding times on board.
@@ -225,7 +243,7 @@ impl Plant {
         let rotor_rpm = self.rotor_rpm();
         match &self.dynamics {
             Dynamics::Thesis(x) => {
-                let attitude = [x[0], x[2], x[4]];
+                let attitude = self.attitude();
                 let euler_rates = [x[1], x[3], x[5]];
                 let body = body_rate_matrix(x[0], x[2]) * Vector3::from(euler_rates);
                 VehicleState {
@@ -243,7 +261,7 @@ impl Plant {
                 VehicleState {
                     position: [x[0], x[1], x[2]],
                     velocity: [x[3], x[4], x[5]],
-                    attitude: [x[6], x[7], x[8]],
+                    attitude: self.attitude(),
                     euler_rates: eta_dot.into(),
                     body_rates: w.into(),
                     rotor_rpm,

@@ -211,6 +211,8 @@ impl<'a> Loop<'a> {
             self.controller_id += 1;
         }
         let truth = self.plant.state();
+        // The interval that ended at this tick, as the graph's true state carries it.
+        let trace = self.plant.trace();
         let reading = self.sensors.measure(tick, t, &truth, self.applied);
         let ((est, p), estimator_us) = timed(|| {
             let est = self.estimator.step(&reading);
@@ -246,6 +248,7 @@ impl<'a> Loop<'a> {
             ..TelemetryRow::signals(&sp, &cmd, &truth, &est, applied, rotors)
                 .with_parameters(&p)
                 .with_command(out.u)
+                .with_trace(&trace)
         })
     }
 }

@@ -299,6 +299,12 @@ proto!(TrueState => "TrueState" {
     12 active_controller: active_controller;
     13 fallback: fallback;
     14 missed_ticks: missed_ticks;
+    15 attitude_min: attitude_trace.min;
+    16 attitude_max: attitude_trace.max;
+    17 attitude_mean: attitude_trace.mean;
+    18 attitude_mean_sq: attitude_trace.mean_sq;
+    19 trace_samples: attitude_trace.samples;
+    20 trace_step_s: attitude_trace.step_s;
 });
 
 proto!(SensorReading => "SensorReading" {

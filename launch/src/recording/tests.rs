@@ -12,9 +12,9 @@ use prost_types::field_descriptor_proto::{Label, Type};
 use shared_types::outputs::EventRecord;
 use shared_types::scenario::{FlightPlan, Scenario};
 use shared_types::{
-    ActuatorCommand, AttitudeCommand, ControlMessage, Handover, ParameterEstimate, SensorReading,
-    ServiceStatus, Setpoint, Stamp, StateEstimate, SwapReply, SwapRequest, Tick, TrueState,
-    VehicleState,
+    ActuatorCommand, AttitudeCommand, AttitudeTrace, ControlMessage, Handover, ParameterEstimate,
+    SensorReading, ServiceStatus, Setpoint, Stamp, StateEstimate, SwapReply, SwapRequest, Tick,
+    TrueState, VehicleState,
 };
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -139,6 +139,14 @@ fn true_state(g: &mut Extremes) -> TrueState {
         active_controller: g.u32(),
         fallback: g.u32(),
         missed_ticks: g.u64(),
+        attitude_trace: AttitudeTrace {
+            min: g.f64s(),
+            max: g.f64s(),
+            mean: g.f64s(),
+            mean_sq: g.f64s(),
+            samples: g.u64(),
+            step_s: g.f64(),
+        },
     }
 }
 

@@ -75,10 +75,28 @@ fn solve(r: &AttitudeMetrics) -> String {
     join(&[r.solve_us.median, r.solve_us.p99], " / ")
 }
 
+/// Where the figures of `rows` come from, in words.
+fn measured_from(rows: &[&AttitudeMetrics], what: &str) -> String {
+    let steps: Vec<Option<f64>> = rows.iter().map(|r| r.trace_step_s).collect();
+    match steps.first().copied().flatten() {
+        Some(h) if steps.iter().all(|s| *s == Some(h)) => format!(
+            "{what} from the plant's {} ms trace, between the controller's samples too",
+            num(h * 1e3)
+        ),
+        _ if steps.iter().all(Option::is_none) => format!("{what} at the controller's samples"),
+        _ => format!(
+            "{what} from the plant's trace where the flight has one, else at the controller's samples"
+        ),
+    }
+}
+
 fn step_table(s: &mut String, rows: &[&AttitudeMetrics]) {
     let _ = writeln!(
         s,
-        "**1 rad step on roll, pitch and yaw at once** — overshoot (%) and 2 % settling time (s), ours | thesis\n"
+        "**1 rad step on roll, pitch and yaw at once** — overshoot (%) and 2 % settling time (s), ours | thesis. \
+         {}; settling is the end of the last sample interval that leaves the band (late by less than one). \
+         \"At samples\": the overshoot the controller's samples alone show.\n",
+        measured_from(rows, "Overshoot, settling and RMSE")
     );
     table_head(
         s,
@@ -87,6 +105,7 @@ fn step_table(s: &mut String, rows: &[&AttitudeMetrics]) {
             "overshoot φ",
             "θ",
             "ψ",
+            "at samples φ, θ, ψ",
             "settling φ",
             "θ",
             "ψ",
@@ -105,6 +124,7 @@ fn step_table(s: &mut String, rows: &[&AttitudeMetrics]) {
                 beside_thesis(num(os.roll), th.map(|t| t.overshoot_pct.roll)),
                 beside_thesis(num(os.pitch), th.map(|t| t.overshoot_pct.pitch)),
                 beside_thesis(num(os.yaw), th.map(|t| t.overshoot_pct.yaw)),
+                rpy(&r.overshoot_sampled_pct, ", "),
                 beside_thesis(or_never(st.roll), th.map(|t| t.settling_s.roll)),
                 beside_thesis(or_never(st.pitch), th.map(|t| t.settling_s.pitch)),
                 beside_thesis(or_never(st.yaw), th.map(|t| t.settling_s.yaw)),
@@ -119,7 +139,8 @@ fn step_table(s: &mut String, rows: &[&AttitudeMetrics]) {
 fn sine_table(s: &mut String, rows: &[&AttitudeMetrics]) {
     let _ = writeln!(
         s,
-        "**Sine references on roll, pitch and yaw** — tracking RMSE (rad)\n"
+        "**Sine references on roll, pitch and yaw** — tracking RMSE (rad), {}.\n",
+        measured_from(rows, "RMSE")
     );
     table_head(
         s,

@@ -409,6 +409,7 @@ impl FakeFlight {
                             active_controller: 1,
                             fallback: 0,
                             missed_ticks: 0,
+                            ..Default::default()
                         })
                         .unwrap();
                     tick_out

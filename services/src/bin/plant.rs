@@ -231,6 +231,7 @@ impl Loop {
             active_controller: self.arbiter.active(),
             fallback: self.arbiter.flew_fallback() as u32,
             missed_ticks: self.arbiter.missed(),
+            attitude_trace: self.physics.trace(),
         })?;
         let reading = self.physics.measure(k, t, &state);
         self.fallback.observe(&reading);

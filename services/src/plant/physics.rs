@@ -5,7 +5,7 @@ use crate::timed;
 use anyhow::{Result, bail};
 use quadmpc_model::{Divergence, Plant, Sensors, check_envelope};
 use shared_types::scenario::FlightPlan;
-use shared_types::{SensorReading, VehicleState};
+use shared_types::{AttitudeTrace, SensorReading, VehicleState};
 
 pub struct Physics {
     plant: Plant,
@@ -50,6 +50,11 @@ impl Physics {
 
     pub fn state(&self) -> VehicleState {
         self.plant.state()
+    }
+
+    /// The attitude over the last interval's fine steps.
+    pub fn trace(&self) -> AttitudeTrace {
+        self.plant.trace()
     }
 
     /// How the vehicle left the flight envelope in the last interval.

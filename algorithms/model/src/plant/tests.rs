@@ -96,6 +96,32 @@ fn torque_signs() {
     }
 }
 
+/// The trace of an interval holds its fine steps: the last is the state at
+/// its end, and a swing out and back (a torque, then the opposite one) that
+/// ends near where it began keeps its peak.
+#[test]
+fn the_trace_of_an_interval_keeps_what_its_end_state_does_not() {
+    let p = VehicleParams::default();
+    for model in [PlantModel::Thesis, PlantModel::Full] {
+        let mut plant = Plant::new(model, &p, 0.001, true).with_state(&hover_state(&p, 5.0));
+        plant.advance([p.weight_n(), 0.05, 0.0, 0.0], 0.05);
+        let peak_before = plant.state().attitude[0];
+        plant.advance([p.weight_n(), -0.05, 0.0, 0.0], 0.1);
+        let (t, end) = (plant.trace(), plant.state().attitude);
+        assert_eq!((t.samples, t.step_s), (100, 0.001), "{model:?}");
+        assert!(
+            t.max[0] > peak_before && t.max[0] > end[0] + 1e-4,
+            "{model:?} {t:?}"
+        );
+        assert!(t.min[0] <= end[0] && end[0] <= t.max[0]);
+        assert!(t.mean_sq[0] >= t.mean[0] * t.mean[0], "{t:?}");
+        assert!(
+            t.min[2].abs().max(t.max[2].abs()) < 1e-12,
+            "yaw barely moves"
+        );
+    }
+}
+
 #[test]
 fn attitude_only_freezes_translation() {
     let p = VehicleParams::default();

@@ -7,6 +7,7 @@
 mod attitude;
 mod discussion;
 mod robustness;
+mod thesis_gaps;
 mod timing;
 mod tracking;
 
@@ -95,6 +96,7 @@ pub fn render(m: &RunMetrics, scenario: Option<&Scenario>, warnings: &[String]) 
     let mut s = String::new();
     header(&mut s, m);
     attitude::section(&mut s, &m.attitude, &findings.attitude_settings);
+    thesis_gaps::section(&mut s, &findings.thesis_gaps);
     tracking::section(&mut s, &m.tracking);
     timing::services_section(&mut s, &m.services);
     timing::events_section(&mut s, &m.events);

@@ -9,6 +9,7 @@
 
 pub mod load;
 pub mod robustness;
+pub mod thesis_gaps;
 
 use robustness::RobustnessFindings;
 use shared_types::outputs::{AttitudeMetrics, HorizonSettings, RunMetrics, TrackingMetrics};
@@ -32,6 +33,8 @@ pub struct Findings {
     pub robustness: RobustnessFindings,
     /// Each MPC's compute per tick against its sample time.
     pub load: Vec<load::ControllerLoad>,
+    /// Our attitude figures more than twice (or half) the thesis's.
+    pub thesis_gaps: Vec<thesis_gaps::ThesisGap>,
 }
 
 /// The verdicts on one trajectory.
@@ -188,6 +191,7 @@ impl Findings {
             attitude_settings: attitude_settings(&m.attitude),
             robustness: RobustnessFindings::new(&m.robustness),
             load: load::load(m),
+            thesis_gaps: thesis_gaps::thesis_gaps(&m.attitude),
         }
     }
 }

@@ -122,3 +122,54 @@ fn the_load_conclusions_are_set_against_each_mpcs_compute() {
     );
     assert!(line.contains("NMPC's median is 10× FBL+LMPC's"), "{line}");
 }
+
+#[test]
+fn a_gap_to_the_thesis_beyond_twice_gets_a_row_with_what_tests_it() {
+    let mut m = RunMetrics::new("unit", "lock-step");
+    let lmpc = ControllerKind::Lmpc;
+    let t = thesis::step_transient(lmpc).unwrap();
+    let step = |flight: &str, ts_s: f64, roll: f64| AttitudeMetrics {
+        flight: flight.into(),
+        test: "step".into(),
+        controller: "lmpc".into(),
+        trace_step_s: Some(0.001),
+        overshoot_pct: Rpy {
+            roll,
+            ..t.overshoot_pct
+        },
+        overshoot_sampled_pct: Rpy {
+            roll,
+            ..t.overshoot_pct
+        },
+        settling_s: Rpy {
+            roll: Some(t.settling_s.roll),
+            pitch: Some(t.settling_s.pitch),
+            yaw: Some(t.settling_s.yaw),
+        },
+        effort_signed_abs: thesis::attitude_effort_signed("step", lmpc).unwrap(),
+        ts_s,
+        np: thesis::ATTITUDE_SETTINGS.np,
+        nc: thesis::ATTITUDE_SETTINGS.nc,
+        ..Default::default()
+    };
+    m.attitude = vec![
+        step("attitude-thesis/step/lmpc", 0.1, 4.99),
+        step("attitude-tracking/step/lmpc", 0.01, 6.1),
+    ];
+    let md = render(&m, None, &[]);
+    let rows: Vec<&str> = md
+        .lines()
+        .filter(|l| l.starts_with("| `attitude-thesis/step/lmpc`"))
+        .collect();
+    assert_eq!(rows.len(), 1, "{md}");
+    let row = rows[0];
+    for part in [
+        "overshoot φ (%)",
+        "| 4.99 | 54.9 | 11 |",
+        "at the controller's samples (`attitude-thesis/step/lmpc`): 4.99, still beyond",
+        "Ts 0.01 s, Np 20, Nc 3 (`attitude-tracking/step/lmpc`): 6.1, still beyond",
+        "**unexplained**",
+    ] {
+        assert!(row.contains(part), "{part} not in {row}");
+    }
+}

@@ -344,7 +344,13 @@ fn time_plot(
 ) {
     let (t0, t1) = value_range(flights.iter().flat_map(|f| f.rows.iter().map(|r| r.t_s)));
     let limits = shown_limits(flights, p);
-    let bands: Vec<Vec<Band>> = flights.iter().map(|f| bands(f, p, cell.size.x)).collect();
+    let flight_bands = |window| -> Vec<Vec<Band>> {
+        flights
+            .iter()
+            .map(|f| bands(f, p, cell.size.x, window))
+            .collect()
+    };
+    let bands = flight_bands(None);
     let data = bands.iter().flatten().flat_map(Band::extent);
     let reference = p
         .reference
@@ -390,9 +396,17 @@ fn time_plot(
         if let Some((r, shared)) = p.reference {
             reference_lines(pui, flights, r, shared);
         }
-        for (i, flight_bands) in bands.into_iter().enumerate() {
+        // Zoomed in (browser): the shown time's samples binned anew, so that
+        // a band opens up into its samples.
+        let bands = if cell.interactive {
+            let t = pui.plot_bounds().range_x();
+            flight_bands(Some((*t.start(), *t.end())))
+        } else {
+            bands
+        };
+        for (i, of_flight) in bands.into_iter().enumerate() {
             let width = nested_width(i, flights.len(), 1.2, 0.9);
-            for band in flight_bands {
+            for band in of_flight {
                 band.draw(pui, width, top);
             }
         }
@@ -498,19 +512,33 @@ enum Band {
     },
 }
 
-/// A flight's segments, one per run of ticks by one controller, in its colour.
-fn bands(f: &Flight, p: &TimePlot, columns: f32) -> Vec<Band> {
-    let whole = all_samples(f, p.value);
+/// A flight's segments, one per run of ticks by one controller, in its
+/// colour, over the rows within `window` (s; all rows if `None`) and one
+/// row either side.
+fn bands(f: &Flight, p: &TimePlot, columns: f32, window: Option<(f64, f64)>) -> Vec<Band> {
+    let shown = match window {
+        Some((t0, t1)) => {
+            let first = f.rows.partition_point(|r| r.t_s < t0).saturating_sub(1);
+            let end = (f.rows.partition_point(|r| r.t_s <= t1) + 1).min(f.rows.len());
+            first..end.max(first)
+        }
+        None => 0..f.rows.len(),
+    };
+    let whole = samples(f, shown.clone(), p.value);
     let chatters = whole.len() as f32 > columns
         && chatter(&whole, p.physical_span(&whole)).share > CHATTER_SHARE;
     let duration = whole.last().map(|l| l[0] - whole[0][0]).unwrap_or(0.0);
     controller_segments(&f.rows)
         .into_iter()
+        .filter_map(|(controller, range)| {
+            let range = range.start.max(shown.start)..range.end.min(shown.end);
+            (!range.is_empty()).then_some((controller, range))
+        })
         .map(|(controller, range)| {
             let color = controller_color(controller);
             // A line joins the next segment's first sample; compute time
             // keeps to the ticks this controller flew.
-            let joined = range.start..(range.end + 1).min(f.rows.len());
+            let joined = range.start..(range.end + 1).min(shown.end);
             let points = samples(f, if p.compute { range } else { joined }, p.value);
             let seg_s = points.last().map(|l| l[0] - points[0][0]).unwrap_or(0.0);
             let seg_columns = (f64::from(columns) * seg_s / duration.max(1e-9)).ceil() as usize;
@@ -737,7 +765,7 @@ mod tests {
         let lim = InputLimits::of_vehicle();
         let u4 = &lim.torques()[2];
         let bang = flight(|i| if i % 2 == 0 { lim.u4 } else { -lim.u4 });
-        match &bands(&bang, u4, 200.0)[..] {
+        match &bands(&bang, u4, 200.0, None)[..] {
             [Band::Envelope { bins, .. }] => {
                 assert!(bins.len() <= 200 && bins.len() > 150, "{}", bins.len());
                 assert!(bins.iter().all(|b| b.min == -lim.u4 && b.max == lim.u4));
@@ -745,11 +773,20 @@ mod tests {
             _ => panic!("not an envelope"),
         }
         // Every sample has its own column: a line.
-        assert!(matches!(&bands(&bang, u4, 2000.0)[..], [Band::Line { .. }]));
+        assert!(matches!(
+            &bands(&bang, u4, 2000.0, None)[..],
+            [Band::Line { .. }]
+        ));
+        // Zoomed in on a tenth of it (100 samples in 200 columns): its samples.
+        let zoomed = bands(&bang, u4, 200.0, Some((2.0, 3.0)));
+        match &zoomed[..] {
+            [Band::Line { points, .. }] => assert_eq!(points.len(), 103),
+            _ => panic!("not a line"),
+        }
         // A smooth input is a line however many samples it has.
         let smooth = flight(|i| 0.1 * (0.01 * i as f64).sin());
         assert!(matches!(
-            &bands(&smooth, u4, 200.0)[..],
+            &bands(&smooth, u4, 200.0, None)[..],
             [Band::Line { .. }]
         ));
     }

@@ -136,11 +136,12 @@ impl InputLimits {
         }
     }
 
+    /// Titles short enough for a quarter of a 1280-pixel page, limit included.
     fn torques(&self) -> Vec<TimePlot> {
         vec![
-            TimePlot::input("U2 roll torque [N·m]", |r| r.u2_nm, self.u2, -self.u2),
-            TimePlot::input("U3 pitch torque [N·m]", |r| r.u3_nm, self.u3, -self.u3),
-            TimePlot::input("U4 yaw torque [N·m]", |r| r.u4_nm, self.u4, -self.u4),
+            TimePlot::input("U2 roll [N·m]", |r| r.u2_nm, self.u2, -self.u2),
+            TimePlot::input("U3 pitch [N·m]", |r| r.u3_nm, self.u3, -self.u3),
+            TimePlot::input("U4 yaw [N·m]", |r| r.u4_nm, self.u4, -self.u4),
         ]
     }
 }

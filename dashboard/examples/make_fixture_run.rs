@@ -308,7 +308,10 @@ fn attitude_metrics(flight: &str, rows: &[TelemetryRow]) -> AttitudeMetrics {
         flight: flight.into(),
         test: "step".into(),
         controller: "nmpc".into(),
+        // Measured at the samples this example makes: no plant trace.
+        trace_step_s: None,
         overshoot_pct: all(overshoot),
+        overshoot_sampled_pct: all(overshoot),
         settling_s: all(Some(settling)),
         rise_s: all(rise),
         rmse_rad: all(rmse),

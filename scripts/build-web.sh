@@ -81,5 +81,7 @@ wasm="$wasm_target/wasm32-unknown-unknown/$profile_dir/quadmpc_dashboard.wasm"
 mkdir -p "$out"
 "$bindgen" --target web --no-typescript --out-dir "$out" --out-name quadmpc_dashboard "$wasm"
 cp "$root/dashboard/web/index.html" "$out/index.html"
+# Served instead of the wasm to clients that take gzip (quadmpc serve).
+gzip -9 --keep --force "$out/quadmpc_dashboard_bg.wasm"
 step "wasm-bindgen in $(seconds "$t") s; $out:"
 ls -l "$out"

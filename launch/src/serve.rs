@@ -31,7 +31,7 @@ use axum::Router;
 use axum::body::Bytes;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path as UrlPath, State};
-use axum::http::{StatusCode, Uri, header};
+use axum::http::{HeaderMap, StatusCode, Uri, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use guard::Guard;
@@ -423,9 +423,27 @@ async fn send_live(
     socket.send(Message::Text(text.into())).await
 }
 
-/// A file of the page, from the web directory.
-async fn page_file(State(s): State<AppState>, uri: Uri) -> Result<Response, ApiError> {
+/// A file of the page, from the web directory; its gzip-compressed copy
+/// (`<file>.gz`, as scripts/build-web.sh writes beside the wasm) when the
+/// client takes gzip: the 10.4 MB wasm is 3.2 MB on the wire.
+async fn page_file(
+    State(s): State<AppState>,
+    uri: Uri,
+    request: HeaderMap,
+) -> Result<Response, ApiError> {
     let path = uri.path().to_string();
+    let takes_gzip = request
+        .get_all(header::ACCEPT_ENCODING)
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(','))
+        .any(|coding| {
+            let mut parts = coding.split(';').map(str::trim);
+            let name = parts.next().unwrap_or_default();
+            // `gzip;q=0` refuses it.
+            let refused = parts.any(|p| p.replace(' ', "") == "q=0");
+            name.eq_ignore_ascii_case("gzip") && !refused
+        });
     blocking(move || {
         let relative = path.trim_start_matches('/');
         let relative = if relative.is_empty() { "index.html" } else { relative };
@@ -438,11 +456,17 @@ async fn page_file(State(s): State<AppState>, uri: Uri) -> Result<Response, ApiE
             }
             return Err(ApiError::NotFound(format!("no such page or file: /{relative}")));
         };
-        let bytes = runs::read_bytes_inside(&s.web_dir, &file).map_err(|e| match e {
-            Unreadable::NotFound => ApiError::NotFound(format!("no such page or file: /{relative}")),
-            Unreadable::Outside(_) => ApiError::Forbidden(format!("/{relative} leads outside the web directory")),
-            Unreadable::Io(e) => ApiError::Internal(format!("cannot read {}: {e}", file.display())),
-        })?;
+        let compressed = takes_gzip
+            .then(|| web_file(&s.web_dir, &format!("{relative}.gz")))
+            .flatten();
+        let read = |f: &Path| {
+            runs::read_bytes_inside(&s.web_dir, f).map_err(|e| match e {
+                Unreadable::NotFound => ApiError::NotFound(format!("no such page or file: /{relative}")),
+                Unreadable::Outside(_) => ApiError::Forbidden(format!("/{relative} leads outside the web directory")),
+                Unreadable::Io(e) => ApiError::Internal(format!("cannot read {}: {e}", f.display())),
+            })
+        };
+        let bytes = read(compressed.as_deref().unwrap_or(&file))?;
         let content_type = match file.extension().and_then(|e| e.to_str()) {
             Some("html") => "text/html; charset=utf-8",
             Some("js") => "text/javascript; charset=utf-8",
@@ -452,7 +476,13 @@ async fn page_file(State(s): State<AppState>, uri: Uri) -> Result<Response, ApiE
             _ => "application/octet-stream",
         };
         // A rebuilt page must not be mixed with a cached half of the old one.
-        Ok(([(header::CONTENT_TYPE, content_type), (header::CACHE_CONTROL, "no-cache")], bytes).into_response())
+        let mut response = ([(header::CONTENT_TYPE, content_type), (header::CACHE_CONTROL, "no-cache")], bytes).into_response();
+        let headers = response.headers_mut();
+        headers.insert(header::VARY, header::HeaderValue::from_static("accept-encoding"));
+        if compressed.is_some() {
+            headers.insert(header::CONTENT_ENCODING, header::HeaderValue::from_static("gzip"));
+        }
+        Ok(response)
     })
     .await
 }

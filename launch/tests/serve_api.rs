@@ -27,6 +27,51 @@ fn setup() -> (tempfile::TempDir, TestServer) {
     (tmp, server)
 }
 
+/// The wasm goes compressed to a client that takes gzip, as it is to every
+/// browser; one that does not, or refuses it, gets the file itself.
+#[test]
+fn the_page_goes_gzip_compressed_to_a_client_that_takes_it() {
+    let (tmp, server) = setup();
+    let gz = b"\x1f\x8b compressed stand-in";
+    std::fs::write(tmp.path().join("web/quadmpc_dashboard_bg.wasm.gz"), gz).unwrap();
+    let fetch = |accept: &str| {
+        http_with(
+            server.addr,
+            "GET",
+            "/quadmpc_dashboard_bg.wasm",
+            &[("Accept-Encoding", accept)],
+            None,
+        )
+    };
+    for accept in ["gzip, deflate, br", "br;q=1.0, GZIP;q=0.5"] {
+        let r = fetch(accept);
+        let head = r.headers.to_ascii_lowercase();
+        assert_eq!(r.status, 200);
+        assert!(head.contains("content-encoding: gzip"), "{accept}: {head}");
+        assert!(head.contains("content-type: application/wasm"), "{head}");
+        assert!(head.contains("vary: accept-encoding"), "{head}");
+        assert_eq!(r.body, gz, "{accept}");
+    }
+    for accept in ["br", "gzip;q=0", "identity"] {
+        let r = fetch(accept);
+        assert!(
+            !r.headers.to_ascii_lowercase().contains("content-encoding"),
+            "{accept}"
+        );
+        assert_eq!(r.body, b"\0asm", "{accept}");
+    }
+    // A file with no compressed copy is sent as it is.
+    let r = http_with(
+        server.addr,
+        "GET",
+        "/",
+        &[("Accept-Encoding", "gzip")],
+        None,
+    );
+    assert!(r.text().contains("<title>page</title>"));
+    assert!(!r.headers.to_ascii_lowercase().contains("content-encoding"));
+}
+
 #[test]
 fn lists_runs_and_serves_their_metrics_and_telemetry() {
     let (_tmp, server) = setup();
@@ -135,11 +180,10 @@ fn malformed_requests_are_400_and_nothing_outside_is_served() {
     assert!(r.text().contains("<title>page</title>"));
     let r = get(server.addr, "/quadmpc_dashboard_bg.wasm");
     assert_eq!(r.status, 200);
-    assert!(
-        r.headers
-            .to_ascii_lowercase()
-            .contains("content-type: application/wasm")
-    );
+    let head = r.headers.to_ascii_lowercase();
+    assert!(head.contains("content-type: application/wasm"));
+    assert!(!head.contains("content-encoding"), "{head}");
+    assert_eq!(r.body, b"\0asm");
 
     // Swap: bad JSON, unknown fields, a controller that is not an MPC.
     for body in [

@@ -162,11 +162,7 @@ fn flight_rows(
     flights
         .iter()
         .map(|f| {
-            let mut cells: Vec<Cell> = Vec::new();
-            if with_subject {
-                cells.push(f.key.subject.clone().into());
-            }
-            cells.push(controller_cell(&f.key.controller));
+            let mut cells = lead_cells(f, with_subject);
             match metric_cells(f) {
                 Some(m) => cells.extend(m),
                 None => cells.push(format!("{} ticks so far", f.rows.len()).into()),
@@ -317,6 +313,16 @@ pub(super) fn service_table(
     table(ui, "services", &headers, rows);
 }
 
+/// The cells a flight's row starts with: its path or test, and its controller.
+fn lead_cells(f: &Flight, with_subject: bool) -> Vec<Cell> {
+    let mut cells: Vec<Cell> = Vec::new();
+    if with_subject {
+        cells.push(f.key.subject.clone().into());
+    }
+    cells.push(controller_cell(&f.key.controller));
+    cells
+}
+
 /// A flight's compute per service, the loop's rate and the share outside the services.
 fn service_row(model: &DashboardModel, f: &Flight, with_subject: bool) -> Vec<Cell> {
     let mut cells: Vec<Cell> = Vec::new();
@@ -383,11 +389,7 @@ pub(super) fn flown_table(ui: &mut Ui, flights: &[&Flight], with_subject: bool) 
     let rows = flights
         .iter()
         .map(|f| {
-            let mut cells: Vec<Cell> = Vec::new();
-            if with_subject {
-                cells.push(f.key.subject.clone().into());
-            }
-            cells.push(controller_cell(&f.key.controller));
+            let mut cells = lead_cells(f, with_subject);
             let shares = controller_shares(f.rows.iter())
                 .into_iter()
                 .map(|(c, share)| format!("{} {}", controller_label(&c), sig(100.0 * share)))

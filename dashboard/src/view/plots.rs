@@ -386,6 +386,13 @@ fn time_plot(
         .custom_x_axes(vec![x_axis])
         .x_grid_spacer(egui_plot::uniform_grid_spacer(time_steps))
         .default_y_bounds(bottom, top_with_labels);
+    // The whole flight, not auto bounds: the interactive bands below are
+    // binned within the bounds, and bounds fitted to them would creep.
+    let plot = if cell.interactive && t0 < t1 {
+        plot.default_x_bounds(t0, t1)
+    } else {
+        plot
+    };
     plot.show(ui, |pui: &mut PlotUi| {
         for &(from, until) in timelines.iter().flat_map(|tl| &tl.fallback_s) {
             let y = [bottom, top_with_labels];

@@ -5,10 +5,10 @@ use super::net::{
     LiveSocket, fetch_run, fetch_sweep, fetch_sweeps, fetch_text, post_json, query_has, query_value,
 };
 use super::{App, Inbox, Incoming, Source, set_status};
-use crate::model::{DashboardModel, Page, SweepModel};
+use crate::model::{DashboardModel, Flight, Page, SweepModel};
 use crate::render::SceneRenderer;
 use crate::view::{self, ViewState};
-use shared_types::api::{LiveMessage, RunSummary, SwapBody};
+use shared_types::api::{self, LiveMessage, RunSummary, SwapBody};
 use shared_types::outputs::TelemetryRow;
 use std::collections::HashMap;
 use wasm_bindgen_futures::spawn_local;
@@ -354,8 +354,6 @@ impl App {
         }
     }
 
-    /// Drag rotates a 3D view, right-drag or shift-drag pans, scroll zooms,
-
     /// Time of the last tick the page shows, s.
     pub(super) fn shown_until(&self) -> Option<f64> {
         let model = self.shown()?;
@@ -364,17 +362,37 @@ impl App {
     }
 }
 
-/// Time of the last tick of the page's flights, s.
-pub(super) fn page_end_s(model: &DashboardModel, page: &Page) -> f64 {
-    let flights = match page {
+pub(super) fn page_flights<'m>(model: &'m DashboardModel, page: &Page) -> Vec<&'m Flight> {
+    match page {
         Page::Overview { group } => model.group(group),
         Page::Comparison { experiment } => model.experiment(experiment),
-    };
-    flights
+    }
+}
+
+/// Time of the last tick of the page's flights, s.
+pub(super) fn page_end_s(model: &DashboardModel, page: &Page) -> f64 {
+    page_flights(model, page)
         .iter()
         .filter_map(|f| f.rows.last())
         .map(|r| r.t_s)
         .fold(0.0, f64::max)
+}
+
+impl App {
+    /// (flight, URL) of the telemetry CSV of each flight of the page shown,
+    /// for a finished run (a live run's files are still being written).
+    pub(super) fn csv_links(&self) -> Vec<(String, String)> {
+        let (Some(Source::Run(id)), Some(model)) = (&self.source, &self.model) else {
+            return Vec::new();
+        };
+        let Some(page) = model.pages().get(self.page).cloned() else {
+            return Vec::new();
+        };
+        page_flights(model, &page)
+            .iter()
+            .map(|f| (f.name.clone(), api::telemetry_url(id, &f.name)))
+            .collect()
+    }
 }
 
 /// `model` with every flight cut at time `t_s`.

@@ -1,6 +1,7 @@
 //! The host controls above the view: run (or sweep) and page pickers, the time slider,
 //! and, for a live run, follow-live and the swap button.
 
+use super::net::download;
 use super::{App, Source};
 use crate::model::Page;
 
@@ -15,6 +16,11 @@ impl App {
             if end_s > 0.0 {
                 ui.separator();
                 self.time_slider(ui, end_s);
+            }
+            let csv = self.csv_links();
+            if !csv.is_empty() {
+                ui.separator();
+                csv_buttons(ui, &csv);
             }
             if self.source == Some(Source::Live) {
                 ui.separator();
@@ -145,6 +151,20 @@ impl App {
             "{} ticks received, {} dropped",
             self.live_rows, self.live_dropped
         ));
+    }
+}
+
+/// One download button per flight of the page.
+fn csv_buttons(ui: &mut egui::Ui, links: &[(String, String)]) {
+    ui.label("CSV:");
+    for (flight, url) in links {
+        if ui
+            .button(format!("⬇ {flight}"))
+            .on_hover_text(format!("download this flight's telemetry ({url})"))
+            .clicked()
+        {
+            download(url, &format!("{}.csv", flight.replace('/', "_")));
+        }
     }
 }
 

@@ -3,14 +3,16 @@
 //! ([`crate::render::SceneRenderer`]) as the off-screen report. What the browser adds is only
 //! host chrome around that view: a run, sweep and page picker, pan/zoom/rotate of the
 //! 3D views, a time slider that scrubs a run, follow-live mode on `/ws/live`,
-//! and a button that asks a live run to swap its MPC. Data comes from
+//! a button that asks a live run to swap its MPC, and download buttons of
+//! the shown flights' telemetry CSV. Data comes from
 //! `quadmpc serve` through the types of `shared_types::api`.
 //!
 //! The page's `#status` element tells tests what the app did: `data-state` is
 //! `loading`, `drawn` (a frame showed the page with every 3D view rendered,
 //! or a sweep's page) or `error`; `data-run` and `data-sweep` name what is shown; `data-live-rows` counts live ticks received; `data-follow`
 //! is `true` while the view follows a live run to its newest tick;
-//! `data-time` is the time of the last tick the page shows.
+//! `data-time` is the time of the last tick the page shows; `data-csv` lists
+//! (space-separated) the telemetry CSV URLs the page offers for download.
 //!
 //! - `app`: loading runs and sweeps, following a live run, cutting a run at the slider's time.
 //! - `controls`: the host controls above the view.

@@ -120,6 +120,22 @@ async fn request(url: &str, init: &web_sys::RequestInit) -> Result<String, Strin
     }
 }
 
+/// Saves the file at `url` under the name `file`, as a click on a
+/// download link would.
+pub(super) fn download(url: &str, file: &str) {
+    let Some(link) = web_sys::window()
+        .and_then(|w| w.document())
+        .and_then(|d| d.create_element("a").ok())
+    else {
+        return;
+    };
+    let _ = link.set_attribute("href", url);
+    let _ = link.set_attribute("download", file);
+    if let Ok(link) = link.dyn_into::<web_sys::HtmlElement>() {
+        link.click();
+    }
+}
+
 fn js_error(e: JsValue) -> String {
     e.as_string().unwrap_or_else(|| format!("{e:?}"))
 }

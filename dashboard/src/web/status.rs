@@ -33,6 +33,14 @@ impl App {
                 ),
                 ("swap-reply", self.swap_reply.clone()),
                 (
+                    "csv",
+                    self.csv_links()
+                        .into_iter()
+                        .map(|(_, url)| url)
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                ),
+                (
                     "time",
                     self.shown_until()
                         .map_or(String::new(), |t| format!("{t:.3}")),

@@ -14,6 +14,7 @@ use base64::Engine;
 use common::*;
 use quadmpc_dashboard::view::controller_color;
 use serde_json::{Value, json};
+use shared_types::outputs::TelemetryRow;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -53,6 +54,10 @@ struct Status {
     time: f64,
     /// URLs (relative to the page) of the telemetry CSVs offered for download.
     csv: Vec<String>,
+    /// Time of the time plots' cursor, s (NaN without one).
+    cursor: f64,
+    /// What the time plots read at the cursor: `[{plot, flight, t_s, value}]`.
+    readout: Vec<Value>,
 }
 
 struct Driver {
@@ -138,7 +143,7 @@ impl Driver {
         let v = self.command(
             "POST",
             "/execute/sync",
-            Some(json!({"script": "const s = document.getElementById('status'); return [s.dataset.state || '', s.textContent, s.dataset.liveRows || '0', s.dataset.follow || '', s.dataset.time || '', s.dataset.csv || ''];", "args": []})),
+            Some(json!({"script": "const s = document.getElementById('status'); return [s.dataset.state || '', s.textContent, s.dataset.liveRows || '0', s.dataset.follow || '', s.dataset.time || '', s.dataset.csv || '', s.dataset.cursor || '', s.dataset.readout || '[]'];", "args": []})),
         );
         let text = |i: usize| v[i].as_str().unwrap_or_default().to_string();
         Status {
@@ -148,6 +153,8 @@ impl Driver {
             follow: text(3) == "true",
             time: text(4).parse().unwrap_or(f64::NAN),
             csv: text(5).split_whitespace().map(String::from).collect(),
+            cursor: text(6).parse().unwrap_or(f64::NAN),
+            readout: serde_json::from_str(&text(7)).unwrap_or_default(),
         }
     }
 
@@ -204,6 +211,22 @@ impl Drop for Driver {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+}
+
+/// The rows of the telemetry CSV at `url` (relative to the page).
+fn telemetry(addr: SocketAddr, url: &str) -> Vec<TelemetryRow> {
+    let reply = get(addr, &format!("/{url}"));
+    let text = reply.text();
+    assert_eq!(reply.status, 200, "{url}: {text}");
+    assert!(
+        text.starts_with("tick,t_s,"),
+        "{url} is not a telemetry CSV: {}",
+        &text[..text.len().min(80)]
+    );
+    csv::Reader::from_reader(text.as_bytes())
+        .deserialize()
+        .collect::<Result<_, _>>()
+        .unwrap_or_else(|e| panic!("{url}: {e}"))
 }
 
 fn call(addr: SocketAddr, method: &str, path: &str, body: Option<Value>) -> Value {
@@ -303,16 +326,12 @@ fn the_page_draws_a_finished_run_and_follows_a_live_one() {
         "{drawn:?}"
     );
     for url in &drawn.csv {
-        let reply = get(server.addr, &format!("/{url}"));
-        let text = reply.text();
-        assert_eq!(reply.status, 200, "{url}: {text}");
-        assert!(
-            text.starts_with("tick,t_s,"),
-            "{url}: {}",
-            &text[..text.len().min(80)]
-        );
-        assert_eq!(text.lines().count(), 401, "{url}: header and 400 ticks");
+        assert_eq!(telemetry(server.addr, url).len(), 400, "{url}");
     }
+    assert!(
+        drawn.cursor.is_nan() && drawn.readout.is_empty(),
+        "{drawn:?}"
+    );
     std::thread::sleep(Duration::from_millis(500));
     let shot = Shot::take(&driver, "finished-run");
     assert!(
@@ -359,7 +378,7 @@ fn the_page_draws_a_finished_run_and_follows_a_live_one() {
         "the drag changed {plots} pixels of the time plots"
     );
 
-    // `t=` cuts the run at a time: a shorter path in the 3D view.
+    // `t=` puts the cursor at a time: a shorter path in the 3D view.
     driver.open(&format!("http://{}/?run=r1&t=2.5", server.addr));
     driver.wait("drawing run r1 at 2.5 s", |s| s.state == "drawn");
     std::thread::sleep(Duration::from_millis(500));
@@ -369,6 +388,37 @@ fn the_page_draws_a_finished_run_and_follows_a_live_one() {
         "the page shows up to {} s, not 2.5 s",
         at_cut.time
     );
+    // There the time plots have a cursor, and what they read at it is the
+    // telemetry CSV's last tick at or before 2.5 s.
+    assert_eq!(at_cut.cursor, 2.5, "{at_cut:?}");
+    assert_eq!(
+        at_cut.readout.len(),
+        12 * 2,
+        "12 plots of 2 flights: {at_cut:?}"
+    );
+    let series: [(&str, fn(&TelemetryRow) -> f64); 3] = [
+        ("x [m]", |r| r.x_m),
+        ("y [m]", |r| r.y_m),
+        ("yaw ψ [rad]", |r| r.yaw_rad),
+    ];
+    for url in &at_cut.csv {
+        let rows = telemetry(server.addr, url);
+        let row = rows.iter().rev().find(|r| r.t_s <= 2.5).unwrap();
+        let flight = format!("tracking/circle/{}", url.rsplit('_').next().unwrap());
+        for (plot, value) in series {
+            let read = at_cut
+                .readout
+                .iter()
+                .find(|r| r["plot"] == plot && r["flight"] == flight.as_str())
+                .unwrap_or_else(|| panic!("no read-out of {plot} of {flight}: {at_cut:?}"));
+            assert_eq!(read["t_s"].as_f64(), Some(row.t_s), "{plot} of {flight}");
+            assert_eq!(
+                read["value"].as_f64(),
+                Some(value(row)),
+                "{plot} of {flight}"
+            );
+        }
+    }
     let cut = Shot::take(&driver, "finished-run-at-2.5s");
     let changed = cut.differing(&shot, SCENE_X, SCENE_Y);
     assert!(

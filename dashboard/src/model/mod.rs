@@ -63,6 +63,27 @@ pub struct Flight {
     pub rows: Vec<TelemetryRow>,
 }
 
+impl Flight {
+    /// The last tick at or before `t_s`: what the flight showed at that time.
+    pub fn at(&self, t_s: f64) -> Option<&TelemetryRow> {
+        self.rows[..self.ticks_until(t_s)].last()
+    }
+
+    /// The flight as it was at `t_s`: its ticks up to that time.
+    pub fn until(&self, t_s: f64) -> Flight {
+        Flight {
+            name: self.name.clone(),
+            key: self.key.clone(),
+            kind: self.kind,
+            rows: self.rows[..self.ticks_until(t_s)].to_vec(),
+        }
+    }
+
+    fn ticks_until(&self, t_s: f64) -> usize {
+        self.rows.partition_point(|r| r.t_s <= t_s)
+    }
+}
+
 /// One page of the dashboard.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Page {
@@ -199,5 +220,32 @@ impl DashboardModel {
                     .map(|experiment| Page::Comparison { experiment }),
             )
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_flight_at_a_time_is_its_last_tick_until_then() {
+        let mut model = DashboardModel::default();
+        model
+            .begin_flight("tracking/circle/nmpc", FlightKind::Tracking)
+            .unwrap();
+        for tick in 0..5 {
+            let row = TelemetryRow {
+                tick,
+                t_s: 0.25 * tick as f64,
+                ..Default::default()
+            };
+            model.push_row("tracking/circle/nmpc", row).unwrap();
+        }
+        let f = model.flight("tracking/circle/nmpc").unwrap();
+        assert_eq!(f.at(0.6).map(|r| r.tick), Some(2));
+        assert_eq!(f.at(0.75).map(|r| r.tick), Some(3));
+        assert_eq!(f.at(-1.0).map(|r| r.tick), None);
+        assert_eq!(f.until(0.6).rows.len(), 3);
+        assert_eq!(f.until(9.0).rows.len(), 5);
     }
 }

@@ -55,6 +55,23 @@ pub struct ViewState {
     pub stale_textures: Vec<egui::TextureId>,
     /// Pan/zoom in plots (browser); off for the static report.
     pub interactive: bool,
+    /// A time the page is looked at, s (browser): the time plots keep the
+    /// whole flight on their axes and mark this time with a cursor and each
+    /// series' value there; the 3D views show the paths flown until then.
+    pub cursor_s: Option<f64>,
+    /// What the time plots read off at the cursor in the last frame.
+    pub readouts: Vec<Readout>,
+}
+
+/// One series' value at the cursor: that of the flight's last tick at or before it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Readout {
+    /// The time plot's title.
+    pub plot: String,
+    pub flight: String,
+    /// Time of the tick read, s.
+    pub t_s: f64,
+    pub value: f64,
 }
 
 impl ViewState {
@@ -104,6 +121,7 @@ pub fn controller_label(controller: &str) -> String {
 
 /// Draws one page of the dashboard into `ui` (its whole available rectangle).
 pub fn ui(ui: &mut Ui, model: &DashboardModel, page: &Page, state: &mut ViewState) {
+    state.readouts.clear();
     page_frame(ui, |ui| match page {
         Page::Overview { group } => overview::page(ui, model, group, state),
         Page::Comparison { experiment } => comparison::page(ui, model, experiment, state),

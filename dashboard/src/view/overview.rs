@@ -1,7 +1,7 @@
 //! The overview page of one experiment/subject/variant: all its controllers
 //! together in a 3D view (tracking), time plots and tables.
 
-use super::plots::time_plots;
+use super::plots::{PlotFrame, time_plots};
 use super::scene_view::trajectory_view;
 use super::tables::{attitude_table, flown_table, service_table, table_height, tracking_table};
 use super::title::title;
@@ -47,7 +47,12 @@ pub(super) fn page(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut
         }
         ui.allocate_ui_with_layout(vec2(plots_w, top_h), Layout::top_down(Align::Min), |ui| {
             let size = vec2(plots_w, top_h);
-            time_plots(ui, model, &flights, kind, size, state.interactive, group);
+            let frame = PlotFrame {
+                size,
+                interactive: state.interactive,
+                cursor_s: state.cursor_s,
+            };
+            state.readouts = time_plots(ui, model, &flights, kind, frame, group);
         });
     });
     ui.add_space(6.0);

@@ -5,13 +5,14 @@ use super::plot_rules::{
     Envelope, MinSpan, Percentiles, envelope, label_rows, percentile_bins, y_bounds,
 };
 use super::timeline::{TimeMark, Timeline, timeline};
-use super::{controller_color, controller_label, sig};
+use super::{Readout, controller_color, controller_label, sig};
 use crate::model::quantities::{
     Series, attitude_error, chatter, controller_segments, tracking_error,
 };
 use crate::model::{DashboardModel, Flight, FlightKind};
 use crate::render::{REFERENCE_COLOR, nested_width, nice_step};
-use egui::{Align2, Color32, RichText, Ui, Vec2, vec2};
+use egui::text::{LayoutJob, TextFormat};
+use egui::{Align2, Color32, FontId, RichText, Ui, Vec2, vec2};
 use egui_plot::{
     AxisHints, FilledArea, HLine, Line, LineStyle, MarkerShape, Plot, PlotPoint, PlotUi, Points,
     Text, VLine,
@@ -207,17 +208,27 @@ fn attitude_plots(lim: &InputLimits) -> Vec<Vec<TimePlot>> {
     ]
 }
 
-/// The time plots of an overview page in a grid that fills `size`; only the
-/// bottom row labels its time axis.
+/// How the grid of time plots is shown.
+#[derive(Clone, Copy)]
+pub(super) struct PlotFrame {
+    /// The whole grid.
+    pub(super) size: Vec2,
+    pub(super) interactive: bool,
+    /// See [`super::ViewState::cursor_s`].
+    pub(super) cursor_s: Option<f64>,
+}
+
+/// The time plots of an overview page in a grid that fills the frame's size;
+/// only the bottom row labels its time axis. Returns the values read at the cursor.
 pub(super) fn time_plots(
     ui: &mut Ui,
     model: &DashboardModel,
     flights: &[&Flight],
     kind: FlightKind,
-    size: Vec2,
-    interactive: bool,
+    frame: PlotFrame,
     id: &str,
-) {
+) -> Vec<Readout> {
+    let size = frame.size;
     let lim = InputLimits::of_vehicle();
     let rows = match kind {
         FlightKind::Tracking => tracking_plots(&lim),
@@ -228,7 +239,12 @@ pub(super) fn time_plots(
         .map(|f| timeline(&model.metrics.events, f))
         .collect();
     let n_rows = rows.len();
-    let title_h = 17.0;
+    let title_h = if frame.cursor_s.is_some() {
+        17.0 + READOUT_H
+    } else {
+        17.0
+    };
+    let mut readouts = Vec::new();
     let axis_h = 16.0;
     let cell_h = (size.y - axis_h) / n_rows as f32 - title_h - 4.0;
     egui::Grid::new(("plots", id))
@@ -245,11 +261,17 @@ pub(super) fn time_plots(
                             egui::Label::new(RichText::new(&p.title).strong().size(12.0))
                                 .truncate(),
                         );
+                        if let Some(t) = frame.cursor_s {
+                            let read = read_at(&p, flights, t);
+                            readout_row(ui, &read);
+                            readouts.extend(read.into_iter().map(|(r, _)| r));
+                        }
                         let h = if last { cell_h + axis_h } else { cell_h };
                         let cell = Cell {
                             size: vec2(cell_w, h),
                             t_label: last,
-                            interactive,
+                            interactive: frame.interactive,
+                            cursor_s: frame.cursor_s,
                         };
                         time_plot(ui, (id, ri, ci), &p, flights, &timelines, cell);
                     });
@@ -257,6 +279,42 @@ pub(super) fn time_plots(
                 ui.end_row();
             }
         });
+    readouts
+}
+
+/// Height of the row of values under a plot's title at a cursor, points.
+const READOUT_H: f32 = 14.0;
+
+/// Each flight's value of the plot's series at `t_s`, in the colour of
+/// the controller that flew that tick (the colour of the line there).
+fn read_at(p: &TimePlot, flights: &[&Flight], t_s: f64) -> Vec<(Readout, Color32)> {
+    flights
+        .iter()
+        .filter_map(|f| {
+            let row = f.at(t_s)?;
+            let readout = Readout {
+                plot: p.title.clone(),
+                flight: f.name.clone(),
+                t_s: row.t_s,
+                value: (p.value)(row),
+            };
+            Some((readout, controller_color(&row.controller)))
+        })
+        .collect()
+}
+
+fn readout_row(ui: &mut Ui, readouts: &[(Readout, Color32)]) {
+    let mut job = LayoutJob::default();
+    for (i, (r, color)) in readouts.iter().enumerate() {
+        let format = TextFormat {
+            font_id: FontId::proportional(11.0),
+            color: *color,
+            ..Default::default()
+        };
+        let gap = if i == 0 { 0.0 } else { 8.0 };
+        job.append(&sig(r.value), gap, format);
+    }
+    ui.add(egui::Label::new(job).truncate());
 }
 
 /// Where one time plot goes and how it behaves.
@@ -265,6 +323,7 @@ struct Cell {
     size: Vec2,
     t_label: bool,
     interactive: bool,
+    cursor_s: Option<f64>,
 }
 
 /// The settings every plot of the dashboard shares: no hover read-out, pan
@@ -418,6 +477,9 @@ fn time_plot(
                 band.draw(pui, width, top);
             }
         }
+        if let Some(t) = cell.cursor_s {
+            pui.vline(VLine::new("cursor", t).color(CURSOR_COLOR).width(1.0));
+        }
         for &l in &limits {
             pui.hline(
                 HLine::new("limit", l)
@@ -441,6 +503,7 @@ fn time_plot(
     });
 }
 
+const CURSOR_COLOR: Color32 = Color32::from_gray(20);
 /// Grey at 27 % opacity (premultiplied).
 const FALLBACK_FILL: Color32 = Color32::from_rgba_premultiplied(25, 25, 25, 70);
 const MARK_FONT: f32 = 9.5;

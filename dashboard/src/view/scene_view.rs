@@ -6,8 +6,10 @@ use super::{SceneSlot, ViewState, controller_color};
 use crate::model::Flight;
 use crate::render::{Scene, ScenePath, trajectory_scene};
 use egui::{Color32, FontId, Sense, Stroke, Ui, Vec2, pos2, vec2};
+use std::hash::{DefaultHasher, Hash, Hasher};
 
-/// The trajectory scene of `flights`, each in its controller's colour.
+/// The trajectory scene of `flights`, each in its controller's colour; at
+/// a cursor (see [`ViewState::cursor_s`]) the paths flown until its time.
 pub(super) fn trajectory_view(
     ui: &mut Ui,
     state: &mut ViewState,
@@ -16,14 +18,31 @@ pub(super) fn trajectory_view(
     revision: u64,
     flights: &[&Flight],
 ) {
-    let paths: Vec<ScenePath> = flights
-        .iter()
-        .map(|f| ScenePath {
-            flight: f,
-            color: controller_color(&f.key.controller),
-        })
-        .collect();
+    let cursor_s = state.cursor_s;
+    let revision = match cursor_s {
+        Some(t) => {
+            let mut h = DefaultHasher::new();
+            (revision, t.to_bits()).hash(&mut h);
+            h.finish()
+        }
+        None => revision,
+    };
     scene_view(ui, state, key, size, revision, |aspect| {
+        let cut: Vec<Flight> = match cursor_s {
+            Some(t) => flights.iter().map(|f| f.until(t)).collect(),
+            None => Vec::new(),
+        };
+        let shown: Vec<&Flight> = match cursor_s {
+            Some(_) => cut.iter().collect(),
+            None => flights.to_vec(),
+        };
+        let paths: Vec<ScenePath> = shown
+            .iter()
+            .map(|f| ScenePath {
+                flight: f,
+                color: controller_color(&f.key.controller),
+            })
+            .collect();
         trajectory_scene(&paths, aspect)
     });
 }

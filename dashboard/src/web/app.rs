@@ -1,5 +1,5 @@
 //! What the browser app does between frames: it loads the runs and sweeps
-//! the server lists, follows a live run, and cuts the model at the slider's time.
+//! the server lists, follows a live run, and puts the slider's time to the view as its cursor.
 
 use super::net::{
     LiveSocket, fetch_run, fetch_sweep, fetch_sweeps, fetch_text, post_json, query_has, query_value,
@@ -59,8 +59,7 @@ impl App {
             sweep: None,
             model: None,
             generation: 0,
-            cut: None,
-            cut_for: None,
+            scenes_for: 0,
             page: 0,
             time_s: None,
             follow_live: true,
@@ -323,42 +322,25 @@ impl App {
         self.failed = true;
     }
 
-    /// What the view draws: the model, or its cut at the slider's time.
-    pub(super) fn shown(&self) -> Option<&DashboardModel> {
-        self.cut.as_ref().or(self.model.as_ref())
-    }
-
-    /// Re-cuts the model when it or the slider changed.
-    pub(super) fn update_cut(&mut self) {
-        let time = self.time_s.map(f64::to_bits);
-        let key = self
-            .model
-            .as_ref()
-            .map(|m| (self.generation, m.revision(), time));
-        if key == self.cut_for {
-            return;
-        }
-        let same_source = self.cut_for.map(|k| (k.0, k.2)) == key.map(|k| (k.0, k.2));
-        self.cut = match (&self.model, self.time_s) {
-            (Some(model), Some(t)) => Some(until(model, t)),
-            _ => None,
-        };
-        self.cut_for = key;
-        // A growing live model changes its revision, which the view notices;
-        // another model or cut may repeat a revision: make the view rebuild its scenes.
-        if !same_source || self.cut.is_some() {
+    /// Puts the slider's time to the view as its cursor; a new model drops
+    /// the old one's 3D views (it may repeat a revision).
+    pub(super) fn update_view(&mut self) {
+        self.state.cursor_s = self.time_s;
+        if self.scenes_for != self.generation {
             let slots = std::mem::take(&mut self.state.scenes);
             self.state
                 .stale_textures
                 .extend(slots.into_values().filter_map(|s| s.texture));
+            self.scenes_for = self.generation;
         }
     }
 
-    /// Time of the last tick the page shows, s.
+    /// Time of the last tick the page shows (at the cursor, if there is one), s.
     pub(super) fn shown_until(&self) -> Option<f64> {
-        let model = self.shown()?;
+        let model = self.model.as_ref()?;
         let pages = model.pages();
-        Some(page_end_s(model, pages.get(self.page)?))
+        let t = self.time_s.unwrap_or(f64::INFINITY);
+        Some(last_tick_s(model, pages.get(self.page)?, t))
     }
 }
 
@@ -371,9 +353,14 @@ pub(super) fn page_flights<'m>(model: &'m DashboardModel, page: &Page) -> Vec<&'
 
 /// Time of the last tick of the page's flights, s.
 pub(super) fn page_end_s(model: &DashboardModel, page: &Page) -> f64 {
+    last_tick_s(model, page, f64::INFINITY)
+}
+
+/// Time of the last tick at or before `t_s` of the page's flights, s.
+fn last_tick_s(model: &DashboardModel, page: &Page, t_s: f64) -> f64 {
     page_flights(model, page)
         .iter()
-        .filter_map(|f| f.rows.last())
+        .filter_map(|f| f.at(t_s))
         .map(|r| r.t_s)
         .fold(0.0, f64::max)
 }
@@ -393,19 +380,4 @@ impl App {
             .map(|f| (f.name.clone(), api::telemetry_url(id, &f.name)))
             .collect()
     }
-}
-
-/// `model` with every flight cut at time `t_s`.
-fn until(model: &DashboardModel, t_s: f64) -> DashboardModel {
-    let mut cut = DashboardModel::default();
-    cut.metrics = model.metrics.clone();
-    for f in &model.flights {
-        cut.begin_flight(&f.name, f.kind)
-            .expect("names of a loaded model are valid and unique");
-        for r in f.rows.iter().take_while(|r| r.t_s <= t_s) {
-            cut.push_row(&f.name, r.clone())
-                .expect("flight begun above");
-        }
-    }
-    cut
 }

@@ -2,7 +2,9 @@
 //! wgpu's WebGL2 backend shows the same [`crate::view::ui`] and 3D scenes
 //! ([`crate::render::SceneRenderer`]) as the off-screen report. What the browser adds is only
 //! host chrome around that view: a run, sweep and page picker, pan/zoom/rotate of the
-//! 3D views, a time slider that scrubs a run, follow-live mode on `/ws/live`,
+//! 3D views, a time slider that puts a cursor on the time plots (their axes keep
+//! the whole flight; each series' value at the cursor is printed under the
+//! plot's title) and cuts the 3D paths at its time, follow-live mode on `/ws/live`,
 //! a button that asks a live run to swap its MPC, and download buttons of
 //! the shown flights' telemetry CSV. Data comes from
 //! `quadmpc serve` through the types of `shared_types::api`.
@@ -11,10 +13,12 @@
 //! `loading`, `drawn` (a frame showed the page with every 3D view rendered,
 //! or a sweep's page) or `error`; `data-run` and `data-sweep` name what is shown; `data-live-rows` counts live ticks received; `data-follow`
 //! is `true` while the view follows a live run to its newest tick;
-//! `data-time` is the time of the last tick the page shows; `data-csv` lists
+//! `data-time` is the time of the last tick the page shows; `data-cursor` is
+//! the cursor's time (empty without one) and `data-readout` a JSON list of
+//! what the time plots read at it ([`crate::view::Readout`]); `data-csv` lists
 //! (space-separated) the telemetry CSV URLs the page offers for download.
 //!
-//! - `app`: loading runs and sweeps, following a live run, cutting a run at the slider's time.
+//! - `app`: loading runs and sweeps, following a live run, the cursor at the slider's time.
 //! - `controls`: the host controls above the view.
 //! - `orbit`: rotating, panning and zooming the 3D views, and rendering them.
 //! - `net`: fetches, the `/ws/live` socket, the page's query.
@@ -138,10 +142,8 @@ struct App {
     model: Option<DashboardModel>,
     /// Counts replacements of `model`.
     generation: u64,
-    /// `model` cut at the slider's time, while the slider is not at the end.
-    cut: Option<DashboardModel>,
-    /// (generation, revision, slider time) `cut` was made for.
-    cut_for: Option<(u64, u64, Option<u64>)>,
+    /// The generation of `model` whose 3D views `state` holds.
+    scenes_for: u64,
     page: usize,
     /// Time the slider shows, s; `None` = the whole run.
     time_s: Option<f64>,
@@ -174,10 +176,9 @@ impl eframe::App for App {
             _ => 0.0,
         };
         egui::Panel::top("controls").show(ui, |ui| self.controls(ui, &pages, end_s));
-        self.update_cut();
-        let shown = self.cut.as_ref().or(self.model.as_ref());
+        self.update_view();
         egui::CentralPanel::no_frame().show(ui, |ui| {
-            match (&self.sweep, shown, pages.get(self.page)) {
+            match (&self.sweep, &self.model, pages.get(self.page)) {
                 // A sweep's cases stack taller than a screen.
                 (Some(sweep), _, _) => {
                     egui::ScrollArea::vertical()

@@ -8,7 +8,7 @@ impl App {
     pub(super) fn report_status(&self, painted_all: bool) {
         let state = if self.failed {
             "error"
-        } else if self.sweep.is_some() || (self.shown().is_some() && painted_all) {
+        } else if self.sweep.is_some() || (self.model.is_some() && painted_all) {
             "drawn"
         } else {
             "loading"
@@ -39,6 +39,16 @@ impl App {
                         .map(|(_, url)| url)
                         .collect::<Vec<_>>()
                         .join(" "),
+                ),
+                (
+                    "cursor",
+                    self.state
+                        .cursor_s
+                        .map_or(String::new(), |t| format!("{t:.3}")),
+                ),
+                (
+                    "readout",
+                    serde_json::to_string(&self.state.readouts).expect("plain structs"),
                 ),
                 (
                     "time",

@@ -139,6 +139,10 @@ pub struct Answers {
     pub attitude_command: Option<(u64, Instant)>,
     /// Actuator commands, by MPC instance id.
     pub actuator: BTreeMap<u32, (u64, Instant)>,
+    /// When the topics were last read to the end: a silence is measured up
+    /// to then, so that a launcher held up after reading (a slow disk, a
+    /// starved CPU) does not blame a service for its own delay.
+    pub read_at: Option<Instant>,
 }
 
 fn advance(slot: &mut Option<(u64, Instant)>, tick: u64) {
@@ -486,6 +490,7 @@ impl<S: Sink> Recorder<S> {
             }
         }
         self.gaps.overflowed = self.lost().values().sum();
+        self.answers.read_at = Some(Instant::now());
         match &mut self.progress {
             Some(p) => p.report(),
             None => Ok(()),

@@ -50,8 +50,8 @@ struct Silent {
     process: usize,
     /// Its last answer: tick, and when it came.
     answer: Option<(u64, Instant)>,
-    /// When it last spoke: its last answer, or its Ready.
-    last: Instant,
+    /// How long it had been silent when the topics were last read.
+    silent_for: Duration,
 }
 
 impl Flight<'_> {
@@ -70,14 +70,15 @@ impl Flight<'_> {
     }
 
     /// The first loop service of the chain silent for too long: for
-    /// `graph.dead_after_s` of wall time and over at least
-    /// [`SILENT_TICKS`] ticks it could have answered. On a starved machine
-    /// wall time alone would blame a replacement that has not yet been
-    /// offered a tick. Upstream services go first: a silent estimator
-    /// silences the controllers too.
+    /// `graph.dead_after_s` of wall time up to the last read of the topics,
+    /// and over at least [`SILENT_TICKS`] ticks it could have answered. On
+    /// a starved machine wall time alone would blame a replacement that has
+    /// not yet been offered a tick, or the launcher's own delay. Upstream
+    /// services go first: a silent estimator silences the controllers too.
     fn silent_service(&self) -> Option<Silent> {
         let dead_after = Duration::from_secs_f64(self.ctx.plan.graph.dead_after_s);
         let a = &self.recorder.answers;
+        let read_at = a.read_at.unwrap_or_else(Instant::now);
         let want = self.swaps.want;
         for node in graph::chain() {
             let kind = node.service;
@@ -98,11 +99,12 @@ impl Flight<'_> {
             let (last, since_tick) =
                 answer.map_or(ready, |(tick, at)| (at.max(ready.0), tick.max(ready.1)));
             let offered = self.tick().saturating_sub(since_tick);
-            if last.elapsed() >= dead_after && offered >= SILENT_TICKS {
+            let silent_for = read_at.saturating_duration_since(last);
+            if silent_for >= dead_after && offered >= SILENT_TICKS {
                 return Some(Silent {
                     process: i,
                     answer,
-                    last,
+                    silent_for,
                 });
             }
         }
@@ -115,12 +117,12 @@ impl Flight<'_> {
         let Silent {
             process: i,
             answer,
-            last,
+            silent_for,
         } = silent;
         let p = &self.graph.procs[i];
         let detail = format!(
             "no answer for {:.1} s of wall time while the fallback flew (last answered tick {}); SIGKILL to pid {} at tick {}",
-            last.elapsed().as_secs_f64(),
+            silent_for.as_secs_f64(),
             answer.map_or("none".to_string(), |(t, _)| t.to_string()),
             p.pid,
             self.tick()

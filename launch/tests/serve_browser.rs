@@ -2,7 +2,8 @@
 //! (WebDriver over plain HTTP): the page served by `quadmpc serve` loads the
 //! wasm build, draws a finished run and a sweep (asserted on the page's
 //! status element and on the controllers' colours in a screenshot), offers
-//! the run's telemetry CSVs, and follows a live flight.
+//! the run's telemetry CSVs, puts a cursor with read-outs on the time plots,
+//! draws another run over them, and follows a live flight.
 //!
 //! Needs the wasm build (`scripts/build-web.sh`) and `apt-get install -y
 //! chromium chromium-driver`; without them the test says why and passes,
@@ -58,6 +59,9 @@ struct Status {
     cursor: f64,
     /// What the time plots read at the cursor: `[{plot, flight, t_s, value}]`.
     readout: Vec<Value>,
+    /// The run drawn over the time plots, and its flights drawn.
+    overlay: String,
+    overlaid: Vec<String>,
 }
 
 struct Driver {
@@ -143,7 +147,7 @@ impl Driver {
         let v = self.command(
             "POST",
             "/execute/sync",
-            Some(json!({"script": "const s = document.getElementById('status'); return [s.dataset.state || '', s.textContent, s.dataset.liveRows || '0', s.dataset.follow || '', s.dataset.time || '', s.dataset.csv || '', s.dataset.cursor || '', s.dataset.readout || '[]'];", "args": []})),
+            Some(json!({"script": "const s = document.getElementById('status'); return [s.dataset.state || '', s.textContent, s.dataset.liveRows || '0', s.dataset.follow || '', s.dataset.time || '', s.dataset.csv || '', s.dataset.cursor || '', s.dataset.readout || '[]', s.dataset.overlay || '', s.dataset.overlaid || ''];", "args": []})),
         );
         let text = |i: usize| v[i].as_str().unwrap_or_default().to_string();
         Status {
@@ -155,6 +159,8 @@ impl Driver {
             csv: text(5).split_whitespace().map(String::from).collect(),
             cursor: text(6).parse().unwrap_or(f64::NAN),
             readout: serde_json::from_str(&text(7)).unwrap_or_default(),
+            overlay: text(8),
+            overlaid: text(9).split_whitespace().map(String::from).collect(),
         }
     }
 
@@ -210,6 +216,26 @@ impl Drop for Driver {
         }
         let _ = self.child.kill();
         let _ = self.child.wait();
+    }
+}
+
+/// A run as [`write_run`] writes it but flown 1 m further along x, so that
+/// its lines show apart from the other's.
+fn write_shifted_run(root: &std::path::Path, id: &str) {
+    let dir = write_run(root, id);
+    for entry in std::fs::read_dir(dir.join("telemetry")).unwrap() {
+        let path = entry.unwrap().path();
+        let rows: Vec<TelemetryRow> = csv::Reader::from_path(&path)
+            .unwrap()
+            .deserialize()
+            .collect::<Result<_, _>>()
+            .unwrap();
+        let mut w = csv::Writer::from_path(&path).unwrap();
+        for mut r in rows {
+            r.x_m += 1.0;
+            w.serialize(r).unwrap();
+        }
+        w.flush().unwrap();
     }
 }
 
@@ -297,6 +323,14 @@ fn rgb(controller: &str) -> [u8; 3] {
 const SCENE_X: [f64; 2] = [0.0, 0.33];
 const SCENE_Y: [f64; 2] = [0.15, 0.75];
 const ALL: [f64; 2] = [0.0, 1.0];
+/// Where it puts its time plots.
+const PLOTS_X: [f64; 2] = [0.23, 1.0];
+const PLOTS_Y: [f64; 2] = [0.12, 0.55];
+
+/// A controller's colour drawn at 55 % opacity on white (an overlay's lines).
+fn lighter(c: [u8; 3]) -> [u8; 3] {
+    c.map(|v| (0.55 * f64::from(v) + 0.45 * 255.0).round() as u8)
+}
 
 #[test]
 fn the_page_draws_a_finished_run_and_follows_a_live_one() {
@@ -310,6 +344,7 @@ fn the_page_draws_a_finished_run_and_follows_a_live_one() {
     let tmp = tempfile::tempdir().unwrap();
     let runs: PathBuf = tmp.path().join("runs");
     write_run(&runs, "r1");
+    write_shifted_run(&runs, "r2");
     let server = TestServer::start(&runs, &quadmpc::serve::Config::default_web_dir());
     let driver = Driver::start();
 
@@ -425,6 +460,33 @@ fn the_page_draws_a_finished_run_and_follows_a_live_one() {
         changed > scene_px / 50,
         "the cut changed only {changed} of {scene_px} pixels of the 3D view"
     );
+
+    // Run r2 over r1's time plots: its flights of the same names, dotted in
+    // the lighter colours of their controllers.
+    driver.open(&format!("http://{}/?run=r1&overlay=r2", server.addr));
+    let over = driver.wait("drawing run r2 over r1", |s| {
+        s.state == "drawn" && !s.overlaid.is_empty()
+    });
+    assert_eq!(over.overlay, "r2", "{over:?}");
+    assert_eq!(
+        over.overlaid,
+        ["tracking/circle/lmpc", "tracking/circle/nmpc"],
+        "{over:?}"
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let overlaid = Shot::take(&driver, "finished-run-overlay-r2");
+    for controller in ["lmpc", "nmpc"] {
+        let light = lighter(rgb(controller));
+        let (with, without) = (
+            overlaid.count(light, PLOTS_X, PLOTS_Y),
+            shot.count(light, PLOTS_X, PLOTS_Y),
+        );
+        eprintln!("{controller}'s overlay colour: {with} pixels, {without} without the overlay");
+        assert!(
+            with > without + 100,
+            "{with} pixels of {controller}'s overlay colour, {without} without the overlay"
+        );
+    }
 
     // A sweep: its page, each controller's box plot, CDF and failure map.
     let sweep_dir = runs.join("sweep-a");

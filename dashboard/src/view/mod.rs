@@ -61,6 +61,28 @@ pub struct ViewState {
     pub cursor_s: Option<f64>,
     /// What the time plots read off at the cursor in the last frame.
     pub readouts: Vec<Readout>,
+    /// Another run over the time plots (browser).
+    pub overlay: Option<Overlay>,
+    /// Names of the overlay's flights the last frame drew.
+    pub overlaid: Vec<String>,
+}
+
+/// Another run drawn over a page's time plots: its flights of the same
+/// names as the page's, dotted and lighter.
+pub struct Overlay {
+    /// What the plots' key calls it ("run r2").
+    pub name: String,
+    pub model: DashboardModel,
+}
+
+impl Overlay {
+    /// The overlay's flights of the same names as `flights`.
+    fn flights<'o>(&'o self, flights: &[&Flight]) -> Vec<&'o Flight> {
+        flights
+            .iter()
+            .filter_map(|f| self.model.flight(&f.name))
+            .collect()
+    }
 }
 
 /// One series' value at the cursor: that of the flight's last tick at or before it.
@@ -122,6 +144,7 @@ pub fn controller_label(controller: &str) -> String {
 /// Draws one page of the dashboard into `ui` (its whole available rectangle).
 pub fn ui(ui: &mut Ui, model: &DashboardModel, page: &Page, state: &mut ViewState) {
     state.readouts.clear();
+    state.overlaid.clear();
     page_frame(ui, |ui| match page {
         Page::Overview { group } => overview::page(ui, model, group, state),
         Page::Comparison { experiment } => comparison::page(ui, model, experiment, state),

@@ -47,12 +47,21 @@ pub(super) fn page(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut
         }
         ui.allocate_ui_with_layout(vec2(plots_w, top_h), Layout::top_down(Align::Min), |ui| {
             let size = vec2(plots_w, top_h);
+            let overlay = state
+                .overlay
+                .as_ref()
+                .map(|o| (o.name.as_str(), o.flights(&flights)));
             let frame = PlotFrame {
                 size,
                 interactive: state.interactive,
                 cursor_s: state.cursor_s,
+                overlay: overlay.as_ref().map(|(name, f)| (*name, &f[..])),
             };
             state.readouts = time_plots(ui, model, &flights, kind, frame, group);
+            state.overlaid = overlay
+                .iter()
+                .flat_map(|(_, f)| f.iter().map(|f| f.name.clone()))
+                .collect();
         });
     });
     ui.add_space(6.0);

@@ -210,12 +210,14 @@ fn attitude_plots(lim: &InputLimits) -> Vec<Vec<TimePlot>> {
 
 /// How the grid of time plots is shown.
 #[derive(Clone, Copy)]
-pub(super) struct PlotFrame {
+pub(super) struct PlotFrame<'o> {
     /// The whole grid.
     pub(super) size: Vec2,
     pub(super) interactive: bool,
     /// See [`super::ViewState::cursor_s`].
     pub(super) cursor_s: Option<f64>,
+    /// The name and flights of an overlay (see [`super::Overlay`]).
+    pub(super) overlay: Option<(&'o str, &'o [&'o Flight])>,
 }
 
 /// The time plots of an overview page in a grid that fills the frame's size;
@@ -228,7 +230,16 @@ pub(super) fn time_plots(
     frame: PlotFrame,
     id: &str,
 ) -> Vec<Readout> {
-    let size = frame.size;
+    let mut size = frame.size;
+    let overlay = frame.overlay.map_or(&[][..], |(_, f)| f);
+    if let Some((name, _)) = frame.overlay {
+        ui.label(
+            RichText::new(format!("dotted, lighter: {name}, the same flights"))
+                .size(11.0)
+                .color(Color32::from_gray(60)),
+        );
+        size.y -= OVERLAY_KEY_H;
+    }
     let lim = InputLimits::of_vehicle();
     let rows = match kind {
         FlightKind::Tracking => tracking_plots(&lim),
@@ -273,7 +284,10 @@ pub(super) fn time_plots(
                             interactive: frame.interactive,
                             cursor_s: frame.cursor_s,
                         };
-                        time_plot(ui, (id, ri, ci), &p, flights, &timelines, cell);
+                        // Another overlay, other plots: bounds kept in
+                        // memory would not hold its data.
+                        let plot_id = (id, frame.overlay.map(|(name, _)| name), ri, ci);
+                        time_plot(ui, plot_id, &p, flights, overlay, &timelines, cell);
                     });
                 }
                 ui.end_row();
@@ -284,6 +298,8 @@ pub(super) fn time_plots(
 
 /// Height of the row of values under a plot's title at a cursor, points.
 const READOUT_H: f32 = 14.0;
+/// Height of the line above the plots that names an overlay, points.
+const OVERLAY_KEY_H: f32 = 17.0;
 
 /// Each flight's value of the plot's series at `t_s`, in the colour of
 /// the controller that flew that tick (the colour of the line there).
@@ -399,10 +415,21 @@ fn time_plot(
     id: impl std::hash::Hash + std::fmt::Debug,
     p: &TimePlot,
     flights: &[&Flight],
+    overlay: &[&Flight],
     timelines: &[Timeline],
     cell: Cell,
 ) {
     let (t0, t1) = value_range(flights.iter().flat_map(|f| f.rows.iter().map(|r| r.t_s)));
+    let overlay_lines: Vec<(Color32, Vec<[f64; 2]>)> = overlay
+        .iter()
+        .map(|f| {
+            let color = controller_color(&f.key.controller).gamma_multiply(0.55);
+            (color, all_samples(f, p.value))
+        })
+        .collect();
+    let overlaid = overlay_lines
+        .iter()
+        .flat_map(|(_, s)| s.iter().map(|q| q[1]));
     let limits = shown_limits(flights, p);
     let flight_bands = |window| -> Vec<Vec<Band>> {
         flights
@@ -417,7 +444,11 @@ fn time_plot(
         .iter()
         .flat_map(|&(r, _)| flights.iter().flat_map(move |f| f.rows.iter().map(r)));
     let (lo, hi) = y_bounds(
-        value_range(data.chain(reference).chain(limits.iter().copied())),
+        value_range(
+            data.chain(reference)
+                .chain(overlaid)
+                .chain(limits.iter().copied()),
+        ),
         p.min_span,
     );
     let labels = mark_labels(timelines, (t0, t1), cell.size.x);
@@ -476,6 +507,14 @@ fn time_plot(
             for band in of_flight {
                 band.draw(pui, width, top);
             }
+        }
+        for (color, samples) in overlay_lines {
+            pui.line(
+                Line::new("", samples)
+                    .color(color)
+                    .width(1.5)
+                    .style(LineStyle::dotted_dense()),
+            );
         }
         if let Some(t) = cell.cursor_s {
             pui.vline(VLine::new("cursor", t).color(CURSOR_COLOR).width(1.0));

@@ -7,7 +7,7 @@ use super::net::{
 use super::{App, Inbox, Incoming, Source, set_status};
 use crate::model::{DashboardModel, Flight, Page, SweepModel};
 use crate::render::SceneRenderer;
-use crate::view::{self, ViewState};
+use crate::view::{self, Overlay, ViewState};
 use shared_types::api::{self, LiveMessage, RunSummary, SwapBody};
 use shared_types::outputs::TelemetryRow;
 use std::collections::HashMap;
@@ -43,6 +43,9 @@ impl App {
                 .and_then(|t| t.parse().ok())
                 .filter(|t: &f64| t.is_finite());
         }
+        if let Some(id) = query_value(&query, "overlay") {
+            app.load_overlay(Some(id));
+        }
         set_status("loading", &app.message, &[]);
         Ok(app)
     }
@@ -59,6 +62,7 @@ impl App {
             sweep: None,
             model: None,
             generation: 0,
+            overlay_run: None,
             scenes_for: 0,
             page: 0,
             time_s: None,
@@ -109,6 +113,18 @@ impl App {
         });
     }
 
+    /// Draws run `id` over the time plots (`None`: nothing).
+    pub(super) fn load_overlay(&mut self, id: Option<String>) {
+        self.state.overlay = None;
+        self.overlay_run = id.clone();
+        let Some(id) = id else { return };
+        let inbox = self.inbox.clone();
+        spawn_local(async move {
+            let result = fetch_run(&id).await;
+            inbox.push(Incoming::Overlay { id, result });
+        });
+    }
+
     pub(super) fn load_sweep(&mut self, id: String) {
         self.disconnect_live();
         self.source = Some(Source::Sweep(id.clone()));
@@ -154,6 +170,7 @@ impl App {
                 Incoming::Runs(Ok(runs)) => self.runs_listed(runs),
                 Incoming::Runs(Err(e)) => self.fail(e),
                 Incoming::Run { id, result } => self.run_loaded(id, result),
+                Incoming::Overlay { id, result } => self.overlay_loaded(id, result),
                 Incoming::Sweeps(sweeps) => self.sweeps = sweeps,
                 Incoming::Sweep { id, result } => self.sweep_loaded(id, result),
                 Incoming::Live(m) => self.live_message(m),
@@ -201,6 +218,23 @@ impl App {
                 self.set_model(Some(model));
             }
             Err(e) => self.fail(format!("run {id}: {e}")),
+        }
+    }
+
+    /// An overlay arrived; it is drawn only if it is still the one asked for.
+    fn overlay_loaded(&mut self, id: String, result: Result<DashboardModel, String>) {
+        if self.overlay_run.as_ref() != Some(&id) {
+            return;
+        }
+        match result {
+            Ok(model) => {
+                self.state.overlay = Some(Overlay {
+                    name: format!("run {id}"),
+                    model,
+                })
+            }
+            // The page itself is fine: say so, but not as its error.
+            Err(e) => self.message = format!("overlay run {id}: {e}"),
         }
     }
 

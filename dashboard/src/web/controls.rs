@@ -17,6 +17,10 @@ impl App {
                 ui.separator();
                 self.time_slider(ui, end_s);
             }
+            if matches!(self.source, Some(Source::Run(_))) && !pages.is_empty() {
+                ui.separator();
+                self.overlay_picker(ui);
+            }
             let csv = self.csv_links();
             if !csv.is_empty() {
                 ui.separator();
@@ -90,6 +94,30 @@ impl App {
             Some(Source::Run(id)) => self.load_run(id),
             Some(Source::Sweep(id)) => self.load_sweep(id),
             None => {}
+        }
+    }
+
+    /// Another finished run to draw over the time plots.
+    fn overlay_picker(&mut self, ui: &mut egui::Ui) {
+        let mut pick = self.overlay_run.clone();
+        let shown = match &self.source {
+            Some(Source::Run(id)) => Some(id.clone()),
+            _ => None,
+        };
+        egui::ComboBox::from_label("overlay")
+            .selected_text(pick.clone().unwrap_or_else(|| "(none)".to_string()))
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut pick, None, "(none)");
+                for r in self
+                    .runs
+                    .iter()
+                    .filter(|r| !r.live && Some(&r.id) != shown.as_ref())
+                {
+                    ui.selectable_value(&mut pick, Some(r.id.clone()), &r.id);
+                }
+            });
+        if pick != self.overlay_run {
+            self.load_overlay(pick);
         }
     }
 

@@ -5,8 +5,8 @@
 //! 3D views, a time slider that puts a cursor on the time plots (their axes keep
 //! the whole flight; each series' value at the cursor is printed under the
 //! plot's title) and cuts the 3D paths at its time, follow-live mode on `/ws/live`,
-//! a button that asks a live run to swap its MPC, and download buttons of
-//! the shown flights' telemetry CSV. Data comes from
+//! a button that asks a live run to swap its MPC, download buttons of
+//! the shown flights' telemetry CSV, and another run drawn over the time plots. Data comes from
 //! `quadmpc serve` through the types of `shared_types::api`.
 //!
 //! The page's `#status` element tells tests what the app did: `data-state` is
@@ -16,7 +16,9 @@
 //! `data-time` is the time of the last tick the page shows; `data-cursor` is
 //! the cursor's time (empty without one) and `data-readout` a JSON list of
 //! what the time plots read at it ([`crate::view::Readout`]); `data-csv` lists
-//! (space-separated) the telemetry CSV URLs the page offers for download.
+//! (space-separated) the telemetry CSV URLs the page offers for download;
+//! `data-overlay` is the run drawn over the time plots and `data-overlaid`
+//! its flights drawn (space-separated).
 //!
 //! - `app`: loading runs and sweeps, following a live run, the cursor at the slider's time.
 //! - `controls`: the host controls above the view.
@@ -47,9 +49,9 @@ use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 
 /// Starts the dashboard on the canvas with id `canvas_id`. The page's query
-/// picks what to show first: `?run=ID` (with `&t=SECONDS`: cut at that time),
+/// picks what to show first: `?run=ID` (with `&t=SECONDS`: the cursor at that time),
 /// `?sweep=ID`, `?live`, or nothing (the live run if there is one, else the
-/// last run by id, else the last sweep).
+/// last run by id, else the last sweep); `&overlay=ID` draws run ID over the time plots.
 #[wasm_bindgen]
 pub async fn start(canvas_id: String) -> Result<(), JsValue> {
     let document = web_sys::window()
@@ -99,6 +101,10 @@ enum Incoming {
         id: String,
         result: Result<DashboardModel, String>,
     },
+    Overlay {
+        id: String,
+        result: Result<DashboardModel, String>,
+    },
     Sweeps(Vec<SweepListing>),
     Sweep {
         id: String,
@@ -142,6 +148,8 @@ struct App {
     model: Option<DashboardModel>,
     /// Counts replacements of `model`.
     generation: u64,
+    /// The run picked to draw over the time plots (`state.overlay` once loaded).
+    overlay_run: Option<String>,
     /// The generation of `model` whose 3D views `state` holds.
     scenes_for: u64,
     page: usize,

@@ -41,6 +41,15 @@ impl App {
                         .join(" "),
                 ),
                 (
+                    "overlay",
+                    self.state
+                        .overlay
+                        .as_ref()
+                        .and(self.overlay_run.clone())
+                        .unwrap_or_default(),
+                ),
+                ("overlaid", self.state.overlaid.join(" ")),
+                (
                     "cursor",
                     self.state
                         .cursor_s

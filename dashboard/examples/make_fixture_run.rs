@@ -258,6 +258,8 @@ fn tracking_metrics(flight: &str, controller: &str, rows: &[TelemetryRow]) -> Tr
         diagnosis: None,
         torque_sat_frac: U234::default(),
         torque_sat_frac_commanded: U234::default(),
+        chatter_per_s: U234::default(),
+        flown_by: Vec::new(),
         ts_s: 0.01,
         np: if controller == "nmpc" { 20 } else { 30 },
         nc: 6,

@@ -306,6 +306,14 @@ pub struct TrackingMetrics {
     /// for its limit, which the rotors may still deliver less of.
     #[serde(default)]
     pub torque_sat_frac_commanded: U234,
+    /// Switches per second of each delivered torque: ticks where its
+    /// increment changes sign with a jump over 10 % of its limit range.
+    #[serde(default)]
+    pub chatter_per_s: U234,
+    /// Who flew the flight: each controller and its share of the ticks, in
+    /// the order they first flew (a swap, a fallback episode).
+    #[serde(default)]
+    pub flown_by: Vec<FlownShare>,
     pub ts_s: f64,
     pub np: u32,
     pub nc: u32,
@@ -313,6 +321,13 @@ pub struct TrackingMetrics {
     pub wall_s: f64,
     /// False when the run was interrupted before this flight finished.
     pub complete: bool,
+}
+
+/// A controller's share of a flight's ticks.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FlownShare {
+    pub controller: String,
+    pub share: f64,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

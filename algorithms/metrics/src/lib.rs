@@ -15,6 +15,7 @@ pub mod findings;
 pub mod format;
 pub mod recovery;
 pub mod robustness;
+pub mod signals;
 pub mod stats;
 pub mod trace;
 
@@ -22,7 +23,7 @@ pub use recovery::{RECOVERY_BAND_M, recovery};
 pub use robustness::{outcome, robustness};
 
 use shared_types::outputs::{
-    AttitudeMetrics, Percentiles, Rpy, TelemetryRow, TrackingMetrics, U234, U1234, Xyz,
+    AttitudeMetrics, FlownShare, Percentiles, Rpy, TelemetryRow, TrackingMetrics, U234, U1234, Xyz,
 };
 use shared_types::scenario::{AttitudeTest, FlightPlan, FlightReference};
 
@@ -280,12 +281,30 @@ pub fn tracking(plan: &FlightPlan, rows: &[TelemetryRow]) -> TrackingMetrics {
         diagnosis: None,
         torque_sat_frac: torque_saturation(plan, rows),
         torque_sat_frac_commanded: commanded_torque_saturation(plan, rows),
+        chatter_per_s: torque_chatter(plan, rows),
+        flown_by: signals::controller_shares(rows.iter())
+            .into_iter()
+            .map(|(controller, share)| FlownShare { controller, share })
+            .collect(),
         ts_s: plan.ts_s(),
         np: plan.flying().np,
         nc: plan.flying().nc,
         wall_s: 0.0,
         complete: rows.len() as u64 == plan.ticks(),
     }
+}
+
+/// Switches per second of each delivered torque, against its limit range.
+fn torque_chatter(plan: &FlightPlan, rows: &[TelemetryRow]) -> U234 {
+    let limits = plan.vehicle.torque_limits_nm();
+    let torques: [fn(&TelemetryRow) -> f64; 3] = [|r| r.u2_nm, |r| r.u3_nm, |r| r.u4_nm];
+    let [u2, u3, u4] = [0, 1, 2].map(|i| {
+        let samples: Vec<[f64; 2]> = rows.iter().map(|r| [r.t_s, torques[i](r)]).collect();
+        // Too short a flight to span any time has not switched.
+        let per_s = signals::chatter(&samples, 2.0 * limits[i]).per_s;
+        if per_s.is_finite() { per_s } else { 0.0 }
+    });
+    U234 { u2, u3, u4 }
 }
 
 /// Share of ticks with each delivered torque at its limit (the plan's

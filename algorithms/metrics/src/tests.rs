@@ -181,11 +181,30 @@ fn tracking_metrics_from_telemetry() {
             // it on a quarter of them; U4 the other way round.
             mpc_u2_nm: limits[0],
             mpc_u4_nm: if k < 50 { -limits[2] } else { 0.0 },
+            // Bang-bang from tick 100 on: 99 switches in the flight's 1.99 s.
+            u3_nm: match k {
+                0..100 => 0.0,
+                _ if k % 2 == 0 => limits[1],
+                _ => -limits[1],
+            },
             missed_ticks: k / 100,
+            controller: if k < 150 { "nmpc" } else { "fallback-pd" }.into(),
             ..Default::default()
         })
         .collect();
     let m = tracking(&p, &rows);
+    assert!(m.chatter_per_s.u2 == 0.0 && m.chatter_per_s.u4 == 0.0);
+    assert!(
+        close(m.chatter_per_s.u3, 99.0 / 1.99, 1e-9),
+        "{:?}",
+        m.chatter_per_s
+    );
+    let flown: Vec<(&str, f64)> = m
+        .flown_by
+        .iter()
+        .map(|f| (f.controller.as_str(), f.share))
+        .collect();
+    assert_eq!(flown, [("nmpc", 0.75), ("fallback-pd", 0.25)]);
     assert_eq!(m.flight, "e/circle/nmpc");
     assert_eq!(m.trajectory, "circle");
     assert!(close(m.rmse_m.x, 0.1, 1e-12) && close(m.rmse_m.y, 0.2, 1e-12) && m.rmse_m.z == 0.0);
@@ -194,7 +213,7 @@ fn tracking_metrics_from_telemetry() {
     assert!(close(m.effort_abs.u1, 30.0, 1e-9) && close(m.effort_sq.u1, 450.0, 1e-9));
     assert!(
         close(m.torque_sat_frac.u2, 0.25, 1e-12)
-            && m.torque_sat_frac.u3 == 0.0
+            && close(m.torque_sat_frac.u3, 0.5, 1e-12)
             && m.torque_sat_frac.u4 == 1.0
     );
     let commanded = m.torque_sat_frac_commanded;

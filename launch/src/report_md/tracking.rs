@@ -3,7 +3,7 @@
 
 use super::{diverged_mark, label, table_head, table_row};
 use quadmpc_metrics::findings::compares_with_thesis;
-use quadmpc_metrics::format::{MISSING, join, num, shares, xyz};
+use quadmpc_metrics::format::{MISSING, join, num, pct, shares, xyz};
 use shared_types::outputs::TrackingMetrics;
 use shared_types::{ControllerKind, thesis};
 use std::collections::BTreeMap;
@@ -42,6 +42,8 @@ pub(super) fn section(s: &mut String, rows: &[TrackingMetrics]) {
                 "torque at limit U2, U3, U4, commanded",
                 "∫\\|U1\\|dt (N·s)",
                 "missed ticks",
+                "chatter U2, U3, U4 (switches/s)",
+                "flown by (% of ticks)",
             ],
         );
         for r in rows {
@@ -51,7 +53,7 @@ pub(super) fn section(s: &mut String, rows: &[TrackingMetrics]) {
     }
 }
 
-fn cells(path: &str, r: &TrackingMetrics) -> [String; 13] {
+fn cells(path: &str, r: &TrackingMetrics) -> [String; 15] {
     let thesis = ControllerKind::from_name(&r.controller)
         .filter(|_| compares_with_thesis(r))
         .and_then(|k| thesis::tracking_rmse_pct(path, k));
@@ -70,7 +72,25 @@ fn cells(path: &str, r: &TrackingMetrics) -> [String; 13] {
         shares(&[commanded.u2, commanded.u3, commanded.u4], ", "),
         num(r.effort_abs.u1),
         r.missed_ticks.to_string(),
+        join(
+            &[r.chatter_per_s.u2, r.chatter_per_s.u3, r.chatter_per_s.u4],
+            ", ",
+        ),
+        flown_by(r),
     ]
+}
+
+/// "LMPC 36.5 %, NMPC 60.3 %", in the order they flew; one controller: its name.
+fn flown_by(r: &TrackingMetrics) -> String {
+    match r.flown_by.as_slice() {
+        [] => MISSING.into(),
+        [only] => label(&only.controller),
+        all => all
+            .iter()
+            .map(|f| format!("{} {}", label(&f.controller), pct(f.share)))
+            .collect::<Vec<_>>()
+            .join(", "),
+    }
 }
 
 /// A window's figures; none for a flight that ended before its start.

@@ -3,7 +3,7 @@
 //! wasm build, draws a finished run and a sweep (asserted on the page's
 //! status element and on the controllers' colours in a screenshot), offers
 //! the run's telemetry CSVs, puts a cursor with read-outs on the time plots,
-//! draws another run over them, and follows a live flight.
+//! draws another run over them, leaves out plots, and follows a live flight.
 //!
 //! Needs the wasm build (`scripts/build-web.sh`) and `apt-get install -y
 //! chromium chromium-driver`; without them the test says why and passes,
@@ -62,6 +62,8 @@ struct Status {
     /// The run drawn over the time plots, and its flights drawn.
     overlay: String,
     overlaid: Vec<String>,
+    /// Titles of the time plots left out, `;`-separated.
+    hidden: String,
 }
 
 struct Driver {
@@ -147,7 +149,7 @@ impl Driver {
         let v = self.command(
             "POST",
             "/execute/sync",
-            Some(json!({"script": "const s = document.getElementById('status'); return [s.dataset.state || '', s.textContent, s.dataset.liveRows || '0', s.dataset.follow || '', s.dataset.time || '', s.dataset.csv || '', s.dataset.cursor || '', s.dataset.readout || '[]', s.dataset.overlay || '', s.dataset.overlaid || ''];", "args": []})),
+            Some(json!({"script": "const s = document.getElementById('status'); return [s.dataset.state || '', s.textContent, s.dataset.liveRows || '0', s.dataset.follow || '', s.dataset.time || '', s.dataset.csv || '', s.dataset.cursor || '', s.dataset.readout || '[]', s.dataset.overlay || '', s.dataset.overlaid || '', s.dataset.hidden || ''];", "args": []})),
         );
         let text = |i: usize| v[i].as_str().unwrap_or_default().to_string();
         Status {
@@ -161,6 +163,7 @@ impl Driver {
             readout: serde_json::from_str(&text(7)).unwrap_or_default(),
             overlay: text(8),
             overlaid: text(9).split_whitespace().map(String::from).collect(),
+            hidden: text(10),
         }
     }
 
@@ -459,6 +462,31 @@ fn the_page_draws_a_finished_run_and_follows_a_live_one() {
     assert!(
         changed > scene_px / 50,
         "the cut changed only {changed} of {scene_px} pixels of the 3D view"
+    );
+
+    // Plots left out are not drawn: nothing is read off them at the cursor.
+    driver.open(&format!(
+        "http://{}/?run=r1&t=2.5&hide=x%20%5Bm%5D;yaw%20%CF%88%20%5Brad%5D",
+        server.addr
+    ));
+    let fewer = driver.wait("drawing run r1 without two plots", |s| {
+        s.state == "drawn" && !s.readout.is_empty()
+    });
+    assert_eq!(fewer.hidden, "x [m];yaw ψ [rad]", "{fewer:?}");
+    assert_eq!(
+        fewer.readout.len(),
+        10 * 2,
+        "10 plots of 2 flights: {fewer:?}"
+    );
+    let plots: Vec<&str> = fewer
+        .readout
+        .iter()
+        .filter_map(|r| r["plot"].as_str())
+        .collect();
+    assert!(plots.contains(&"y [m]"), "{plots:?}");
+    assert!(
+        !plots.contains(&"x [m]") && !plots.contains(&"yaw ψ [rad]"),
+        "{plots:?}"
     );
 
     // Run r2 over r1's time plots: its flights of the same names, dotted in

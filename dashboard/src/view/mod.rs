@@ -27,7 +27,7 @@ use quadmpc_metrics::format;
 use shared_types::ControllerKind;
 use shared_types::graph;
 use shared_types::outputs::Xyz;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use tables::table_height;
 
 /// Services in the order of the graph table.
@@ -65,6 +65,13 @@ pub struct ViewState {
     pub overlay: Option<Overlay>,
     /// Names of the overlay's flights the last frame drew.
     pub overlaid: Vec<String>,
+    /// Titles of the time plots not to draw (browser; see [`plot_titles`]).
+    pub hidden_plots: BTreeSet<String>,
+}
+
+/// Titles of an overview page's time plots for flights of `kind`.
+pub fn plot_titles(kind: FlightKind) -> Vec<String> {
+    plots::plot_titles(kind)
 }
 
 /// Another run drawn over a page's time plots: its flights of the same

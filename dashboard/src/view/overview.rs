@@ -56,6 +56,7 @@ pub(super) fn page(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut
                 interactive: state.interactive,
                 cursor_s: state.cursor_s,
                 overlay: overlay.as_ref().map(|(name, f)| (*name, &f[..])),
+                hidden: &state.hidden_plots,
             };
             state.readouts = time_plots(ui, model, &flights, kind, frame, group);
             state.overlaid = overlay

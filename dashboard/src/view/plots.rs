@@ -18,6 +18,7 @@ use egui_plot::{
     Text, VLine,
 };
 use shared_types::VehicleParams;
+use std::collections::BTreeSet;
 use std::ops::{Range, RangeInclusive};
 
 /// A time plot: a title, per-flight series (solid, coloured by the
@@ -208,6 +209,24 @@ fn attitude_plots(lim: &InputLimits) -> Vec<Vec<TimePlot>> {
     ]
 }
 
+/// Rows of the time plots of a kind of flight.
+fn plots_of(kind: FlightKind) -> Vec<Vec<TimePlot>> {
+    let lim = InputLimits::of_vehicle();
+    match kind {
+        FlightKind::Tracking => tracking_plots(&lim),
+        FlightKind::Attitude => attitude_plots(&lim),
+    }
+}
+
+/// Titles of the time plots of a kind of flight, in page order.
+pub(super) fn plot_titles(kind: FlightKind) -> Vec<String> {
+    plots_of(kind)
+        .into_iter()
+        .flatten()
+        .map(|p| p.title)
+        .collect()
+}
+
 /// How the grid of time plots is shown.
 #[derive(Clone, Copy)]
 pub(super) struct PlotFrame<'o> {
@@ -218,6 +237,8 @@ pub(super) struct PlotFrame<'o> {
     pub(super) cursor_s: Option<f64>,
     /// The name and flights of an overlay (see [`super::Overlay`]).
     pub(super) overlay: Option<(&'o str, &'o [&'o Flight])>,
+    /// See [`super::ViewState::hidden_plots`].
+    pub(super) hidden: &'o BTreeSet<String>,
 }
 
 /// The time plots of an overview page in a grid that fills the frame's size;
@@ -240,11 +261,18 @@ pub(super) fn time_plots(
         );
         size.y -= OVERLAY_KEY_H;
     }
-    let lim = InputLimits::of_vehicle();
-    let rows = match kind {
-        FlightKind::Tracking => tracking_plots(&lim),
-        FlightKind::Attitude => attitude_plots(&lim),
-    };
+    let rows: Vec<Vec<TimePlot>> = plots_of(kind)
+        .into_iter()
+        .map(|row| {
+            row.into_iter()
+                .filter(|p| !frame.hidden.contains(&p.title))
+                .collect::<Vec<_>>()
+        })
+        .filter(|row| !row.is_empty())
+        .collect();
+    if rows.is_empty() {
+        return Vec::new();
+    }
     let timelines: Vec<Timeline> = flights
         .iter()
         .map(|f| timeline(&model.metrics.events, f))

@@ -43,6 +43,9 @@ impl App {
                 .and_then(|t| t.parse().ok())
                 .filter(|t: &f64| t.is_finite());
         }
+        if let Some(hide) = query_value(&query, "hide") {
+            app.state.hidden_plots = hide.split(';').map(String::from).collect();
+        }
         if let Some(id) = query_value(&query, "overlay") {
             app.load_overlay(Some(id));
         }

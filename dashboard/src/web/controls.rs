@@ -1,9 +1,11 @@
 //! The host controls above the view: run (or sweep) and page pickers, the time slider,
 //! and, for a live run, follow-live and the swap button.
 
+use super::app::page_flights;
 use super::net::download;
 use super::{App, Source};
-use crate::model::Page;
+use crate::model::{FlightKind, Page};
+use crate::view;
 
 impl App {
     pub(super) fn controls(&mut self, ui: &mut egui::Ui, pages: &[Page], end_s: f64) {
@@ -16,6 +18,10 @@ impl App {
             if end_s > 0.0 {
                 ui.separator();
                 self.time_slider(ui, end_s);
+            }
+            if let Some(kind) = self.time_plots_kind(pages) {
+                ui.separator();
+                self.plot_picker(ui, kind);
             }
             if matches!(self.source, Some(Source::Run(_))) && !pages.is_empty() {
                 ui.separator();
@@ -95,6 +101,31 @@ impl App {
             Some(Source::Sweep(id)) => self.load_sweep(id),
             None => {}
         }
+    }
+
+    /// The kind of flight of the page's time plots, if it has any.
+    fn time_plots_kind(&self, pages: &[Page]) -> Option<FlightKind> {
+        let (model, page) = (self.model.as_ref()?, pages.get(self.page)?);
+        match page {
+            Page::Overview { .. } => page_flights(model, page).first().map(|f| f.kind),
+            Page::Comparison { .. } => None,
+        }
+    }
+
+    /// A check box per time plot: which ones the page draws.
+    fn plot_picker(&mut self, ui: &mut egui::Ui, kind: FlightKind) {
+        ui.menu_button("plots", |ui| {
+            for title in view::plot_titles(kind) {
+                let mut shown = !self.state.hidden_plots.contains(&title);
+                if ui.checkbox(&mut shown, &title).changed() {
+                    if shown {
+                        self.state.hidden_plots.remove(&title);
+                    } else {
+                        self.state.hidden_plots.insert(title);
+                    }
+                }
+            }
+        });
     }
 
     /// Another finished run to draw over the time plots.

@@ -6,7 +6,8 @@
 //! the whole flight; each series' value at the cursor is printed under the
 //! plot's title) and cuts the 3D paths at its time, follow-live mode on `/ws/live`,
 //! a button that asks a live run to swap its MPC, download buttons of
-//! the shown flights' telemetry CSV, and another run drawn over the time plots. Data comes from
+//! the shown flights' telemetry CSV, another run drawn over the time plots,
+//! and check boxes that pick the time plots drawn. Data comes from
 //! `quadmpc serve` through the types of `shared_types::api`.
 //!
 //! The page's `#status` element tells tests what the app did: `data-state` is
@@ -18,7 +19,8 @@
 //! what the time plots read at it ([`crate::view::Readout`]); `data-csv` lists
 //! (space-separated) the telemetry CSV URLs the page offers for download;
 //! `data-overlay` is the run drawn over the time plots and `data-overlaid`
-//! its flights drawn (space-separated).
+//! its flights drawn (space-separated); `data-hidden` the titles of the
+//! time plots not drawn (`;`-separated).
 //!
 //! - `app`: loading runs and sweeps, following a live run, the cursor at the slider's time.
 //! - `controls`: the host controls above the view.
@@ -51,7 +53,8 @@ use wasm_bindgen::prelude::*;
 /// Starts the dashboard on the canvas with id `canvas_id`. The page's query
 /// picks what to show first: `?run=ID` (with `&t=SECONDS`: the cursor at that time),
 /// `?sweep=ID`, `?live`, or nothing (the live run if there is one, else the
-/// last run by id, else the last sweep); `&overlay=ID` draws run ID over the time plots.
+/// last run by id, else the last sweep); `&overlay=ID` draws run ID over the time plots,
+/// `&hide=TITLE;TITLE` leaves out the time plots of those titles.
 #[wasm_bindgen]
 pub async fn start(canvas_id: String) -> Result<(), JsValue> {
     let document = web_sys::window()

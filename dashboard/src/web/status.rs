@@ -50,6 +50,15 @@ impl App {
                 ),
                 ("overlaid", self.state.overlaid.join(" ")),
                 (
+                    "hidden",
+                    self.state
+                        .hidden_plots
+                        .iter()
+                        .cloned()
+                        .collect::<Vec<_>>()
+                        .join(";"),
+                ),
+                (
                     "cursor",
                     self.state
                         .cursor_s

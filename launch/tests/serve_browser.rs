@@ -140,6 +140,21 @@ impl Driver {
         self.command("DELETE", "/actions", None);
     }
 
+    /// A left click at `at` (CSS pixels of the window).
+    fn click(&self, at: [i64; 2]) {
+        let actions = json!({"actions": [{
+            "type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"},
+            "actions": [
+                {"type": "pointerMove", "x": at[0], "y": at[1], "duration": 0},
+                {"type": "pointerDown", "button": 0},
+                {"type": "pause", "duration": 50},
+                {"type": "pointerUp", "button": 0},
+            ],
+        }]});
+        self.command("POST", "/actions", Some(actions));
+        self.command("DELETE", "/actions", None);
+    }
+
     fn open(&self, url: &str) {
         self.command("POST", "/url", Some(json!({ "url": url })));
     }
@@ -239,6 +254,35 @@ fn write_shifted_run(root: &std::path::Path, id: &str) {
             w.serialize(r).unwrap();
         }
         w.flush().unwrap();
+    }
+}
+
+/// What the time plots read at the cursor (x, y and yaw of each flight of
+/// the page) is the telemetry CSV's last tick at or before the cursor.
+fn assert_read_at_cursor(addr: SocketAddr, s: &Status) {
+    let series: [(&str, fn(&TelemetryRow) -> f64); 3] = [
+        ("x [m]", |r| r.x_m),
+        ("y [m]", |r| r.y_m),
+        ("yaw ψ [rad]", |r| r.yaw_rad),
+    ];
+    assert!(!s.csv.is_empty(), "{s:?}");
+    for url in &s.csv {
+        let rows = telemetry(addr, url);
+        let row = rows.iter().rev().find(|r| r.t_s <= s.cursor).unwrap();
+        let flight = format!("tracking/circle/{}", url.rsplit('_').next().unwrap());
+        for (plot, value) in series {
+            let read = s
+                .readout
+                .iter()
+                .find(|r| r["plot"] == plot && r["flight"] == flight.as_str())
+                .unwrap_or_else(|| panic!("no read-out of {plot} of {flight}: {s:?}"));
+            assert_eq!(read["t_s"].as_f64(), Some(row.t_s), "{plot} of {flight}");
+            assert_eq!(
+                read["value"].as_f64(),
+                Some(value(row)),
+                "{plot} of {flight}"
+            );
+        }
     }
 }
 
@@ -434,35 +478,25 @@ fn the_page_draws_a_finished_run_and_follows_a_live_one() {
         12 * 2,
         "12 plots of 2 flights: {at_cut:?}"
     );
-    let series: [(&str, fn(&TelemetryRow) -> f64); 3] = [
-        ("x [m]", |r| r.x_m),
-        ("y [m]", |r| r.y_m),
-        ("yaw ψ [rad]", |r| r.yaw_rad),
-    ];
-    for url in &at_cut.csv {
-        let rows = telemetry(server.addr, url);
-        let row = rows.iter().rev().find(|r| r.t_s <= 2.5).unwrap();
-        let flight = format!("tracking/circle/{}", url.rsplit('_').next().unwrap());
-        for (plot, value) in series {
-            let read = at_cut
-                .readout
-                .iter()
-                .find(|r| r["plot"] == plot && r["flight"] == flight.as_str())
-                .unwrap_or_else(|| panic!("no read-out of {plot} of {flight}: {at_cut:?}"));
-            assert_eq!(read["t_s"].as_f64(), Some(row.t_s), "{plot} of {flight}");
-            assert_eq!(
-                read["value"].as_f64(),
-                Some(value(row)),
-                "{plot} of {flight}"
-            );
-        }
-    }
+    assert_read_at_cursor(server.addr, &at_cut);
     let cut = Shot::take(&driver, "finished-run-at-2.5s");
     let changed = cut.differing(&shot, SCENE_X, SCENE_Y);
     assert!(
         changed > scene_px / 50,
         "the cut changed only {changed} of {scene_px} pixels of the 3D view"
     );
+
+    // A click in the y plot, about 5 s in, moves the cursor there.
+    driver.click(at(0.55, 0.21));
+    let clicked = driver.wait("moving the cursor to the click", |s| {
+        s.state == "drawn" && s.cursor != 2.5 && !s.readout.is_empty()
+    });
+    assert!(
+        (3.0..7.0).contains(&clicked.cursor),
+        "the click put the cursor at {} s",
+        clicked.cursor
+    );
+    assert_read_at_cursor(server.addr, &clicked);
 
     // Plots left out are not drawn: nothing is read off them at the cursor.
     driver.open(&format!(

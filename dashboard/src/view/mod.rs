@@ -61,6 +61,9 @@ pub struct ViewState {
     pub cursor_s: Option<f64>,
     /// What the time plots read off at the cursor in the last frame.
     pub readouts: Vec<Readout>,
+    /// The time clicked in a time plot in the last frame, s (browser: the
+    /// host moves the cursor there).
+    pub clicked_s: Option<f64>,
     /// Another run over the time plots (browser).
     pub overlay: Option<Overlay>,
     /// Names of the overlay's flights the last frame drew.
@@ -151,6 +154,7 @@ pub fn controller_label(controller: &str) -> String {
 /// Draws one page of the dashboard into `ui` (its whole available rectangle).
 pub fn ui(ui: &mut Ui, model: &DashboardModel, page: &Page, state: &mut ViewState) {
     state.readouts.clear();
+    state.clicked_s = None;
     state.overlaid.clear();
     page_frame(ui, |ui| match page {
         Page::Overview { group } => overview::page(ui, model, group, state),

@@ -58,7 +58,9 @@ pub(super) fn page(ui: &mut Ui, model: &DashboardModel, group: &str, state: &mut
                 overlay: overlay.as_ref().map(|(name, f)| (*name, &f[..])),
                 hidden: &state.hidden_plots,
             };
-            state.readouts = time_plots(ui, model, &flights, kind, frame, group);
+            let read = time_plots(ui, model, &flights, kind, frame, group);
+            state.readouts = read.readouts;
+            state.clicked_s = read.clicked_s;
             state.overlaid = overlay
                 .iter()
                 .flat_map(|(_, f)| f.iter().map(|f| f.name.clone()))

@@ -241,8 +241,15 @@ pub(super) struct PlotFrame<'o> {
     pub(super) hidden: &'o BTreeSet<String>,
 }
 
+/// What the time plots read at the cursor, and the time clicked in one.
+#[derive(Default)]
+pub(super) struct PlotsRead {
+    pub(super) readouts: Vec<Readout>,
+    pub(super) clicked_s: Option<f64>,
+}
+
 /// The time plots of an overview page in a grid that fills the frame's size;
-/// only the bottom row labels its time axis. Returns the values read at the cursor.
+/// only the bottom row labels its time axis.
 pub(super) fn time_plots(
     ui: &mut Ui,
     model: &DashboardModel,
@@ -250,7 +257,7 @@ pub(super) fn time_plots(
     kind: FlightKind,
     frame: PlotFrame,
     id: &str,
-) -> Vec<Readout> {
+) -> PlotsRead {
     let mut size = frame.size;
     let overlay = frame.overlay.map_or(&[][..], |(_, f)| f);
     if let Some((name, _)) = frame.overlay {
@@ -271,7 +278,7 @@ pub(super) fn time_plots(
         .filter(|row| !row.is_empty())
         .collect();
     if rows.is_empty() {
-        return Vec::new();
+        return PlotsRead::default();
     }
     let timelines: Vec<Timeline> = flights
         .iter()
@@ -283,7 +290,7 @@ pub(super) fn time_plots(
     } else {
         17.0
     };
-    let mut readouts = Vec::new();
+    let mut read = PlotsRead::default();
     let axis_h = 16.0;
     let cell_h = (size.y - axis_h) / n_rows as f32 - title_h - 4.0;
     egui::Grid::new(("plots", id))
@@ -301,9 +308,9 @@ pub(super) fn time_plots(
                                 .truncate(),
                         );
                         if let Some(t) = frame.cursor_s {
-                            let read = read_at(&p, flights, t);
-                            readout_row(ui, &read);
-                            readouts.extend(read.into_iter().map(|(r, _)| r));
+                            let values = read_at(&p, flights, t);
+                            readout_row(ui, &values);
+                            read.readouts.extend(values.into_iter().map(|(r, _)| r));
                         }
                         let h = if last { cell_h + axis_h } else { cell_h };
                         let cell = Cell {
@@ -315,13 +322,14 @@ pub(super) fn time_plots(
                         // Another overlay, other plots: bounds kept in
                         // memory would not hold its data.
                         let plot_id = (id, frame.overlay.map(|(name, _)| name), ri, ci);
-                        time_plot(ui, plot_id, &p, flights, overlay, &timelines, cell);
+                        let at = time_plot(ui, plot_id, &p, flights, overlay, &timelines, cell);
+                        read.clicked_s = read.clicked_s.or(at);
                     });
                 }
                 ui.end_row();
             }
         });
-    readouts
+    read
 }
 
 /// Height of the row of values under a plot's title at a cursor, points.
@@ -438,6 +446,7 @@ fn value_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
         })
 }
 
+/// Draws one time plot; returns the time clicked in it, if it was (interactive only).
 fn time_plot(
     ui: &mut Ui,
     id: impl std::hash::Hash + std::fmt::Debug,
@@ -446,7 +455,7 @@ fn time_plot(
     overlay: &[&Flight],
     timelines: &[Timeline],
     cell: Cell,
-) {
+) -> Option<f64> {
     let (t0, t1) = value_range(flights.iter().flat_map(|f| f.rows.iter().map(|r| r.t_s)));
     let overlay_lines: Vec<(Color32, Vec<[f64; 2]>)> = overlay
         .iter()
@@ -511,7 +520,7 @@ fn time_plot(
     } else {
         plot
     };
-    plot.show(ui, |pui: &mut PlotUi| {
+    let shown = plot.show(ui, |pui: &mut PlotUi| {
         for &(from, until) in timelines.iter().flat_map(|tl| &tl.fallback_s) {
             let y = [bottom, top_with_labels];
             pui.add(
@@ -568,6 +577,9 @@ fn time_plot(
             );
         }
     });
+    let clicked = cell.interactive && shown.response.clicked();
+    let at = shown.response.interact_pointer_pos().filter(|_| clicked);
+    at.map(|pos| shown.transform.value_from_position(pos).x)
 }
 
 const CURSOR_COLOR: Color32 = Color32::from_gray(20);

@@ -2,7 +2,7 @@
 //! wgpu's WebGL2 backend shows the same [`crate::view::ui`] and 3D scenes
 //! ([`crate::render::SceneRenderer`]) as the off-screen report. What the browser adds is only
 //! host chrome around that view: a run, sweep and page picker, pan/zoom/rotate of the
-//! 3D views, a time slider that puts a cursor on the time plots (their axes keep
+//! 3D views, a time slider (or a click in a time plot) that puts a cursor on the time plots (their axes keep
 //! the whole flight; each series' value at the cursor is printed under the
 //! plot's title) and cuts the 3D paths at its time, follow-live mode on `/ws/live`,
 //! a button that asks a live run to swap its MPC, download buttons of
@@ -201,6 +201,12 @@ impl eframe::App for App {
                 }
             }
         });
+        // A click in a time plot moves the cursor (and the slider) there.
+        if let Some(t) = self.state.clicked_s.take() {
+            self.time_s = (t < end_s).then_some(t.max(0.0));
+            self.follow_live = false;
+            ui.ctx().request_repaint();
+        }
         self.orbit_input(ui);
         let had_pending = self.state.scenes.values().any(|s| s.texture.is_none());
         self.render_scenes();

@@ -13,6 +13,7 @@ mod common;
 
 use base64::Engine;
 use common::*;
+use quadmpc_dashboard::model::quantities::Series;
 use quadmpc_dashboard::view::controller_color;
 use serde_json::{Value, json};
 use shared_types::outputs::TelemetryRow;
@@ -260,7 +261,7 @@ fn write_shifted_run(root: &std::path::Path, id: &str) {
 /// What the time plots read at the cursor (x, y and yaw of each flight of
 /// the page) is the telemetry CSV's last tick at or before the cursor.
 fn assert_read_at_cursor(addr: SocketAddr, s: &Status) {
-    let series: [(&str, fn(&TelemetryRow) -> f64); 3] = [
+    let series: [(&str, Series); 3] = [
         ("x [m]", |r| r.x_m),
         ("y [m]", |r| r.y_m),
         ("yaw ψ [rad]", |r| r.yaw_rad),

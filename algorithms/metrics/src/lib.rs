@@ -296,21 +296,14 @@ pub fn tracking(plan: &FlightPlan, rows: &[TelemetryRow]) -> TrackingMetrics {
 
 /// Switches per second of each delivered torque, against its limit range.
 fn torque_chatter(plan: &FlightPlan, rows: &[TelemetryRow]) -> U234 {
-    let limits = plan.vehicle.torque_limits_nm();
-    let torques: [fn(&TelemetryRow) -> f64; 3] = [|r| r.u2_nm, |r| r.u3_nm, |r| r.u4_nm];
-    let [u2, u3, u4] = [0, 1, 2].map(|i| {
-        let samples: Vec<[f64; 2]> = rows.iter().map(|r| [r.t_s, torques[i](r)]).collect();
-        // Too short a flight to span any time has not switched.
-        let per_s = signals::chatter(&samples, 2.0 * limits[i]).per_s;
-        if per_s.is_finite() { per_s } else { 0.0 }
-    });
+    let [u2, u3, u4] = signals::torque_chatter_per_s(rows, plan.vehicle.torque_limits_nm());
     U234 { u2, u3, u4 }
 }
 
 /// Share of ticks with each delivered torque at its limit (the plan's
 /// vehicle's).
 pub fn torque_saturation(plan: &FlightPlan, rows: &[TelemetryRow]) -> U234 {
-    saturation_of(plan, rows, [|r| r.u2_nm, |r| r.u3_nm, |r| r.u4_nm])
+    saturation_of(plan, rows, signals::DELIVERED_TORQUES)
 }
 
 /// Share of ticks with each torque the MPC commanded at its limit.

@@ -37,6 +37,23 @@ pub fn chatter(samples: &[[f64; 2]], span: f64) -> Chatter {
     }
 }
 
+/// The delivered torques U2, U3, U4 of a row, N·m.
+pub const DELIVERED_TORQUES: [fn(&TelemetryRow) -> f64; 3] =
+    [|r| r.u2_nm, |r| r.u3_nm, |r| r.u4_nm];
+
+/// Switches per second of each delivered torque against its limit range
+/// (`limits_nm`, ±): a flight too short to span any time has not switched.
+pub fn torque_chatter_per_s(rows: &[TelemetryRow], limits_nm: [f64; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|i| {
+        let samples: Vec<[f64; 2]> = rows
+            .iter()
+            .map(|r| [r.t_s, DELIVERED_TORQUES[i](r)])
+            .collect();
+        let per_s = chatter(&samples, 2.0 * limits_nm[i]).per_s;
+        if per_s.is_finite() { per_s } else { 0.0 }
+    })
+}
+
 /// RMS of the tick-to-tick increment; NaN with fewer than two samples.
 pub fn increment_rms(values: &[f64]) -> f64 {
     let sq: Vec<f64> = values.windows(2).map(|w| (w[1] - w[0]).powi(2)).collect();

@@ -1,5 +1,9 @@
 //! Quantities the pages derive from telemetry rows and metric triples.
 
+pub use quadmpc_metrics::signals::{
+    CHATTER_JUMP, Chatter, chatter, controller_segments, controller_shares, increment_rms,
+    torque_chatter_per_s,
+};
 use shared_types::outputs::{TelemetryRow, Xyz};
 
 /// A quantity read from one telemetry row (one tick).
@@ -52,10 +56,6 @@ pub fn unique(items: impl Iterator<Item = String>) -> Vec<String> {
     }
     out
 }
-
-pub use quadmpc_metrics::signals::{
-    CHATTER_JUMP, Chatter, chatter, controller_segments, controller_shares, increment_rms,
-};
 
 #[cfg(test)]
 mod tests {

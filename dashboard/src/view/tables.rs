@@ -6,7 +6,7 @@ use super::{
     ITEM_SPACING, controller_color, controller_label, services, sig, triple, triple_opt,
     variant_label, xyz,
 };
-use crate::model::quantities::{chatter, controller_shares, increment_rms};
+use crate::model::quantities::{controller_shares, increment_rms, torque_chatter_per_s};
 use crate::model::{DashboardModel, Flight};
 use egui::{Align, Color32, Layout, RichText, Ui};
 use egui_extras::{Column, TableBuilder};
@@ -399,15 +399,7 @@ pub(super) fn flown_table(ui: &mut Ui, flights: &[&Flight], with_subject: bool) 
             let samples = |s: fn(&shared_types::outputs::TelemetryRow) -> f64| {
                 f.rows.iter().map(|r| [r.t_s, s(r)]).collect::<Vec<_>>()
             };
-            let switches = |s, limit: f64| chatter(&samples(s), 2.0 * limit).per_s;
-            cells.push(
-                triple([
-                    switches(|r| r.u2_nm, lim.u2),
-                    switches(|r| r.u3_nm, lim.u3),
-                    switches(|r| r.u4_nm, lim.u4),
-                ])
-                .into(),
-            );
+            cells.push(triple(torque_chatter_per_s(&f.rows, [lim.u2, lim.u3, lim.u4])).into());
             let rms = |s| increment_rms(&samples(s).iter().map(|p| p[1]).collect::<Vec<_>>());
             cells.push(
                 format!(
